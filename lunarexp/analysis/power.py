@@ -1,0 +1,176 @@
+"""Joint power and motor loss model of the report (Maxon DT50M drives).
+
+Conventions
+-----------
+- ``torque_nm`` is the joint-side (output) torque in N m and ``qdot_rad_s`` the joint
+  velocity in rad/s, exactly what the simulator reports per joint.
+- Every term returned by :func:`motor_power` is **per joint** (one motor, one gearbox,
+  one driver per joint), in W, with the broadcast shape of the inputs. A robot figure is
+  the sum over its 12 joints: :func:`robot_power` does that sum.
+- The motor current is ``i = tau / (eta_gear N k_tau)``: the gearbox multiplies motor
+  torque by ``N`` and passes a fraction ``eta_gear`` of it.
+- No regeneration: ``P_mech = max(tau qdot, 0)``. While a joint is braked by its load
+  (negative power) the mechanical, gear and motor terms are 0, but the winding term
+  (the motor still carries current to make the torque) and the driver's constant
+  electronics draw remain.
+
+Report equations (section on the power loss model)::
+
+    P_mech    = max(tau qdot, 0)
+    P_motor   = (1 - eta_motor) P_mech
+    P_gear    = (1 - eta_gear) P_mech
+    P_driver  = alpha / (eta_gear N k_tau)^2 tau^2 + beta / (eta_gear k_tau) P_mech + P_elec
+    P_winding = 3 R_s / (eta_gear N k_tau)^2 tau^2
+    P_loss    = P_gear + P_motor + P_winding + P_driver
+    P_total   = P_mech + P_loss
+
+Gear and motor losses are written, as in the report, as fractions of the output power
+(not as ``P_mech / eta - P_mech``); the ``beta`` term is kept in the report's form even
+though ``beta / (eta_gear k_tau)`` is not dimensionless; both ``alpha`` and ``beta`` are
+0 for the DT50M, so neither choice changes a number.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+POWER_TERMS = ("mech", "gear", "motor", "winding", "driver", "loss", "total")
+"""Keys of the dict returned by :func:`motor_power`."""
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """Loss-model parameters of one joint drive (motor + gearbox + driver)."""
+
+    eta_gear: float
+    """Gearbox efficiency, in (0, 1]."""
+    eta_motor: float
+    """Motor efficiency, in (0, 1]: fraction of the mechanical power lost is 1 - eta_motor."""
+    r_s_ohm: float
+    """Winding resistance per phase, ohm (3 phases)."""
+    gear_ratio: float
+    """Gear reduction N (motor turns per joint turn)."""
+    k_tau_nm_per_a: float
+    """Motor torque constant, N m per A, motor side."""
+    alpha: float
+    """Driver loss coefficient on the squared current (report's generic coefficient)."""
+    beta: float
+    """Driver loss coefficient on the mechanical power (report's generic coefficient)."""
+    p_elec_w: float
+    """Constant electronics draw of this joint's driver, W per motor."""
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.eta_gear <= 1.0 and 0.0 < self.eta_motor <= 1.0):
+            raise ValueError(f"efficiencies must lie in (0, 1]: {self}")
+        if self.r_s_ohm < 0 or self.gear_ratio <= 0 or self.k_tau_nm_per_a <= 0:
+            raise ValueError(f"need r_s_ohm >= 0, gear_ratio > 0, k_tau_nm_per_a > 0: {self}")
+        if self.alpha < 0 or self.beta < 0 or self.p_elec_w < 0:
+            raise ValueError(f"loss coefficients must be non-negative: {self}")
+
+    @property
+    def current_per_torque_a_per_nm(self) -> float:
+        """Motor current per joint torque, 1 / (eta_gear N k_tau), A per N m."""
+        return 1.0 / (self.eta_gear * self.gear_ratio * self.k_tau_nm_per_a)
+
+
+DT50M = MotorParams(
+    eta_gear=0.95,
+    eta_motor=0.92,
+    r_s_ohm=0.748,
+    gear_ratio=18,
+    k_tau_nm_per_a=0.105,
+    alpha=0.0,
+    beta=0.0,
+    p_elec_w=0.748,
+)
+"""Maxon DT50M as tabulated in the report (motor model table).
+
+``p_elec_w`` is counted once **per motor**: each joint has its own driver, and a driver
+draws its electronics power whether or not the joint moves, so a 12-joint robot pays
+12 x 0.748 = 8.98 W just to keep its drives powered.
+
+The report's result tables use the same per-joint/per-robot split (NOTES slip 6:
+"Power Loss" is per joint, "Mechanical"/"Total Power" per robot, 2.27 + 12 x 0.474 =
+7.96 W) but they cannot contain this constant draw: every loss term is non-negative, so
+a per-joint mean loss is at least P_elec = 0.748 W > 0.474 W. The tables are reproduced
+by :data:`DT50M_AS_TABULATED` (P_elec = 0); see its docstring for the check.
+"""
+
+DT50M_AS_TABULATED = replace(DT50M, p_elec_w=0.0)
+"""DT50M without the driver's constant draw: the model the report's tables match.
+
+Check from the tables' own moments (pooled over joints and time, E[tau^2] = mu^2 +
+sigma^2 of |tau|): mean per-joint loss = 3 R_s/(eta_gear N k_tau)^2 E[tau^2] +
+(2 - eta_gear - eta_motor) P_mech_robot / 12. Slow rigid: 0.6961 x (0.418^2 + 0.685^2) +
+0.13 x 2.27 / 12 = 0.473 W against the tabulated 0.474 W; the other three columns agree
+to 0.002 W as well, and adding 0.748 W would give 1.22 W. Use it only to compare with the
+report; :data:`DT50M` is the physical model.
+"""
+
+
+def motor_power(
+    torque_nm: np.ndarray, qdot_rad_s: np.ndarray, motor: MotorParams = DT50M
+) -> dict[str, np.ndarray]:
+    """Per-joint power terms of the report's loss model, W.
+
+    Args:
+        torque_nm: joint-side torque, N m, any shape.
+        qdot_rad_s: joint velocity, rad/s, broadcastable against ``torque_nm``.
+        motor: drive parameters, the same for every joint.
+
+    Returns:
+        Dict keyed by :data:`POWER_TERMS` ("mech", "gear", "motor", "winding", "driver",
+        "loss", "total"), each a float array of the broadcast shape, W **per joint**
+        (``driver`` and therefore ``loss``/``total`` include ``motor.p_elec_w`` once per
+        element). Sum over the joint axis (:func:`robot_power`) for a robot figure.
+
+    Raises:
+        ValueError: if the shapes of ``torque_nm`` and ``qdot_rad_s`` do not broadcast.
+    """
+    tau = np.asarray(torque_nm, dtype=float)
+    qdot = np.asarray(qdot_rad_s, dtype=float)
+    try:
+        shape = np.broadcast_shapes(tau.shape, qdot.shape)
+    except ValueError as err:
+        raise ValueError(
+            f"torque_nm shape {tau.shape} and qdot_rad_s shape {qdot.shape} do not broadcast"
+        ) from err
+    tau = np.broadcast_to(tau, shape)
+    qdot = np.broadcast_to(qdot, shape)
+
+    mech = np.maximum(tau * qdot, 0.0)
+    current_sq = (tau * motor.current_per_torque_a_per_nm) ** 2
+    gear = (1.0 - motor.eta_gear) * mech
+    motor_loss = (1.0 - motor.eta_motor) * mech
+    winding = 3.0 * motor.r_s_ohm * current_sq
+    driver = (
+        motor.alpha * current_sq
+        + motor.beta / (motor.eta_gear * motor.k_tau_nm_per_a) * mech
+        + motor.p_elec_w
+    )
+    loss = gear + motor_loss + winding + driver
+    return {
+        "mech": mech,
+        "gear": gear,
+        "motor": motor_loss,
+        "winding": winding,
+        "driver": driver,
+        "loss": loss,
+        "total": mech + loss,
+    }
+
+
+def robot_power(terms: dict[str, np.ndarray], joint_axis: int = -1) -> dict[str, np.ndarray]:
+    """Sum per-joint power terms over the joint axis: W **per robot**.
+
+    Args:
+        terms: dict from :func:`motor_power` with arrays of shape (..., J).
+        joint_axis: axis holding the joints.
+
+    Returns:
+        Same keys, each summed over ``joint_axis``; the constant driver draw is counted
+        J times.
+    """
+    return {name: np.sum(value, axis=joint_axis) for name, value in terms.items()}
