@@ -1,0 +1,219 @@
+"""Gait analysis (gait.py) on synthetic footfall patterns whose parameters are known."""
+
+import numpy as np
+import pytest
+
+from lunarexp.analysis.gait import (
+    FEET,
+    SOFT_CONTACT_THRESHOLD_N,
+    classify_gait,
+    contact_from_force,
+    duty_factor,
+    gait_summary,
+    phase_coherence,
+    phase_offsets,
+    slip_m_s,
+    static_foot_load_n,
+    stride_frequency_hz,
+    stride_length_m,
+    swing_height_m,
+)
+
+DT = 0.02
+PERIOD = 25  # samples per stride: 0.5 s at 50 Hz -> 2 Hz
+STANCE = 15  # samples in stance per stride -> duty 0.6
+
+
+def footfalls(offsets, n_t=500, period=PERIOD, stance=STANCE, jitter=None):
+    """(T, 4) contact: foot f touches down at samples period (k + offsets[f]) (+ jitter)
+    and stays down for ``stance`` samples."""
+    contact = np.zeros((n_t, len(offsets)), dtype=bool)
+    for f, off in enumerate(offsets):
+        for k in range(-1, n_t // period + 2):
+            td = k * period + int(round(off * period))
+            if jitter is not None:
+                td += int(jitter[f, k + 1])
+            contact[max(td, 0) : max(td + stance, 0), f] = True
+    return contact
+
+
+def test_soft_threshold_is_five_percent_of_static_foot_load():
+    # 13.5 kg x 1.62 m/s^2 / 4 feet = 5.4675 N; 5 % of it = 0.273 N.
+    assert static_foot_load_n() == pytest.approx(5.4675)
+    assert SOFT_CONTACT_THRESHOLD_N == pytest.approx(0.05 * 13.5 * 1.62 / 4)
+
+
+def test_contact_threshold_and_hysteresis():
+    force = np.array([0.0, 0.5, 0.2, 0.1, 0.5, 0.05])[:, None]
+    plain = contact_from_force(force, threshold_n=0.3)
+    np.testing.assert_array_equal(plain[:, 0], [False, True, False, False, True, False])
+    # Enter above 0.3 N, leave below 0.15 N: the dip to 0.2 N stays in stance.
+    held = contact_from_force(force, threshold_n=0.3, release_n=0.15)
+    np.testing.assert_array_equal(held[:, 0], [False, True, True, False, True, False])
+    with pytest.raises(ValueError):
+        contact_from_force(force, threshold_n=0.3, release_n=0.4)
+
+
+def test_hysteresis_keeps_batch_and_foot_axes():
+    force = np.zeros((2, 6, 4))
+    force[1, 1:4, 2] = [1.0, 0.2, 1.0]
+    held = contact_from_force(force, threshold_n=0.3, release_n=0.1)
+    assert held.shape == (2, 6, 4)
+    assert held.sum() == 3 and held[1, 1:4, 2].all()
+
+
+def test_duty_and_stride_frequency_exact_on_square_waves():
+    # 15 of every 25 samples in stance: duty 0.6; one touchdown per 25 x 0.02 s: 2 Hz.
+    contact = footfalls([0.0, 0.5, 0.5, 0.0])
+    np.testing.assert_allclose(duty_factor(contact), 0.6)
+    np.testing.assert_allclose(stride_frequency_hz(contact, DT), 2.0)
+
+
+def test_stride_frequency_needs_two_touchdowns():
+    contact = np.ones((100, 4), dtype=bool)
+    contact[40:50, 1] = False  # one lift-off, one touchdown
+    assert np.isnan(stride_frequency_hz(contact, DT)).all()
+
+
+def test_stride_length_of_foot_moving_at_constant_speed():
+    # Foot moving at 0.2 m/s: touchdowns 0.5 s apart are 0.1 m apart.
+    contact = footfalls([0.0, 0.5, 0.5, 0.0])
+    t = np.arange(len(contact)) * DT
+    pos = np.zeros(contact.shape + (3,))
+    pos[..., 0] = 0.2 * t[:, None]
+    np.testing.assert_allclose(stride_length_m(contact, pos), 0.1)
+
+
+def test_stride_length_of_planted_foot_stepping_diagonally():
+    # Foot still in stance, jumps (0.06, 0.08) m at each touchdown: 0.1 m strides.
+    contact = footfalls([0.0, 0.25, 0.5, 0.75])
+    n_td = np.cumsum(np.vstack([np.zeros((1, 4)), ~contact[:-1] & contact[1:]]), axis=0)
+    pos = np.stack([0.06 * n_td, 0.08 * n_td, np.zeros_like(n_td)], axis=-1)
+    np.testing.assert_allclose(stride_length_m(contact, pos), 0.1)
+
+
+def test_swing_height_of_half_sine_arc_on_raised_ground():
+    # Ground at z = 0.3 m; each 10-sample swing (j = 0..9) follows z = 0.3 + 0.04 sin(pi s)
+    # with s = (j + 1) / 11, so the highest samples sit at s = 5/11 and 6/11:
+    # swing height 0.04 sin(5 pi / 11) above the touchdown at z = 0.3 m.
+    contact = footfalls([0.0, 0.5, 0.5, 0.0])
+    z = np.full(contact.shape, 0.3)
+    for f in range(4):
+        c = contact[:, f]
+        lift = np.flatnonzero(c[:-1] & ~c[1:]) + 1
+        for lo in lift:
+            n = PERIOD - STANCE
+            s = (np.arange(n) + 1) / (n + 1)
+            seg = slice(lo, min(lo + n, len(c)))
+            z[seg, f] = 0.3 + 0.04 * np.sin(np.pi * s[: seg.stop - seg.start])
+    pos = np.stack([np.zeros_like(z), np.zeros_like(z), z], axis=-1)
+    np.testing.assert_allclose(swing_height_m(contact, pos), 0.04 * np.sin(5 * np.pi / 11))
+
+
+def test_swing_height_is_nan_without_completed_swing():
+    contact = np.ones((50, 4), dtype=bool)
+    contact[45:, :] = False  # lifts off, never lands again
+    assert np.isnan(swing_height_m(contact, np.zeros((50, 4, 3)))).all()
+
+
+def test_slip_counts_stance_samples_only():
+    contact = footfalls([0.0, 0.5, 0.5, 0.0])
+    vel = np.zeros(contact.shape + (3,))
+    vel[contact] = [0.03, 0.04, -0.5]  # horizontal 0.05 m/s; vertical ignored
+    vel[~contact] = [1.0, 0.0, 0.0]  # swing speed must not count
+    np.testing.assert_allclose(slip_m_s(contact, vel), 0.05)
+    speeds = np.where(contact, 0.05, 1.0)
+    np.testing.assert_allclose(slip_m_s(contact, speeds), 0.05)
+
+
+GAITS = {
+    "trot": [0.0, 0.5, 0.5, 0.0],
+    "pace": [0.0, 0.5, 0.0, 0.5],
+    "bound": [0.0, 0.0, 0.5, 0.5],
+    "pronk": [0.0, 0.0, 0.0, 0.0],
+    "walk": [0.0, 0.5, 0.75, 0.25],  # lateral sequence: LF, RH, RF, LH
+}
+
+
+@pytest.mark.parametrize("name, offsets", GAITS.items())
+def test_classifier_names_synthetic_gaits(name, offsets):
+    # Walks use duty 0.75 (three feet down), the others 0.6.
+    stance = 19 if name == "walk" else STANCE
+    contact = footfalls(offsets, stance=stance)
+    found = phase_offsets(contact)
+    # 0.5 x 25 = 12.5 rounds to 12 or 13 samples: within 0.02 cycles.
+    np.testing.assert_allclose(_circ(found - np.array(offsets)), 0.0, atol=0.02 + 1e-12)
+    assert classify_gait(found, duty_factor(contact), coherence=phase_coherence(contact)) == name
+
+
+def test_diagonal_sequence_walk_is_walk():
+    # LF, LH, RF, RH a quarter cycle apart.
+    assert classify_gait(np.array([0.0, 0.5, 0.25, 0.75]), 0.75) == "walk"
+
+
+def test_classifier_tolerates_touchdown_jitter():
+    # +-2 samples on a 50-sample stride: at most 0.04 cycles off, within the 0.1 tolerance.
+    rng = np.random.default_rng(0)
+    jitter = rng.integers(-2, 3, size=(4, 40))
+    contact = footfalls(GAITS["trot"], n_t=1000, period=50, stance=30, jitter=jitter)
+    assert classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)) == "trot"
+
+
+def test_random_footfalls_are_irregular():
+    rng = np.random.default_rng(1)
+    contact = np.repeat(rng.random((50, 4)) < 0.6, 10, axis=0)
+    gait = classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact))
+    assert gait == "irregular"
+
+
+def test_feet_at_different_frequencies_are_incoherent():
+    contact = footfalls(GAITS["trot"])
+    contact[:, 3] = footfalls([0.0], period=36, stance=20)[:, 0]  # rr at 1.39 Hz
+    assert phase_coherence(contact)[3] < 0.8
+    assert classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)) == "irregular"
+
+
+def test_offsets_between_templates_are_irregular():
+    # fr half-way between pronk (0) and trot (0.5) phase: 0.25 from both.
+    assert classify_gait(np.array([0.0, 0.25, 0.5, 0.0]), 0.6) == "irregular"
+
+
+def test_standing_and_no_gait():
+    on = np.ones((100, 4), dtype=bool)
+    assert classify_gait(phase_offsets(on), duty_factor(on)) == "standing"
+    off = np.zeros((100, 4), dtype=bool)
+    assert classify_gait(phase_offsets(off), duty_factor(off)) == "no gait"
+    # One foot never lifts: it has no phase.
+    lame = footfalls(GAITS["trot"])
+    lame[:, 2] = True
+    assert np.isnan(phase_offsets(lame)[2])
+    assert classify_gait(phase_offsets(lame), duty_factor(lame)) == "irregular"
+
+
+def test_phase_offsets_batch_shape():
+    batch = np.stack([footfalls(GAITS["trot"]), footfalls(GAITS["bound"])])
+    offsets = phase_offsets(batch)
+    assert offsets.shape == (2, 4)
+    np.testing.assert_allclose(_circ(offsets[1] - GAITS["bound"]), 0.0, atol=0.02 + 1e-12)
+
+
+def test_gait_summary_of_synthetic_trot():
+    contact = footfalls(GAITS["trot"])
+    t = np.arange(len(contact)) * DT
+    pos = np.zeros(contact.shape + (3,))
+    pos[..., 0] = 0.2 * t[:, None]
+    summary = gait_summary(contact, pos, np.zeros(contact.shape), DT)
+    assert summary == {
+        "duty_factor": pytest.approx(0.6),
+        "stride_length_m": pytest.approx(0.1),
+        "stride_frequency_hz": pytest.approx(2.0),
+        "swing_height_m": pytest.approx(0.0),
+        "slip_m_s": pytest.approx(0.0),
+        "gait": "trot",
+    }
+    assert len(FEET) == contact.shape[1]
+
+
+def _circ(d):
+    d = np.mod(d, 1.0)
+    return np.minimum(d, 1.0 - d)
