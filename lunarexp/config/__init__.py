@@ -1,0 +1,93 @@
+"""Composition, validation and hashing of run configs.
+
+``compose(overrides)`` gives code and tests the same config the ``lunarexp`` CLI builds:
+the same ``conf/`` tree, the same typed schema, the same validation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from lunarexp.config.schema import RUN_IRRELEVANT_KEYS, Config, register_configs
+from lunarexp.config.validate import ConfigError, validate
+
+__all__ = [
+    "CONF_DIR",
+    "Config",
+    "ConfigError",
+    "compose",
+    "config_hash",
+    "hashable_config",
+    "to_container",
+    "validate",
+]
+
+#: The repository's conf/ tree (the package is installed editable from the repository).
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+register_configs()
+
+
+def compose(overrides: list[str] | None = None, *, validate_config: bool = True) -> DictConfig:
+    """Compose ``conf/config.yaml`` with Hydra overrides, e.g. ``["contact=soft", "seed=1"]``.
+
+    Returns the resolved DictConfig (struct mode: unknown keys raise). Raises ConfigError
+    for values the schema's types admit but the physics or the code does not.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    if not CONF_DIR.is_dir():
+        raise FileNotFoundError(f"lunarexp config directory not found: {CONF_DIR}")
+    gh = GlobalHydra.instance()
+    was_initialized = gh.is_initialized()
+    if was_initialized:
+        # Called from inside a Hydra app (e.g. to build a twin's config): compose there.
+        cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+    else:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = hydra_compose(config_name="config", overrides=list(overrides or []))
+    cfg = finalize(cfg)
+    if validate_config:
+        validate(cfg)
+    return cfg
+
+
+def finalize(cfg: DictConfig) -> DictConfig:
+    """Resolve interpolations and drop Hydra's own node, keeping struct mode."""
+    container = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(container, dict)
+    container.pop("hydra", None)
+    container.pop("defaults", None)
+    schema = OmegaConf.structured(Config)
+    merged = OmegaConf.merge(schema, container)
+    OmegaConf.set_struct(merged, True)
+    return merged
+
+
+def to_container(cfg: DictConfig) -> dict[str, Any]:
+    """Plain JSON-able dict of a config (enums as their values)."""
+    container = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
+    assert isinstance(container, dict)
+    container.pop("defaults", None)
+    return container
+
+
+def hashable_config(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
+    """The part of a config that determines a run's results (RUN_IRRELEVANT_KEYS removed)."""
+    d = to_container(cfg) if isinstance(cfg, DictConfig) else json.loads(json.dumps(cfg))
+    for key in RUN_IRRELEVANT_KEYS:
+        d.pop(key, None)
+    return d
+
+
+def config_hash(cfg: DictConfig | dict[str, Any]) -> str:
+    """sha256 hex of the canonical JSON of ``hashable_config(cfg)``."""
+    blob = json.dumps(hashable_config(cfg), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()

@@ -1,0 +1,42 @@
+"""Weighted sum of reward terms, with the smoothing curriculum and per-term logging."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lunarexp.rewards.terms import TERMS, StepSnapshot, TermParams
+
+__all__ = ["TERMS", "RewardManager", "StepSnapshot", "TermParams"]
+
+
+class RewardManager:
+    """reward = sum_k w_k c_k f_k(snapshot) dt, with c_k the curriculum factor for the
+    smoothing group and 1 otherwise; dt is the control period when ``scale_by_dt``.
+
+    Terms with zero weight are skipped. The total is not clipped.
+    """
+
+    def __init__(self, reward_cfg, control_dt_s: float):
+        unknown = [n for n in list(reward_cfg.weights) + list(reward_cfg.smoothing) if n not in TERMS]
+        if unknown:
+            raise KeyError(f"unknown reward terms {unknown}; known: {sorted(TERMS)}")
+        self.weights = {n: float(w) for n, w in reward_cfg.weights.items() if float(w) != 0.0}
+        self.smoothing = set(reward_cfg.smoothing)
+        self.params = TermParams(
+            lin_vel_sigma_sq=float(reward_cfg.lin_vel_sigma_sq),
+            yaw_rate_sigma_sq=float(reward_cfg.yaw_rate_sigma_sq),
+        )
+        self.dt = float(control_dt_s) if reward_cfg.scale_by_dt else 1.0
+        self.curriculum_factor = 1.0
+
+    def compute(self, snapshot: StepSnapshot) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Total reward (N,) and each weighted term (N,) by name."""
+        n = snapshot.cmd.shape[0]
+        total = np.zeros(n)
+        parts: dict[str, np.ndarray] = {}
+        for name, weight in self.weights.items():
+            factor = self.curriculum_factor if name in self.smoothing else 1.0
+            value = weight * factor * self.dt * TERMS[name](snapshot, self.params)
+            parts[name] = value
+            total += value
+        return total, parts

@@ -1,0 +1,3 @@
+# Flat plane; the terrain curriculum has nothing to raise.
+name: flat
+kind: flat
