@@ -3,8 +3,11 @@
 Conventions
 -----------
 - Arrays are time-major, ``(..., T, F)`` for per-foot scalars and ``(..., T, F, 3)`` for
-  per-foot vectors, with optional leading batch axes and F = 4 feet in the order
-  :data:`FEET` (fl, fr, rl, rr). Samples are ``dt_s`` apart (one per control step).
+  per-foot vectors, with optional leading batch axes and F = 4 feet. The foot order is
+  :data:`FEET` (fl, fr, rl, rr) unless a ``feet`` argument names another: only the
+  phase and gait functions depend on it (the robot model, for one, orders its legs
+  counter-clockwise, fl, rl, rr, fr; pass that tuple rather than reorder arrays).
+  Samples are ``dt_s`` apart (one per control step).
 - Positions and velocities are world frame, m and m/s, z up; "horizontal" means x, y.
 - ``contact`` is True while a foot is in stance. A *touchdown* is a sample in contact
   whose previous sample was not; a *lift-off* is a sample in swing whose previous sample
@@ -18,7 +21,7 @@ Conventions
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -51,12 +54,12 @@ exactly 0 without an active contact; 10 mN (0.2 % of the static load) drops the 
 forces of a contact that is just being made or broken by the soft-constraint solver."""
 
 GAIT_TEMPLATES = {
-    "pronk": (0.0, 0.0, 0.0, 0.0),
-    "trot": (0.0, 0.5, 0.5, 0.0),
-    "pace": (0.0, 0.5, 0.0, 0.5),
-    "bound": (0.0, 0.0, 0.5, 0.5),
+    "pronk": {"fl": 0.0, "fr": 0.0, "rl": 0.0, "rr": 0.0},
+    "trot": {"fl": 0.0, "fr": 0.5, "rl": 0.5, "rr": 0.0},
+    "pace": {"fl": 0.0, "fr": 0.5, "rl": 0.0, "rr": 0.5},
+    "bound": {"fl": 0.0, "fr": 0.0, "rl": 0.5, "rr": 0.5},
 }
-"""Touchdown phase of (fl, fr, rl, rr) relative to fl for the two-beat and one-beat gaits:
+"""Touchdown phase of each foot relative to fl for the two-beat and one-beat gaits:
 trot pairs the diagonals (fl, rr) and (fr, rl), pace the lateral pairs (fl, rl) and
 (fr, rr), bound the front pair and the rear pair; pronk lands all feet together."""
 
@@ -190,25 +193,26 @@ def slip_m_s(contact: np.ndarray, foot_motion: np.ndarray) -> np.ndarray:
     return np.where(stance > 0, total / np.maximum(stance, 1), np.nan)
 
 
-def phase_offsets(contact: np.ndarray) -> np.ndarray:
+def phase_offsets(contact: np.ndarray, feet: Sequence[str] = FEET) -> np.ndarray:
     """Touchdown phase of each foot relative to the front-left foot, cycles in [0, 1), (..., F).
 
     Each touchdown of a foot that falls inside a stride of fl (between two fl touchdowns
     t_k <= t < t_k+1) gets the phase (t - t_k) / (t_k+1 - t_k); the offset is the
     circular mean of those phases (fl itself: 0). NaN where fl has fewer than two
     touchdowns or the foot never touches down within fl's strides. See
-    :func:`phase_coherence` for how consistent the phases are.
+    :func:`phase_coherence` for how consistent the phases are. ``feet`` names the
+    columns of ``contact`` (it locates fl).
     """
-    return _phase_stats(contact)[0]
+    return _phase_stats(contact, feet)[0]
 
 
-def phase_coherence(contact: np.ndarray) -> np.ndarray:
+def phase_coherence(contact: np.ndarray, feet: Sequence[str] = FEET) -> np.ndarray:
     """Length of the mean phase vector of each foot's touchdowns, (..., F), in [0, 1].
 
     1: the foot lands at the same phase of fl's stride every time; near 0: no fixed phase
     (e.g. it strides at another frequency). NaN where :func:`phase_offsets` is NaN.
     """
-    return _phase_stats(contact)[1]
+    return _phase_stats(contact, feet)[1]
 
 
 def classify_gait(
@@ -217,6 +221,7 @@ def classify_gait(
     tol_cycles: float = 0.1,
     coherence: np.ndarray | None = None,
     min_coherence: float = 0.8,
+    feet: Sequence[str] = FEET,
 ) -> str:
     """Name the gait of one rollout from its phase offsets and duty factors.
 
@@ -235,14 +240,16 @@ def classify_gait(
     ``tol_cycles`` must stay below 0.125 so that no offset pattern matches two templates.
 
     Args:
-        phase_offsets: (4,) touchdown phases of (fl, fr, rl, rr) relative to fl, cycles.
+        phase_offsets: (4,) touchdown phases relative to fl, cycles, in the order ``feet``.
         duty: (4,) or scalar duty factors.
         tol_cycles: largest accepted circular distance to a template, cycles.
         coherence: optional (4,) phase coherences (:func:`phase_coherence`).
         min_coherence: smallest coherence of a regular gait.
+        feet: the foot of each entry, a permutation of :data:`FEET`.
     """
     if not 0 < tol_cycles < 0.125:
         raise ValueError(f"tol_cycles must lie in (0, 0.125), got {tol_cycles}")
+    _check_feet(feet)
     offsets = np.asarray(phase_offsets, dtype=float)
     if offsets.shape != (len(FEET),):
         raise ValueError(f"phase_offsets must have shape (4,), got {offsets.shape}")
@@ -256,7 +263,8 @@ def classify_gait(
     if coherence is not None and np.any(~(np.asarray(coherence, dtype=float) >= min_coherence)):
         return "irregular"
     for name, template in GAIT_TEMPLATES.items():
-        if np.all(_circular_distance(offsets, np.asarray(template)) <= tol_cycles):
+        expected = np.array([template[foot] for foot in feet])
+        if np.all(_circular_distance(offsets, expected) <= tol_cycles):
             return name
     quarters = np.round(offsets * 4) % 4
     if len(set(quarters.tolist())) == 4 and np.all(
@@ -272,6 +280,7 @@ def gait_summary(
     foot_motion: np.ndarray,
     dt_s: float,
     tol_cycles: float = 0.1,
+    feet: Sequence[str] = FEET,
 ) -> dict[str, float | str]:
     """Gait parameters of one rollout, averaged over the feet that have them.
 
@@ -281,6 +290,7 @@ def gait_summary(
         foot_motion: (T, 4, 3) foot velocities, m/s, or (T, 4) slip speeds, m/s.
         dt_s: sample period, s.
         tol_cycles: phase tolerance of :func:`classify_gait`.
+        feet: foot of each column, a permutation of :data:`FEET`.
 
     Returns:
         Dict with ``duty_factor``, ``stride_length_m``, ``stride_frequency_hz``,
@@ -291,25 +301,29 @@ def gait_summary(
     if c.shape[-1] != len(FEET) or c.ndim != 2:
         raise ValueError(f"gait_summary takes one rollout, contact (T, 4); got {c.shape}")
     duty = duty_factor(c)
-    offsets, coherence = _phase_stats(c)
+    offsets, coherence = _phase_stats(c, feet)
     return {
         "duty_factor": float(duty.mean()),
         "stride_length_m": _nanmean(stride_length_m(c, foot_pos_m)),
         "stride_frequency_hz": _nanmean(stride_frequency_hz(c, dt_s)),
         "swing_height_m": _nanmean(swing_height_m(c, foot_pos_m)),
         "slip_m_s": _nanmean(slip_m_s(c, foot_motion)),
-        "gait": classify_gait(offsets, duty, tol_cycles, coherence),
+        "gait": classify_gait(offsets, duty, tol_cycles, coherence, feet=feet),
     }
 
 
-def _phase_stats(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _phase_stats(contact: np.ndarray, feet: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
     c = _as_contact(contact)
+    _check_feet(feet)
     lead, n_feet = c.shape[:-2], c.shape[-1]
+    if n_feet != len(feet):
+        raise ValueError(f"contact has {n_feet} feet, feet names {len(feet)}")
+    ref_foot = list(feet).index("fl")
     flat = c.reshape((-1,) + c.shape[-2:])
     offsets = np.full((flat.shape[0], n_feet), np.nan)
     coherence = np.full((flat.shape[0], n_feet), np.nan)
     for n, trace in enumerate(flat):
-        ref = _touchdowns(trace[:, 0])
+        ref = _touchdowns(trace[:, ref_foot])
         if len(ref) < 2:
             continue
         for f in range(n_feet):
@@ -324,6 +338,11 @@ def _phase_stats(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             offsets[n, f] = 0.0 if offset >= 1.0 else offset  # mod can round -eps up to 1
             coherence[n, f] = min(abs(mean_vector), 1.0)
     return offsets.reshape(lead + (n_feet,)), coherence.reshape(lead + (n_feet,))
+
+
+def _check_feet(feet: Sequence[str]) -> None:
+    if sorted(feet) != sorted(FEET):
+        raise ValueError(f"feet must be a permutation of {FEET}, got {tuple(feet)}")
 
 
 def _circular_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -217,3 +217,20 @@ def test_gait_summary_of_synthetic_trot():
 def _circ(d):
     d = np.mod(d, 1.0)
     return np.minimum(d, 1.0 - d)
+
+
+def test_foot_order_is_named_not_assumed():
+    # A trot recorded in the robot model's counter-clockwise leg order (fl, rl, rr, fr):
+    # fl and rr land together, rl and fr half a cycle later.
+    ccw = ("fl", "rl", "rr", "fr")
+    contact = footfalls([0.0, 0.5, 0.0, 0.5])
+    offsets = phase_offsets(contact, feet=ccw)
+    duty = duty_factor(contact)
+    assert classify_gait(offsets, duty, feet=ccw) == "trot"
+    # Read in the default order (fl, fr, rl, rr) the same columns look like a pace.
+    assert classify_gait(offsets, duty) == "pace"
+    # fl as the reference wherever it sits: fl in column 2 here.
+    moved = contact[:, [1, 2, 0, 3]]
+    np.testing.assert_allclose(phase_offsets(moved, feet=("rl", "rr", "fl", "fr"))[2], 0.0)
+    with pytest.raises(ValueError, match="permutation"):
+        phase_offsets(contact, feet=("a", "b", "c", "d"))
