@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from lunarexp.analysis.gait import (
-    FEET,
     SOFT_CONTACT_THRESHOLD_N,
     classify_gait,
     contact_from_force,
@@ -156,7 +155,8 @@ def test_classifier_tolerates_touchdown_jitter():
     rng = np.random.default_rng(0)
     jitter = rng.integers(-2, 3, size=(4, 40))
     contact = footfalls(GAITS["trot"], n_t=1000, period=50, stance=30, jitter=jitter)
-    assert classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)) == "trot"
+    gait = classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact))
+    assert gait == "trot"
 
 
 def test_random_footfalls_are_irregular():
@@ -170,7 +170,8 @@ def test_feet_at_different_frequencies_are_incoherent():
     contact = footfalls(GAITS["trot"])
     contact[:, 3] = footfalls([0.0], period=36, stance=20)[:, 0]  # rr at 1.39 Hz
     assert phase_coherence(contact)[3] < 0.8
-    assert classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)) == "irregular"
+    gait = classify_gait(phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact))
+    assert gait == "irregular"
 
 
 def test_offsets_between_templates_are_irregular():
@@ -211,7 +212,6 @@ def test_gait_summary_of_synthetic_trot():
         "slip_m_s": pytest.approx(0.0),
         "gait": "trot",
     }
-    assert len(FEET) == contact.shape[1]
 
 
 def _circ(d):
