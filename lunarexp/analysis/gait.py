@@ -26,7 +26,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 FEET = ("fl", "fr", "rl", "rr")
-"""Foot order of every per-foot axis: front-left, front-right, rear-left, rear-right."""
+"""Default foot order of per-foot axes (front-left, front-right, rear-left, rear-right);
+functions that depend on the order take a ``feet`` argument."""
 
 SOFT_CONTACT_LOAD_FRACTION = 0.05
 """Soft (RFT) contact: a foot counts as in stance above this fraction of its static load."""
