@@ -1,0 +1,69 @@
+"""The lunarexp record: a SQL database (SQLite file by default, PostgreSQL by URL).
+
+``open_db(url)`` gives an engine on a current schema; ``RunRegistry`` claims and tracks
+runs; ``write_iteration`` / ``store_rollout`` record training and evaluation results.
+"""
+
+from lunarexp.db.engine import (
+    MIGRATIONS,
+    SCHEMA_VERSION,
+    SchemaError,
+    begin_write,
+    init_db,
+    make_engine,
+    open_db,
+    retrying,
+    with_retry,
+)
+from lunarexp.db.models import (
+    Base,
+    FootSample,
+    JointSample,
+    Rollout,
+    Run,
+    SchemaInfo,
+    TrainIteration,
+    TrainRewardTerm,
+)
+from lunarexp.db.registry import (
+    Heartbeat,
+    LostClaimError,
+    Resolution,
+    RunRecord,
+    RunRegistry,
+)
+from lunarexp.db.writes import (
+    delete_iterations_after,
+    delete_run_results,
+    store_rollout,
+    write_iteration,
+)
+
+__all__ = [
+    "MIGRATIONS",
+    "SCHEMA_VERSION",
+    "Base",
+    "FootSample",
+    "Heartbeat",
+    "JointSample",
+    "LostClaimError",
+    "Resolution",
+    "Rollout",
+    "Run",
+    "RunRecord",
+    "RunRegistry",
+    "SchemaError",
+    "SchemaInfo",
+    "TrainIteration",
+    "TrainRewardTerm",
+    "begin_write",
+    "delete_iterations_after",
+    "delete_run_results",
+    "init_db",
+    "make_engine",
+    "open_db",
+    "retrying",
+    "store_rollout",
+    "with_retry",
+    "write_iteration",
+]

@@ -1,0 +1,223 @@
+"""Engines for the lunarexp record: SQLite by default, PostgreSQL by URL, one code path.
+
+SQLite is tuned for several processes writing one file: WAL journal (readers never block
+the writer), ``busy_timeout`` 30 s, ``synchronous=NORMAL`` (durable at checkpoints, safe
+against corruption), foreign keys on. Write transactions go through :func:`begin_write`,
+which on SQLite takes the write lock up front (``BEGIN IMMEDIATE``) so a transaction
+never fails half-way upgrading a read lock; keep them short. :func:`with_retry` re-runs a
+transaction that still lost a lock or a serialization race.
+
+The schema is versioned (table ``schema_info``). :func:`init_db` creates a fresh schema,
+migrates an older one through :data:`MIGRATIONS`, and refuses a newer one or a database
+with lunarexp-like tables but no version.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TypeVar
+
+from sqlalchemy import Connection, Engine, create_engine, event, inspect, select, text
+from sqlalchemy.engine import make_url
+from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError, OperationalError
+
+from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
+
+SCHEMA_VERSION = 1
+"""The schema version this code reads and writes."""
+
+Migration = Callable[[Connection], None]
+MIGRATIONS: dict[int, Migration] = {}
+"""``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
+transaction it is given. Version 1 is the first released schema, so none exist yet."""
+
+SQLITE_BUSY_TIMEOUT_MS = 30_000
+_WRITE_OPTION = "lunarexp_write"
+# PostgreSQL advisory lock key serializing schema creation/migration ("lunarexp" in hex-ish).
+_PG_SCHEMA_LOCK = 0x1A4A_E790
+
+T = TypeVar("T")
+
+
+class SchemaError(RuntimeError):
+    """The database's schema cannot be used by this version of lunarexp."""
+
+
+def make_engine(url: str) -> Engine:
+    """An engine for ``url`` (``sqlite:///path.db`` or ``postgresql+psycopg://...``).
+
+    For a SQLite file the parent folder is created. Raises ``ValueError`` naming the URL
+    when it cannot be parsed or names no installed driver.
+    """
+    try:
+        parsed = make_url(url)
+    except ArgumentError as exc:
+        raise ValueError(f"not a database URL: {url!r} ({exc})") from exc
+    try:
+        if parsed.get_backend_name() == "sqlite":
+            return _make_sqlite_engine(parsed)
+        return create_engine(parsed, pool_pre_ping=True)
+    except (NoSuchModuleError, ImportError) as exc:
+        raise ValueError(
+            f"no database driver for URL {url!r} ({exc}); "
+            "use sqlite:///path/to/file.db or postgresql+psycopg://user:pw@host/db"
+        ) from exc
+
+
+def _make_sqlite_engine(parsed) -> Engine:
+    database = parsed.database
+    if database and database != ":memory:" and not database.startswith("file:"):
+        Path(database).expanduser().parent.mkdir(parents=True, exist_ok=True)
+    engine = create_engine(parsed, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_MS / 1000})
+
+    @event.listens_for(engine, "connect")
+    def _on_connect(dbapi_connection, _record) -> None:
+        # Let SQLAlchemy's "begin" event own BEGIN (pysqlite's implicit one is deferred
+        # and cannot be made IMMEDIATE per transaction).
+        dbapi_connection.isolation_level = None
+        cursor = dbapi_connection.cursor()
+        cursor.execute(f"PRAGMA busy_timeout = {SQLITE_BUSY_TIMEOUT_MS}")
+        cursor.execute("PRAGMA journal_mode = WAL")
+        cursor.execute("PRAGMA synchronous = NORMAL")
+        cursor.execute("PRAGMA foreign_keys = ON")
+        cursor.close()
+
+    @event.listens_for(engine, "begin")
+    def _on_begin(conn: Connection) -> None:
+        write = conn.get_execution_options().get(_WRITE_OPTION, False)
+        conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+    return engine
+
+
+@contextmanager
+def begin_write(engine: Engine) -> Iterator[Connection]:
+    """A connection in a write transaction, committed on exit, rolled back on error.
+
+    On SQLite the write lock is taken at BEGIN (waiting up to the busy timeout), so
+    read-then-write logic inside cannot deadlock with another writer.
+    """
+    with engine.connect() as conn:
+        conn = conn.execution_options(**{_WRITE_OPTION: True})
+        with conn.begin():
+            yield conn
+
+
+def is_retryable(exc: BaseException) -> bool:
+    """True for lock contention and serialization failures worth retrying."""
+    if not isinstance(exc, DBAPIError):
+        return False
+    sqlstate = getattr(exc.orig, "sqlstate", None)
+    if sqlstate in ("40001", "40P01", "55P03"):  # serialization, deadlock, lock not available
+        return True
+    message = str(exc.orig).lower()
+    return isinstance(exc, OperationalError) and (
+        "database is locked" in message or "database is busy" in message
+    )
+
+
+def with_retry(
+    fn: Callable[[], T],
+    *,
+    attempts: int = 8,
+    base_delay_s: float = 0.05,
+    max_delay_s: float = 2.0,
+) -> T:
+    """Call ``fn()``; on a retryable error (see :func:`is_retryable`) call it again.
+
+    Backoff is exponential with full jitter: attempt k sleeps uniform(0, min(max_delay_s,
+    base_delay_s * 2**k)). ``fn`` must be a whole transaction so a retry repeats all of it.
+    The last error is raised after ``attempts`` calls.
+    """
+    for attempt in range(attempts):
+        try:
+            return fn()
+        except DBAPIError as exc:
+            if attempt == attempts - 1 or not is_retryable(exc):
+                raise
+            time.sleep(random.uniform(0.0, min(max_delay_s, base_delay_s * 2**attempt)))
+    raise AssertionError("unreachable")
+
+
+def retrying(fn: Callable[..., T]) -> Callable[..., T]:
+    """Decorator form of :func:`with_retry` with its default policy."""
+
+    def wrapper(*args, **kwargs) -> T:
+        return with_retry(lambda: fn(*args, **kwargs))
+
+    wrapper.__name__ = fn.__name__
+    wrapper.__qualname__ = fn.__qualname__
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
+def init_db(
+    engine: Engine,
+    *,
+    target_version: int = SCHEMA_VERSION,
+    migrations: Mapping[int, Migration] = MIGRATIONS,
+) -> int:
+    """Create, migrate or refuse the schema; returns the version now in the database.
+
+    Safe to call from several processes at once: the check and the DDL run in one write
+    transaction (SQLite's write lock, or an advisory lock on PostgreSQL). Raises
+    :class:`SchemaError` for a newer version, a missing migration step, or lunarexp-like
+    tables without ``schema_info``.
+    """
+
+    def run() -> int:
+        with begin_write(engine) as conn:
+            if conn.dialect.name == "postgresql":
+                conn.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _PG_SCHEMA_LOCK})
+            return _init_in_transaction(conn, target_version, migrations)
+
+    return with_retry(run)
+
+
+def _init_in_transaction(
+    conn: Connection, target_version: int, migrations: Mapping[int, Migration]
+) -> int:
+    tables = set(inspect(conn).get_table_names())
+    url = conn.engine.url.render_as_string(hide_password=True)
+    if SchemaInfo.__tablename__ not in tables:
+        ours = sorted(tables & set(LUNAREXP_TABLES))
+        if ours:
+            raise SchemaError(
+                f"database {url} has tables {ours} but no schema_info table, so its schema "
+                "version is unknown; it was not created by lunarexp (or by a pre-release). "
+                "Point db.url at a new database file, or move these tables away."
+            )
+        Base.metadata.create_all(conn)
+        conn.execute(SchemaInfo.__table__.insert().values(version=target_version))
+        return target_version
+
+    versions = conn.execute(select(SchemaInfo.version)).scalars().all()
+    if len(versions) != 1:
+        raise SchemaError(f"database {url}: schema_info must hold one row, found {versions}")
+    version = versions[0]
+    if version > target_version:
+        raise SchemaError(
+            f"database {url} has schema version {version}, but this lunarexp supports up to "
+            f"version {target_version}; upgrade lunarexp (pip install -U lunarexp) to open it"
+        )
+    for step in range(version, target_version):
+        if step not in migrations:
+            raise SchemaError(f"database {url}: no migration from schema version {step}")
+        migrations[step](conn)
+        conn.execute(SchemaInfo.__table__.update().values(version=step + 1))
+    return target_version
+
+
+def open_db(url: str) -> Engine:
+    """:func:`make_engine` then :func:`init_db`: an engine on a ready, current schema."""
+    engine = make_engine(url)
+    try:
+        init_db(engine)
+    except Exception:
+        engine.dispose()
+        raise
+    return engine

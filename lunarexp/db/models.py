@@ -1,0 +1,259 @@
+"""ORM tables of the lunarexp record.
+
+Table and column names are an interface: users write SQL against them. Conventions:
+times are UTC and timezone-aware in Python (SQLite stores them as ISO text without an
+offset, PostgreSQL as ``timestamptz``); SI units, named in the column (``torque_nm``,
+``cmd_yaw_rate_rad_s``); sample rows are long (one row per rollout x step x joint/foot),
+keyed by a composite primary key, so they need no surrogate id and a query by
+``rollout_id`` reads one contiguous key range.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    BigInteger,
+    Boolean,
+    CheckConstraint,
+    DateTime,
+    Float,
+    ForeignKey,
+    ForeignKeyConstraint,
+    Index,
+    Integer,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.dialects.postgresql import JSONB
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.types import TypeDecorator
+
+RUN_STATUSES = ("pending", "running", "completed", "failed", "interrupted")
+JOINT_KINDS = ("yaw", "pitch", "knee")
+
+
+def utc_now() -> datetime:
+    """The current time, UTC, timezone-aware."""
+    return datetime.now(timezone.utc)
+
+
+class UTCDateTime(TypeDecorator[datetime]):
+    """A datetime stored as UTC and always read back timezone-aware.
+
+    SQLite has no timezone type, so naive values read from it are UTC by construction;
+    aware values are converted to UTC before they are written.
+    """
+
+    impl = DateTime(timezone=True)
+    cache_ok = True
+
+    def process_bind_param(self, value: datetime | None, dialect: Any) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            raise ValueError(f"naive datetime {value!r}: lunarexp stores UTC-aware times")
+        value = value.astimezone(timezone.utc)
+        return value.replace(tzinfo=None) if dialect.name == "sqlite" else value
+
+    def process_result_value(self, value: datetime | None, dialect: Any) -> datetime | None:
+        if value is None:
+            return None
+        if value.tzinfo is None:
+            return value.replace(tzinfo=timezone.utc)
+        return value.astimezone(timezone.utc)
+
+
+# JSONB on PostgreSQL so users can index and query inside configs; JSON text elsewhere.
+JSONDoc = JSON().with_variant(JSONB(), "postgresql")
+
+
+class Base(DeclarativeBase):
+    type_annotation_map = {
+        datetime: UTCDateTime(),
+        dict[str, Any]: JSONDoc,
+    }
+
+
+class SchemaInfo(Base):
+    """One row: the schema version of this database (see ``engine.SCHEMA_VERSION``)."""
+
+    __tablename__ = "schema_info"
+
+    version: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+
+
+class Run(Base):
+    """One training run, identified by the sha256 of its resolved config.
+
+    ``code_version`` is ``code_commit`` plus ``"-dirty"`` when the work tree had
+    uncommitted changes; ``pid_start_ticks`` is the owner's start time in clock ticks
+    after boot (Linux ``/proc/<pid>/stat`` field 22), to tell a live owner from a new
+    process that reuses its pid.
+    """
+
+    __tablename__ = "runs"
+    __table_args__ = (
+        CheckConstraint(
+            "status IN (" + ", ".join(f"'{s}'" for s in RUN_STATUSES) + ")",
+            name="ck_runs_status",
+        ),
+        Index("ix_runs_status", "status"),
+        Index("ix_runs_study", "study_name", "trial_number"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    config_hash: Mapped[str] = mapped_column(String(64), unique=True)
+    contact: Mapped[str] = mapped_column(String(32))
+    seed: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(16))
+    config: Mapped[dict[str, Any]]
+    code_version: Mapped[str | None] = mapped_column(String(64))
+    code_commit: Mapped[str | None] = mapped_column(String(40))
+    code_dirty: Mapped[bool | None] = mapped_column(Boolean)
+    package_versions: Mapped[dict[str, Any] | None]
+    host: Mapped[str | None] = mapped_column(String(255))
+    pid: Mapped[int | None] = mapped_column(Integer)
+    pid_start_ticks: Mapped[int | None] = mapped_column(BigInteger)
+    created_at: Mapped[datetime] = mapped_column(default=utc_now)
+    started_at: Mapped[datetime | None]
+    finished_at: Mapped[datetime | None]
+    heartbeat_at: Mapped[datetime | None]
+    error: Mapped[str | None] = mapped_column(Text)
+    parent_run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
+    artifact_dir: Mapped[str | None] = mapped_column(String(1024))
+    last_checkpoint_iteration: Mapped[int | None] = mapped_column(Integer)
+    study_name: Mapped[str | None] = mapped_column(String(255))
+    trial_number: Mapped[int | None] = mapped_column(Integer)
+
+
+class TrainIteration(Base):
+    """Scalars logged once per PPO iteration; ``extra`` holds any other named scalars.
+
+    ``reward_curriculum`` is the curriculum factor in [0, 1]; ``terrain_difficulty`` the
+    terrain curriculum level (dimensionless, as the terrain module defines it).
+    """
+
+    __tablename__ = "train_iterations"
+
+    run_id: Mapped[int] = mapped_column(
+        ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True
+    )
+    iteration: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    mean_reward: Mapped[float | None] = mapped_column(Float)
+    mean_episode_length: Mapped[float | None] = mapped_column(Float)
+    steps_per_s: Mapped[float | None] = mapped_column(Float)
+    iteration_time_s: Mapped[float | None] = mapped_column(Float)
+    reward_curriculum: Mapped[float | None] = mapped_column(Float)
+    terrain_difficulty: Mapped[float | None] = mapped_column(Float)
+    extra: Mapped[dict[str, Any] | None]
+
+
+class TrainRewardTerm(Base):
+    """Mean of one named reward term over one iteration (long format)."""
+
+    __tablename__ = "train_reward_terms"
+    __table_args__ = (
+        ForeignKeyConstraint(
+            ["run_id", "iteration"],
+            ["train_iterations.run_id", "train_iterations.iteration"],
+            ondelete="CASCADE",
+        ),
+    )
+
+    run_id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    iteration: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    term: Mapped[str] = mapped_column(String(64), primary_key=True)
+    value: Mapped[float | None] = mapped_column(Float)
+
+
+class Rollout(Base):
+    """One evaluation traversal of a trained policy.
+
+    Commands are in the body frame (x forward, y left, yaw rate about z up). ``dt_s`` is
+    the interval between samples; ``mcot`` the mechanical cost of transport
+    (dimensionless). The traversal index within a scenario is the SQL column ``index``
+    (quote it in hand-written SQL: ``"index"``); in Python it is ``traversal_index``.
+    """
+
+    __tablename__ = "rollouts"
+    __table_args__ = (
+        UniqueConstraint("run_id", "scenario", "index", name="uq_rollouts_run_scenario_index"),
+    )
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"))
+    scenario: Mapped[str] = mapped_column(String(64))
+    traversal_index: Mapped[int] = mapped_column("index", Integer)
+    eval_seed: Mapped[int | None] = mapped_column(Integer)
+    cmd_vx_m_s: Mapped[float | None] = mapped_column(Float)
+    cmd_vy_m_s: Mapped[float | None] = mapped_column(Float)
+    cmd_yaw_rate_rad_s: Mapped[float | None] = mapped_column(Float)
+    duration_s: Mapped[float | None] = mapped_column(Float)
+    dt_s: Mapped[float | None] = mapped_column(Float)
+    distance_m: Mapped[float | None] = mapped_column(Float)
+    mech_energy_j: Mapped[float | None] = mapped_column(Float)
+    total_energy_j: Mapped[float | None] = mapped_column(Float)
+    mcot: Mapped[float | None] = mapped_column(Float)
+    tracking_error: Mapped[float | None] = mapped_column(Float)
+    net_tracking_error: Mapped[float | None] = mapped_column(Float)
+    fell: Mapped[bool | None] = mapped_column(Boolean)
+    created_at: Mapped[datetime] = mapped_column(default=utc_now)
+
+
+class JointSample(Base):
+    """One joint at one step of a rollout.
+
+    ``power_mech_w`` = torque x joint speed (positive: the motor does work);
+    ``power_loss_w`` the electrical (Joule) loss of the drive. WITHOUT ROWID on SQLite:
+    the table is its primary-key B-tree, clustered by rollout.
+    """
+
+    __tablename__ = "joint_samples"
+    __table_args__ = (
+        CheckConstraint(
+            "joint_kind IN (" + ", ".join(f"'{k}'" for k in JOINT_KINDS) + ")",
+            name="ck_joint_samples_kind",
+        ),
+        {"sqlite_with_rowid": False},
+    )
+
+    rollout_id: Mapped[int] = mapped_column(
+        ForeignKey("rollouts.id", ondelete="CASCADE"), primary_key=True
+    )
+    step: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    joint: Mapped[str] = mapped_column(String(32), primary_key=True)
+    joint_kind: Mapped[str] = mapped_column(String(8))
+    torque_nm: Mapped[float | None] = mapped_column(Float)
+    qdot_rad_s: Mapped[float | None] = mapped_column(Float)
+    power_mech_w: Mapped[float | None] = mapped_column(Float)
+    power_loss_w: Mapped[float | None] = mapped_column(Float)
+
+
+class FootSample(Base):
+    """One foot at one step of a rollout; positions in the world frame, z up.
+
+    ``sinkage_m`` is NULL on rigid ground (only the soft-soil contact model defines it).
+    """
+
+    __tablename__ = "foot_samples"
+    __table_args__ = ({"sqlite_with_rowid": False},)
+
+    rollout_id: Mapped[int] = mapped_column(
+        ForeignKey("rollouts.id", ondelete="CASCADE"), primary_key=True
+    )
+    step: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
+    foot: Mapped[str] = mapped_column(String(32), primary_key=True)
+    contact: Mapped[bool | None] = mapped_column(Boolean)
+    normal_force_n: Mapped[float | None] = mapped_column(Float)
+    sinkage_m: Mapped[float | None] = mapped_column(Float)
+    slip_speed_m_s: Mapped[float | None] = mapped_column(Float)
+    foot_x_m: Mapped[float | None] = mapped_column(Float)
+    foot_y_m: Mapped[float | None] = mapped_column(Float)
+    foot_z_m: Mapped[float | None] = mapped_column(Float)
+
+
+LUNAREXP_TABLES = tuple(Base.metadata.tables)
