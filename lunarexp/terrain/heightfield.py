@@ -1,0 +1,309 @@
+"""Ground geometry shared by all environments: a flat plane, or a tiled Perlin heightfield.
+
+Frames and conventions (world frame, z up, metres):
+
+* The heightfield geom sits at the world origin, unrotated. Its vertex grid has ``nx``
+  columns along x and ``ny`` rows along y; vertex ``(row j, column i)`` lies at
+  ``x = -size_m/2 + i * dx_m``, ``y = -size_m/2 + j * dy_m`` (``dx_m = size_m / (nx - 1)``), i.e.
+  row 0 is at -y and column 0 at -x, as MuJoCo lays out ``hfield_data`` (row-major, nrow = ny).
+* Heights: ``heights_m(difficulty)[j, i]`` is the world z of vertex (j, i). Height 0 is the
+  flat ground level at difficulty 0 (and of the flat terrain); at difficulty d > 0 the field is
+  ``d * unit`` with ``unit = max_height_m * (a(y) * n(x, y) - min(a * n))``, where ``n`` is one
+  continuous zero-mean unit Perlin field and ``a(y)`` the tile amplitude map. So the minimum of
+  the field is exactly 0 (what MuJoCo's heightfield base needs) and the mean ground level rises
+  with difficulty, by about ``d * max_height_m / 2``: spawn heights must come from
+  ``height_and_normal`` at ``spawn_xy``, not from 0.
+* Tiles: the field is split into ``rows x cols`` tiles, row ``r`` along y (from -y), column
+  ``c`` along x (from -x). Environment ``i`` uses tile ``k = i % (rows * cols)``,
+  ``r = k // cols``, ``c = k % cols``; its amplitude factor is ``(r + 1) / rows``. The amplitude
+  map ``a(y)`` equals the row's factor in the middle of each tile row and changes across each
+  interior row border with a quintic smoothstep of width ``blend_m`` centred on the border, so
+  there are no cliffs and every tile centre (spawn point) lies in its own row's plateau.
+* Triangulation (measured with ``mujoco.mj_ray``, MuJoCo 4.0.1, see tests/terrain): each grid
+  cell ``(j..j+1, i..i+1)`` is split along the diagonal from vertex ``(j, i)`` to
+  ``(j + 1, i + 1)`` (from low x, low y to high x, high y). With cell-local fractions
+  ``s = (x - x_i) / dx_m`` and ``t = (y - y_j) / dy_m``, the half ``s >= t`` is the triangle
+  ``(j, i), (j, i+1), (j+1, i+1)`` and the half ``t > s`` the triangle
+  ``(j, i), (j+1, i), (j+1, i+1)``; heights are linear on each triangle.
+* MuJoCo storage: ``hfield_size = [size_m/2, size_m/2, z_top_m, base_m]`` with
+  ``z_top_m = max(heights)`` (``Z_TOP_EPS_M`` for an all-zero field) and
+  ``hfield_data = heights / z_top_m`` in [0, 1]. MuJoCo rescales ``userdata`` to [0, 1] at
+  compile as ``(v - min) / (max - min)`` (measured); since our data already spans exactly
+  [0, 1] (or is all zero) that rescale leaves it unchanged, and the physical height MuJoCo
+  collides with is ``hfield_data * z_top_m`` (float32 data: ~1e-8 m rounding).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import mujoco
+import numpy as np
+
+from lunarexp.terrain.perlin import quintic_fade, perlin_heightmap
+
+#: hfield size[2] used for an all-zero field (MuJoCo needs a positive top).
+Z_TOP_EPS_M: float = 1e-6
+#: Depth of the heightfield's solid base below z = 0 (MuJoCo hfield size[3]).
+BASE_M: float = 0.1
+#: Half side of the flat terrain's plane geom (MuJoCo planes collide as infinite planes;
+#: the size only sets how much is drawn).
+FLAT_PLANE_HALF_M: float = 100.0
+
+
+def _check_difficulty(difficulty: float) -> float:
+    difficulty = float(difficulty)
+    if not 0.0 <= difficulty <= 1.0:
+        raise ValueError(f"difficulty must be in [0, 1], got {difficulty}")
+    return difficulty
+
+
+class Terrain:
+    """Flat plane or tiled Perlin heightfield; immutable after construction.
+
+    Build with ``Terrain.from_config`` or ``Terrain.flat``. All queries are pure functions of
+    their arguments (the difficulty is an argument, not state), so one ``Terrain`` serves all
+    environments and all difficulties.
+    """
+
+    __slots__ = ("kind", "size_m", "rows", "cols", "nx", "ny", "dx_m", "dy_m", "_unit_m")
+
+    def __init__(
+        self,
+        kind: str,
+        size_m: float,
+        rows: int,
+        cols: int,
+        unit_heights_m: Optional[np.ndarray],
+    ) -> None:
+        if kind not in ("flat", "perlin"):
+            raise ValueError(f"kind must be 'flat' or 'perlin', got {kind!r}")
+        if int(rows) < 1 or int(cols) < 1:
+            raise ValueError(f"rows and cols must be >= 1, got {rows}, {cols}")
+        if not size_m > 0.0:
+            raise ValueError(f"size_m must be > 0, got {size_m}")
+        set_ = object.__setattr__
+        set_(self, "kind", kind)
+        set_(self, "size_m", float(size_m))
+        set_(self, "rows", int(rows))
+        set_(self, "cols", int(cols))
+        if kind == "perlin":
+            unit = np.array(unit_heights_m, dtype=float)
+            if unit.ndim != 2 or min(unit.shape) < 2:
+                raise ValueError(f"unit heights must be (ny >= 2, nx >= 2), got {unit.shape}")
+            unit.setflags(write=False)
+            set_(self, "ny", unit.shape[0])
+            set_(self, "nx", unit.shape[1])
+            set_(self, "dx_m", self.size_m / (self.nx - 1))
+            set_(self, "dy_m", self.size_m / (self.ny - 1))
+            set_(self, "_unit_m", unit)
+        else:
+            for name in ("nx", "ny", "dx_m", "dy_m", "_unit_m"):
+                set_(self, name, None)
+
+    def __setattr__(self, name, value):
+        raise AttributeError("Terrain is immutable")
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def flat(cls, size_m: float = 24.0, rows: int = 1, cols: int = 1) -> "Terrain":
+        """Flat ground at z = 0; ``size_m``, ``rows``, ``cols`` only place the spawn points."""
+        return cls("flat", size_m, rows, cols, None)
+
+    @classmethod
+    def from_config(
+        cls,
+        terrain_cfg,
+        seed: int = 0,
+        rows: int = 1,
+        cols: int = 1,
+        blend_m: Optional[float] = None,
+    ) -> "Terrain":
+        """Terrain from a ``TerrainConfig`` (kind flat or perlin).
+
+        The noise generator is seeded with ``terrain_cfg.seed + seed`` (the run seed offsets
+        the terrain seed). The grid has ``round(size_m / resolution_m) + 1`` vertices per side,
+        so the cell size is ``resolution_m`` whenever it divides ``size_m``. ``blend_m`` is the
+        width of the amplitude transition across row borders (default: a quarter of a tile
+        row's depth along y).
+        """
+        kind = getattr(terrain_cfg.kind, "value", terrain_cfg.kind)
+        size_m = float(terrain_cfg.size_m)
+        if kind == "flat":
+            return cls.flat(size_m, rows, cols)
+        if kind != "perlin":
+            raise ValueError(f"unknown terrain kind {kind!r}")
+        if not terrain_cfg.resolution_m > 0.0:
+            raise ValueError(f"resolution_m must be > 0, got {terrain_cfg.resolution_m}")
+        if not terrain_cfg.max_height_m >= 0.0:
+            raise ValueError(f"max_height_m must be >= 0, got {terrain_cfg.max_height_m}")
+        n = max(2, int(round(size_m / terrain_cfg.resolution_m)) + 1)
+        spacing_m = size_m / (n - 1)
+        rng = np.random.default_rng(int(terrain_cfg.seed) + int(seed))
+        noise = perlin_heightmap(
+            n, n, spacing_m, float(terrain_cfg.wavelength_m), int(terrain_cfg.octaves), rng
+        )
+        y_m = -0.5 * size_m + np.arange(n) * spacing_m
+        amplitude = row_amplitude_map(y_m, size_m, int(rows), blend_m)
+        scaled = amplitude[:, None] * noise
+        unit_m = float(terrain_cfg.max_height_m) * (scaled - scaled.min())
+        return cls("perlin", size_m, rows, cols, unit_m)
+
+    # ------------------------------------------------------------------ tiles
+    def _tile_rc(self, env_ids) -> tuple[np.ndarray, np.ndarray]:
+        k = np.asarray(env_ids, dtype=np.int64) % (self.rows * self.cols)
+        return k // self.cols, k % self.cols
+
+    def spawn_xy(self, env_ids) -> np.ndarray:
+        """(n, 2) world x, y (m) of the centre of each environment's tile."""
+        r, c = self._tile_rc(np.atleast_1d(env_ids))
+        x_m = -0.5 * self.size_m + (c + 0.5) * self.size_m / self.cols
+        y_m = -0.5 * self.size_m + (r + 0.5) * self.size_m / self.rows
+        return np.stack([x_m, y_m], axis=-1).astype(float)
+
+    def tile_difficulty_factor(self, env_ids) -> np.ndarray:
+        """Amplitude factor (r + 1) / rows of each environment's tile (shape of env_ids)."""
+        r, _ = self._tile_rc(env_ids)
+        return (r + 1.0) / self.rows
+
+    # ------------------------------------------------------------------ heights
+    def heights_m(self, difficulty: float) -> np.ndarray:
+        """(ny, nx) world z (m) of the heightfield vertices at ``difficulty`` in [0, 1].
+
+        Minimum exactly 0; all zero at difficulty 0. Raises for the flat terrain (no grid).
+        """
+        difficulty = _check_difficulty(difficulty)
+        if self.kind == "flat":
+            raise ValueError("the flat terrain has no heightfield")
+        return difficulty * self._unit_m
+
+    @staticmethod
+    def z_top_m(heights_m: np.ndarray) -> float:
+        """MuJoCo hfield size[2] for these heights: their maximum, or Z_TOP_EPS_M if all zero."""
+        top = float(np.max(heights_m))
+        return top if top > 0.0 else Z_TOP_EPS_M
+
+    def add_to_spec(self, spec: mujoco.MjSpec, difficulty: float, name: str = "terrain"):
+        """Add the ground to ``spec``'s worldbody and return the new geom.
+
+        Perlin: an hfield asset ``name`` (nrow = ny, ncol = nx, size
+        ``[size_m/2, size_m/2, z_top_m, BASE_M]``, userdata ``heights / z_top_m``) and an hfield
+        geom ``name`` at the world origin. Flat: a plane geom ``name`` at z = 0.
+        """
+        difficulty = _check_difficulty(difficulty)
+        if self.kind == "flat":
+            return spec.worldbody.add_geom(
+                name=name,
+                type=mujoco.mjtGeom.mjGEOM_PLANE,
+                size=[FLAT_PLANE_HALF_M, FLAT_PLANE_HALF_M, 1.0],
+            )
+        heights = self.heights_m(difficulty)
+        z_top = self.z_top_m(heights)
+        spec.add_hfield(
+            name=name,
+            nrow=self.ny,
+            ncol=self.nx,
+            size=[0.5 * self.size_m, 0.5 * self.size_m, z_top, BASE_M],
+            userdata=(heights / z_top).ravel().tolist(),
+        )
+        return spec.worldbody.add_geom(
+            name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name, pos=[0.0, 0.0, 0.0]
+        )
+
+    def update_model(self, model: mujoco.MjModel, difficulty: float, name: str = "terrain") -> None:
+        """Rewrite hfield ``name`` of a compiled ``model`` in place for a new difficulty.
+
+        Writes ``hfield_data`` (heights / z_top) and ``hfield_size[:, 2]`` (z_top), and the
+        bounding box ``geom_aabb`` and radius ``geom_rbound`` of the geoms using that hfield,
+        to the values a fresh compile would give. MjData made from ``model`` sees the change at
+        its next step. The caller must still push the model wherever copies of it live:
+        ``mujoco.batch.Batch`` holds its own models (call ``Batch.set_models`` or rebuild it),
+        and a viewer must re-upload the hfield (``mjr_uploadHField``). No-op for flat terrain.
+        """
+        difficulty = _check_difficulty(difficulty)
+        if self.kind == "flat":
+            return
+        hid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, name)
+        if hid < 0:
+            raise KeyError(f"model has no hfield named {name!r}")
+        if (model.hfield_nrow[hid], model.hfield_ncol[hid]) != (self.ny, self.nx):
+            raise ValueError("model hfield grid does not match this terrain")
+        heights = self.heights_m(difficulty)
+        z_top = self.z_top_m(heights)
+        adr = model.hfield_adr[hid]
+        model.hfield_data[adr : adr + heights.size] = (heights / z_top).ravel()
+        model.hfield_size[hid, 2] = z_top
+        half_x, half_y, _, base = model.hfield_size[hid]
+        for gid in np.flatnonzero(
+            (model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hid)
+        ):
+            model.geom_aabb[gid] = [0.0, 0.0, 0.5 * (z_top - base), half_x, half_y, 0.5 * (z_top + base)]
+            model.geom_rbound[gid] = np.sqrt(half_x**2 + half_y**2 + max(z_top, base) ** 2)
+
+    # ------------------------------------------------------------------ query
+    def height_and_normal(self, x_m, y_m, difficulty: float) -> tuple[np.ndarray, np.ndarray]:
+        """Ground height (m) and unit upward normal at world points (x_m, y_m).
+
+        Vectorised over any broadcastable shape S: returns ``z_m`` of shape S and ``normal`` of
+        shape S + (3,), world frame, z up, ``normal[..., 2] > 0``. The surface is MuJoCo's
+        triangulated heightfield (module docstring): linear on each of the two triangles of a
+        cell, the normal being that triangle's. On an edge both triangles give the same height;
+        the normal is that of the ``s >= t`` half. Points outside the field are clamped to its
+        border in x and y (height and normal of the nearest border point), although MuJoCo has
+        no ground there. Flat terrain: z = 0, normal (0, 0, 1).
+        """
+        difficulty = _check_difficulty(difficulty)
+        x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+        if self.kind == "flat":
+            normal = np.zeros(x_m.shape + (3,))
+            normal[..., 2] = 1.0
+            return np.zeros(x_m.shape), normal
+        return _query_triangulated(
+            self._unit_m, self.size_m, self.dx_m, self.dy_m, x_m, y_m, difficulty
+        )
+
+
+def row_amplitude_map(y_m: np.ndarray, size_m: float, rows: int, blend_m: Optional[float] = None):
+    """Amplitude factor a(y) of the tile rows at world y (m), field centred at y = 0.
+
+    Row r (from -y) has factor (r + 1) / rows in its interior; across each interior border the
+    factor rises by 1 / rows along a quintic smoothstep of width ``blend_m`` (default a quarter
+    of a row's depth) centred on the border, so a(y) is C2 and flat at every row centre.
+    """
+    depth_m = size_m / rows
+    blend_m = 0.25 * depth_m if blend_m is None else float(blend_m)
+    if not 0.0 < blend_m < depth_m:
+        raise ValueError(f"blend_m must be in (0, row depth {depth_m}), got {blend_m}")
+    y_m = np.asarray(y_m, dtype=float)
+    amplitude = np.full(y_m.shape, 1.0 / rows)
+    for border in range(1, rows):
+        y_border_m = -0.5 * size_m + border * depth_m
+        t = np.clip((y_m - y_border_m) / blend_m + 0.5, 0.0, 1.0)
+        amplitude += quintic_fade(t) / rows
+    return amplitude
+
+
+def _query_triangulated(unit_m, size_m, dx_m, dy_m, x_m, y_m, difficulty):
+    """Height and normal on the triangulated grid ``difficulty * unit_m`` (see Terrain)."""
+    ny, nx = unit_m.shape
+    u = np.clip((x_m + 0.5 * size_m) / dx_m, 0.0, nx - 1.0)
+    v = np.clip((y_m + 0.5 * size_m) / dy_m, 0.0, ny - 1.0)
+    i = np.minimum(u.astype(np.intp), nx - 2)
+    j = np.minimum(v.astype(np.intp), ny - 2)
+    s = u - i
+    t = v - j
+    flat = unit_m.ravel()
+    k = j * nx + i
+    h00 = flat[k]
+    h11 = flat[k + nx + 1]
+    upper = t > s
+    # The third vertex: (j, i+1) for the s >= t half, (j+1, i) for the t > s half.
+    h_side = np.where(upper, flat[k + nx], flat[k + 1])
+    dh_ds = np.where(upper, h11 - h_side, h_side - h00)
+    dh_dt = np.where(upper, h_side - h00, h11 - h_side)
+    z_m = difficulty * (h00 + s * dh_ds + t * dh_dt)
+    grad_x = (difficulty / dx_m) * dh_ds
+    grad_y = (difficulty / dy_m) * dh_dt
+    inv_norm = 1.0 / np.sqrt(1.0 + grad_x * grad_x + grad_y * grad_y)
+    normal = np.stack([-grad_x * inv_norm, -grad_y * inv_norm, inv_norm], axis=-1)
+    return z_m, normal
