@@ -96,6 +96,18 @@ def _axis_angle_quat(axis: np.ndarray, angle: float) -> list[float]:
     return [math.cos(angle / 2), *(axis * s)]
 
 
+def _foot_site_quat(leg_angle_rad: float, pitch_plus_knee_rad: float) -> list[float]:
+    """Quaternion (w, x, y, z) of a frame inside the foot body that is world-aligned when
+    the leg (at yaw 0) has pitch + knee = ``pitch_plus_knee_rad``: the inverse of the foot
+    body's rotation Rz(leg angle) R_{-y}(pitch + knee)."""
+    body = np.zeros(4)
+    mujoco.mju_mulQuat(body, np.array(_axis_angle_quat([0, 0, 1], leg_angle_rad)),
+                       np.array(_axis_angle_quat([0, -1, 0], pitch_plus_knee_rad)))
+    inv = np.zeros(4)
+    mujoco.mju_negQuat(inv, body)
+    return inv.tolist()
+
+
 def _add_capsule_link(body, name, length_m, robot_cfg, collide: bool):
     """Capsule along the body's local +x from 0 to length_m."""
     geom = body.add_geom(
@@ -126,9 +138,12 @@ def _add_motor(body, name, robot_cfg, axis_local):
     )
 
 
-def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, terrain=None,
+def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
                foot_visual_mesh=None) -> mujoco.MjSpec:
-    """MjSpec of the ground (``terrain.add_to_spec``, or a flat plane) and the robot.
+    """MjSpec of the ground and the robot.
+
+    ``add_ground(spec) -> geom``: adds the ground geom named "terrain" (e.g.
+    ``lambda spec: terrain.add_to_spec(spec, difficulty)``); None = a flat plane at z = 0.
 
     ``foot_visual_mesh``: optional (vertices (V,3), faces (F,3)) of the RFT foot, added as a
     visual-only mesh on each foot body (the collision sphere stays: it meets the rigid
@@ -145,8 +160,8 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, terrain=None,
     spec.visual.global_.offheight = 480
 
     world = spec.worldbody
-    if terrain is not None:
-        ground = terrain.add_to_spec(spec)
+    if add_ground is not None:
+        ground = add_ground(spec)
     else:
         ground = world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE,
                                 size=[50, 50, 0.1], rgba=[0.55, 0.52, 0.48, 1])
@@ -209,16 +224,18 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, terrain=None,
         foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                       size=[rc.foot_radius_m, 0, 0], mass=rc.foot_mass_kg,
                       rgba=[0.3, 0.3, 0.35, 1], condim=3, **_ROBOT)
-        foot.add_site(name=f"{leg}_foot", pos=[0, 0, 0])
+        # The foot site's frame is world-aligned in the default pose (z up), so a foot mesh
+        # given "flat side up, z up" (the RFT hemisphere) has its dome down when standing.
+        foot_quat = _foot_site_quat(phi, rc.default_q[1] + rc.default_q[2])
+        foot.add_site(name=f"{leg}_foot", pos=[0, 0, 0], quat=foot_quat)
         foot.add_site(name=f"{leg}_foot_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                       size=[rc.foot_radius_m + 0.005, 0, 0], rgba=[0, 0, 0, 0])
         if foot_visual_mesh is not None:
             verts, faces = foot_visual_mesh
             spec.add_mesh(name=f"{leg}_foot_mesh", uservert=np.asarray(verts, float).ravel().tolist(),
                           userface=np.asarray(faces, int).ravel().tolist())
-            # The mesh is in the foot's world-aligned frame at the default pose; shown as is.
             foot.add_geom(name=f"{leg}_foot_visual", type=mujoco.mjtGeom.mjGEOM_MESH,
-                          meshname=f"{leg}_foot_mesh", mass=0.0, group=2,
+                          meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
                           rgba=[0.3, 0.3, 0.35, 1], **_NO_COLLISION)
 
         for kind, joint_idx in zip(JOINT_KINDS, range(3)):
@@ -273,14 +290,14 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
     )
 
 
-def build_model(robot_cfg, physics_hz: float, gravity_m_s2: float, terrain=None,
+def build_model(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
                 foot_visual_mesh=None) -> tuple[mujoco.MjModel, RobotInfo]:
     """Compile the model. Keyframe 0 ("default") is the default pose standing on z = 0.
 
     qpos0 stays the all-zero pose: MuJoCo measures hinge angles from qpos0, so moving it
     would shift the joint angle origin.
     """
-    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, terrain, foot_visual_mesh)
+    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, add_ground, foot_visual_mesh)
     model = spec.compile()
     info = robot_info(model, robot_cfg)
     qpos = model.qpos0.copy()

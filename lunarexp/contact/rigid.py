@@ -1,0 +1,27 @@
+"""Rigid contact: per-environment Coulomb friction for MuJoCo.
+
+The report samples a static coefficient mu_s ~ U[0.3, 1.0] and a dynamic one
+mu_d = max(f mu_s, 0.1), f ~ U[0.3, 1.1], per environment. MuJoCo's soft-constraint
+contact has a single sliding coefficient (its pyramidal/elliptic cone does not distinguish
+stick from slip), so one of them must be chosen (NOTES slip 7): ``friction.mapping`` =
+dynamic (default: a sliding foot is what slips on regolith), static, or their mean.
+The ground geom's own friction is set to 0 and MuJoCo takes the larger of a geom pair's
+coefficients, so a foot contact uses exactly the foot's sampled value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def friction_per_env(friction_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n,) MuJoCo sliding friction coefficients following the report's randomization."""
+    mu_s = rng.uniform(*friction_cfg.static_range, size=n)
+    factor = rng.uniform(*friction_cfg.dynamic_factor_range, size=n)
+    mu_d = np.maximum(factor * mu_s, float(friction_cfg.dynamic_min))
+    mapping = getattr(friction_cfg.mapping, "value", friction_cfg.mapping)
+    if mapping == "static":
+        return mu_s
+    if mapping == "mean":
+        return 0.5 * (mu_s + mu_d)
+    return mu_d

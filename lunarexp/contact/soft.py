@@ -1,0 +1,67 @@
+"""RFT contact inside the batched environment: per-substep wrenches on the feet.
+
+Bookkeeping only; the physics is the pure kernel ``lunarexp.contact.rft_kernel``. The soil
+surface lies ``contact.soil_depth_m`` above the terrain (the rigid fallback ground, which
+MuJoCo's collision handles); its local plane under each foot comes from the terrain query
+at the foot's (x, y).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lunarexp.contact.foot_mesh import hemisphere_foot, load_foot_mesh, mesh_faces
+from lunarexp.contact.rft_kernel import RFTParams, rft_foot_wrenches
+
+
+def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
+    """The configured foot mesh (validated) or the built-in hemisphere."""
+    if contact_cfg.foot_mesh:
+        return load_foot_mesh(contact_cfg.foot_mesh)
+    return hemisphere_foot(foot_radius_m, faces=int(contact_cfg.foot_faces))
+
+
+def rft_params(contact_cfg) -> RFTParams:
+    return RFTParams(
+        soil_depth_m=float(contact_cfg.soil_depth_m),
+        max_force_n=float(contact_cfg.max_force_n),
+        v_static_m_s=float(contact_cfg.v_static_m_s),
+    )
+
+
+class RFTContact:
+    """Holds the mesh faces and output buffers for N envs x 4 feet."""
+
+    def __init__(self, contact_cfg, foot_radius_m: float, num_envs: int, num_feet: int = 4):
+        self.mesh = foot_mesh_from_config(contact_cfg, foot_radius_m)
+        self.centroid_b, self.normal_b, self.area_m2 = mesh_faces(self.mesh)
+        self.params = rft_params(contact_cfg)
+        self.soil_depth_m = float(contact_cfg.soil_depth_m)
+        b = num_envs * num_feet
+        self.shape = (num_envs, num_feet)
+        self.force_w = np.zeros((b, 3))
+        self.torque_w = np.zeros((b, 3))
+        self.depth_m = np.zeros(b)
+
+    def wrenches(self, foot_pos_w, foot_rotmat_w, foot_linvel_w, foot_angvel_w,
+                 ground_z_m, ground_normal_w, zeta_n_m3):
+        """Arrays shaped (N, 4, ...) in; (force (N,4,3), torque (N,4,3), sinkage (N,4)) out.
+
+        ``ground_z_m`` (N, 4) and ``ground_normal_w`` (N, 4, 3): terrain under each foot.
+        ``zeta_n_m3`` (N,): per-environment stress density.
+        """
+        n, k = self.shape
+        soil_point = np.empty((n, k, 3))
+        soil_point[..., :2] = foot_pos_w[..., :2]
+        soil_point[..., 2] = ground_z_m
+        soil_point += self.soil_depth_m * ground_normal_w
+        rft_foot_wrenches(
+            self.centroid_b, self.normal_b, self.area_m2,
+            foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
+            foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
+            soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),
+            np.repeat(zeta_n_m3, k), self.params,
+            force_out=self.force_w, torque_out=self.torque_w, depth_out=self.depth_m,
+        )
+        return (self.force_w.reshape(n, k, 3), self.torque_w.reshape(n, k, 3),
+                self.depth_m.reshape(n, k))

@@ -1,0 +1,368 @@
+"""Batched locomotion environment (rsl-rl-lib 5.x VecEnv) over ``mujoco.batch.Batch``.
+
+One control step (``env.control_hz``, 50 Hz) holds the PD targets
+q* = action_scale x a + q_default for ``physics_hz / control_hz`` physics substeps.
+Rigid contact: the substeps run in one Batch call, in C. RFT contact: each substep first
+computes the granular wrench on every foot from the current state and writes it to
+``xfrc_applied``, then advances one substep.
+
+Observations (report's table): ``policy`` (66) = 7 past base angular velocities (oldest
+first, 21), base angular velocity (3), projected gravity (3), 0.5 x command (3), q (12),
+qdot (12), last action (12); ``critic`` (48) = base linear velocity (3) followed by every
+shared term except the angular-velocity history. Velocities are in the base frame.
+
+Divergence: a NaN/inf state, a MuJoCo warning/error, or a base or joint speed above
+``env.max_*_speed`` resets that environment (not a termination the policy is blamed for:
+it is logged under ``/divergence/resets`` and flagged as a time-out for bootstrapping).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import mujoco.batch
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from lunarexp.contact.rigid import friction_per_env
+from lunarexp.envs.commands import sample_commands
+from lunarexp.rewards import RewardManager, StepSnapshot
+from lunarexp.robot.model import LEGS, build_model
+from lunarexp.terrain import Terrain
+
+HISTORY = 7
+TERRAIN_TILES = 4
+"""Perlin terrain is a TERRAIN_TILES x TERRAIN_TILES grid; tile rows scale the amplitude."""
+NUM_ACTIONS = 12
+
+
+def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
+    """(N, 4) quaternions w, x, y, z -> (N, 3, 3) rotations body -> world."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    r = np.empty((q.shape[0], 3, 3))
+    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    r[:, 0, 1] = 2 * (x * y - w * z)
+    r[:, 0, 2] = 2 * (x * z + w * y)
+    r[:, 1, 0] = 2 * (x * y + w * z)
+    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    r[:, 1, 2] = 2 * (y * z - w * x)
+    r[:, 2, 0] = 2 * (x * z - w * y)
+    r[:, 2, 1] = 2 * (y * z + w * x)
+    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return r
+
+
+class QuadrupedEnv(VecEnv):
+    """N parallel quadrupeds on one terrain with rigid or RFT foot contact."""
+
+    def __init__(self, cfg, num_envs: int | None = None, seed: int | None = None,
+                 terrain_difficulty: float | None = None, device: str = "cpu"):
+        self.cfg = cfg
+        self.device = device
+        self.num_envs = int(num_envs if num_envs is not None else cfg.scale.num_envs)
+        self.num_actions = NUM_ACTIONS
+        self.seed = int(cfg.seed if seed is None else seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.soft = cfg.contact.kind.value == "rft" if hasattr(cfg.contact.kind, "value") \
+            else str(cfg.contact.kind) == "rft"
+
+        self.control_dt = 1.0 / float(cfg.env.control_hz)
+        self.substeps = int(round(float(cfg.contact.physics_hz) / float(cfg.env.control_hz)))
+        self.max_episode_length = int(round(cfg.env.episode_s / self.control_dt))
+        self.resample_steps = int(round(cfg.env.command_resample_s / self.control_dt))
+
+        self.terrain = Terrain.from_config(cfg.terrain, seed=self.seed, rows=TERRAIN_TILES,
+                                           cols=TERRAIN_TILES)
+        self.difficulty = float(cfg.terrain.difficulty if terrain_difficulty is None
+                                else terrain_difficulty)
+        self.rft = None
+        foot_visual = None
+        if self.soft:
+            from lunarexp.contact.soft import RFTContact
+
+            self.rft = RFTContact(cfg.contact, cfg.robot.foot_radius_m, self.num_envs)
+            foot_visual = (self.rft.mesh.vertices, self.rft.mesh.faces)
+        self.model, self.info = build_model(cfg.robot, cfg.contact.physics_hz,
+                                            cfg.env.gravity_m_s2,
+                                            lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
+                                            foot_visual_mesh=foot_visual)
+        self.total_mass_kg = self.info.total_mass_kg
+        self.rewards = RewardManager(cfg.reward, self.control_dt)
+        self.soil_offset_m = float(cfg.contact.soil_depth_m) if self.soft else 0.0
+
+        n = self.num_envs
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self.commands = np.zeros((n, 3))
+        self.command_fixed = False
+        self.actions = np.zeros((n, 12))
+        self.last_actions = np.zeros((n, 12))
+        self.angvel_hist = np.zeros((n, HISTORY, 3))
+        self.prev_qdot = np.zeros((n, 12))
+        self.prev_foot_contact = np.zeros((n, 4), bool)
+        self.prev_foot_vel = np.zeros((n, 4, 3))
+        self.foot_normal_force_n = np.zeros((n, 4))
+        self.foot_sinkage_m = np.zeros((n, 4))
+        self.zeta = np.full(n, float(cfg.contact.zeta))
+        self.divergence_resets = 0
+        self._step_divergences = 0
+        self._make_batch()
+        self.reset_idx(np.arange(n))
+        self._compute_state()
+
+    # ------------------------------------------------------------------ physics plumbing
+    def _make_batch(self, state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
+        threads = int(self.cfg.runtime.sim_threads)
+        self.batch = mujoco.batch.Batch(self.model, self.num_envs, threads, persistent=True)
+        self.qpos = self.batch.bind("qpos")
+        self.qvel = self.batch.bind("qvel")
+        self.ctrl = self.batch.bind("ctrl")
+        self.xfrc = self.batch.bind("xfrc_applied")
+        self.sensordata = self.batch.bind("sensordata")
+        self.site_xpos = self.batch.bind("site_xpos")
+        self.site_xmat = self.batch.bind("site_xmat")
+        self.actuator_force = self.batch.bind("actuator_force")
+        if not self.soft:
+            fr = self.batch.expand("geom_friction")
+            if not hasattr(self, "friction"):
+                self.friction = friction_per_env(self.cfg.contact.friction, self.num_envs, self.rng)
+            fr[:, self.info.foot_geoms, 0] = self.friction[:, None]
+            fr[:, self.info.ground_geom, 0] = 0.0  # contact friction = max(geom pair): the foot's
+        else:
+            self.friction = np.full(self.num_envs, float(self.cfg.contact.friction.soft_fallback))
+            fr = self.batch.expand("geom_friction")
+            fr[:, self.info.ground_geom, 0] = self.friction
+        if state is not None:
+            qpos, qvel, ctrl = state
+            self.qpos[:] = qpos
+            self.qvel[:] = qvel
+            self.ctrl[:] = ctrl
+            self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def set_terrain_difficulty(self, difficulty: float) -> None:
+        """Regenerate the heightfield at a new difficulty (keeps every env's state).
+
+        Batch copies its model, so the batch is rebuilt around the updated model.
+        """
+        difficulty = float(np.clip(difficulty, 0.0, 1.0))
+        if difficulty == self.difficulty or self.terrain.kind != "perlin":
+            self.difficulty = difficulty
+            return
+        self.difficulty = difficulty
+        state = (self.qpos.copy(), self.qvel.copy(), self.ctrl.copy())
+        self.terrain.update_model(self.model, difficulty)
+        self._make_batch(state)
+
+    def _foot_state(self):
+        sd = self.sensordata
+        pos = self.site_xpos[:, self.info.foot_sites]
+        rot = self.site_xmat[:, self.info.foot_sites].reshape(self.num_envs, 4, 3, 3)
+        linvel = sd[:, self.info.sensor_foot_linvel]
+        angvel = sd[:, self.info.sensor_foot_angvel]
+        return pos, rot, linvel, angvel
+
+    def _ground_under(self, xy: np.ndarray):
+        z, normal = self.terrain.height_and_normal(xy[..., 0], xy[..., 1], self.difficulty)
+        return z, normal
+
+    def _physics_step(self) -> None:
+        if not self.soft:
+            self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            self.foot_normal_force_n = self.sensordata[:, self.info.sensor_foot_touch].copy()
+            return
+        fz_sum = np.zeros((self.num_envs, 4))
+        sink_max = np.zeros((self.num_envs, 4))
+        bodies = self.info.foot_bodies
+        for _ in range(self.substeps):
+            pos, rot, linvel, angvel = self._foot_state()
+            ground_z, ground_n = self._ground_under(pos)
+            force, torque, depth = self.rft.wrenches(pos, rot, linvel, angvel, ground_z,
+                                                     ground_n, self.zeta)
+            xfrc = self.xfrc
+            xfrc[:, bodies, :3] = force
+            xfrc[:, bodies, 3:] = torque
+            self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            fz_sum += force[..., 2]
+            np.maximum(sink_max, depth, out=sink_max)
+        # Ground reaction per foot: mean RFT vertical force over the control step plus the
+        # fallback ground's normal force (touch sensor) where the foot went through the soil.
+        self.foot_normal_force_n = fz_sum / self.substeps + \
+            self.sensordata[:, self.info.sensor_foot_touch]
+        self.foot_sinkage_m = sink_max
+
+    # ------------------------------------------------------------------ state and observations
+    def _compute_state(self) -> None:
+        qpos, qvel = self.qpos, self.qvel
+        self.base_pos_w = qpos[:, :3].copy()
+        self.base_rot = quat_to_rotmat(qpos[:, 3:7])
+        lin_w = qvel[:, :3]
+        self.base_linvel_w = lin_w.copy()
+        self.base_linvel_b = np.einsum("nji,nj->ni", self.base_rot, lin_w)
+        self.base_angvel_b = qvel[:, 3:6].copy()  # free joint: angular velocity in the body frame
+        self.projected_gravity_b = -self.base_rot[:, 2, :]  # R^T (0, 0, -1)
+        self.q = qpos[:, self.info.qpos_joints].copy()
+        self.qdot = qvel[:, self.info.qvel_joints].copy()
+
+    def _observations(self) -> TensorDict:
+        cmd = 0.5 * self.commands
+        shared = [self.base_angvel_b, self.projected_gravity_b, cmd, self.q, self.qdot,
+                  self.actions]
+        policy = np.concatenate([self.angvel_hist.reshape(self.num_envs, -1)] + shared, axis=1)
+        critic = np.concatenate([self.base_linvel_b] + shared, axis=1)
+        return TensorDict(
+            {"policy": torch.as_tensor(policy, dtype=torch.float32),
+             "critic": torch.as_tensor(critic, dtype=torch.float32)},
+            batch_size=[self.num_envs],
+        )
+
+    def get_observations(self) -> TensorDict:
+        return self._observations()
+
+    # ------------------------------------------------------------------ episodes
+    def resample_commands(self, env_ids: np.ndarray) -> None:
+        if self.command_fixed or len(env_ids) == 0:
+            return
+        self.commands[env_ids] = sample_commands(self.cfg.env, len(env_ids), self.rng)
+
+    def set_commands(self, commands: np.ndarray) -> None:
+        """Fix the (N, 3) base-frame commands (evaluation); no resampling afterwards."""
+        self.commands[:] = commands
+        self.command_fixed = True
+
+    def spawn_pose(self, env_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Base positions (n, 3) and yaw angles (n,) for resets."""
+        xy = self.terrain.spawn_xy(env_ids)
+        z, _ = self._ground_under(xy)
+        pos = np.column_stack([xy, z + self.info.stand_height_m + self.soil_offset_m + 0.005])
+        yaw = self.rng.uniform(-math.pi, math.pi, len(env_ids))
+        return pos, yaw
+
+    def reset_idx(self, env_ids: np.ndarray) -> None:
+        env_ids = np.asarray(env_ids, dtype=np.int64)
+        if len(env_ids) == 0:
+            return
+        self.batch.reset(env_ids, keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        pos, yaw = self.spawn_pose(env_ids)
+        self.qpos[env_ids, :3] = pos
+        self.qpos[env_ids, 3] = np.cos(yaw / 2)
+        self.qpos[env_ids, 4:6] = 0.0
+        self.qpos[env_ids, 6] = np.sin(yaw / 2)
+        self.qvel[env_ids] = 0.0
+        self.ctrl[env_ids] = self.info.default_q
+        self.xfrc[env_ids] = 0.0
+        self.batch.forward(env_ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        if self.cfg.contact.zeta_range is not None and self.soft:
+            lo, hi = (float(v) for v in self.cfg.contact.zeta_range)
+            self.zeta[env_ids] = np.exp(self.rng.uniform(math.log(lo), math.log(hi), len(env_ids)))
+        self.episode_length_buf[torch.as_tensor(env_ids)] = 0
+        self.actions[env_ids] = 0.0
+        self.last_actions[env_ids] = 0.0
+        self.angvel_hist[env_ids] = 0.0
+        self.prev_qdot[env_ids] = 0.0
+        self.prev_foot_contact[env_ids] = True
+        self.prev_foot_vel[env_ids] = 0.0
+        self.resample_commands(env_ids)
+
+    def reset(self) -> tuple[TensorDict, dict]:
+        self.reset_idx(np.arange(self.num_envs))
+        self._compute_state()
+        return self._observations(), {}
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: torch.Tensor):
+        a = actions.detach().cpu().numpy().astype(np.float64)
+        a = np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+        self.last_actions[:] = self.actions
+        self.actions[:] = a
+        self.ctrl[:] = self.cfg.env.action_scale * a + self.info.default_q
+        self._physics_step()
+        self._compute_state()
+
+        self.episode_length_buf += 1
+        diverged = self._diverged()
+        foot_contact = self.foot_normal_force_n > float(self.cfg.contact.contact_force_threshold_n)
+        touchdown = foot_contact & ~self.prev_foot_contact
+        undesired = (self.sensordata[:, self.info.sensor_undesired_touch] > 0.0).sum(axis=1)
+        snap = StepSnapshot(
+            cmd=self.commands.copy(),
+            base_linvel_b=self.base_linvel_b,
+            base_angvel_b=self.base_angvel_b,
+            projected_gravity_b=self.projected_gravity_b,
+            q=self.q,
+            qdot=self.qdot,
+            qddot=(self.qdot - self.prev_qdot) / self.control_dt,
+            torque_nm=self.actuator_force.copy(),
+            action=self.actions.copy(),
+            last_action=self.last_actions.copy(),
+            q_min=self.info.q_min,
+            q_max=self.info.q_max,
+            undesired_contacts=undesired,
+            foot_touchdown=touchdown,
+            foot_vel_w=self.prev_foot_vel,
+        )
+        reward, parts = self.rewards.compute(snap)
+        self.last_snapshot = snap
+
+        fell = self._fell()
+        terminated = ((undesired > 0) | fell) & ~diverged
+        time_out = (self.episode_length_buf.numpy() >= self.max_episode_length) | diverged
+        reward = np.where(diverged, 0.0, reward)
+        done = terminated | time_out
+
+        _, _, foot_linvel, _ = self._foot_state()
+        self.prev_foot_vel = foot_linvel.copy()
+        self.prev_foot_contact = foot_contact
+        self.prev_qdot = self.qdot.copy()
+        self.angvel_hist = np.roll(self.angvel_hist, -1, axis=1)
+        self.angvel_hist[:, -1] = self.base_angvel_b
+
+        steps = self.episode_length_buf.numpy()
+        resample = np.nonzero((steps % self.resample_steps == 0) & ~done)[0]
+        self.resample_commands(resample)
+
+        extras = {
+            "time_outs": torch.as_tensor(time_out),
+            "log": {f"/reward/{k}": float(v.mean()) for k, v in parts.items()},
+        }
+        extras["log"]["/divergence/resets"] = float(diverged.sum())
+        extras["log"]["/episode/terminations"] = float(terminated.sum())
+        self.divergence_resets += int(diverged.sum())
+        done_ids = np.nonzero(done)[0]
+        if len(done_ids):
+            self.reset_idx(done_ids)
+            self._compute_state()
+            self.angvel_hist[done_ids] = 0.0
+        obs = self._observations()
+        return (obs, torch.as_tensor(reward, dtype=torch.float32),
+                torch.as_tensor(done, dtype=torch.long), extras)
+
+    def _diverged(self) -> np.ndarray:
+        finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
+        bad = ~finite
+        bad |= np.asarray(self.batch.status) != 0
+        with np.errstate(invalid="ignore"):
+            bad |= np.linalg.norm(self.base_linvel_w, axis=1) > self.cfg.env.max_base_speed_m_s
+            bad |= np.abs(self.qdot).max(axis=1) > self.cfg.env.max_joint_speed_rad_s
+        return bad
+
+    def _fell(self) -> np.ndarray:
+        upright_cos = -self.projected_gravity_b[:, 2]
+        tilted = upright_cos < math.cos(float(self.cfg.env.fall_tilt_rad))
+        ground_z, _ = self._ground_under(self.base_pos_w[:, :2])
+        low = self.base_pos_w[:, 2] - ground_z < float(self.cfg.env.fall_height_m)
+        return tilted | low
+
+    # ------------------------------------------------------------------ helpers for analysis
+    def foot_positions_w(self) -> np.ndarray:
+        return self.site_xpos[:, self.info.foot_sites].copy()
+
+    def foot_slip_speed(self) -> np.ndarray:
+        """(N, 4) horizontal foot speed, m/s."""
+        _, _, linvel, _ = self._foot_state()
+        return np.linalg.norm(linvel[..., :2], axis=-1)
+
+    @property
+    def leg_names(self) -> tuple[str, ...]:
+        return LEGS
