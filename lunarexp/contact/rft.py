@@ -237,8 +237,9 @@ def rft_foot_wrenches_numpy(
     if params.v_static_m_s > 0.0:
         share = np.minimum(speed / params.v_static_m_s, 1.0)
     else:
-        share = (speed > 0.0).astype(np.float64)
-    stress = share[..., None] * _unit_stress_numpy(n, u, s, params.leading_cos_min) + (
+        share = np.ones_like(speed)  # pure RFT: a foot at rest has no leading face
+    moving = (speed > 0.0)[..., None]
+    stress = share[..., None] * np.where(moving, _unit_stress_numpy(n, u, s, params.leading_cos_min), 0.0) + (
         1.0 - share[..., None]
     ) * _unit_stress_numpy(n, -s, s, params.leading_cos_min)
     k = (

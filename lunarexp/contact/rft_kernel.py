@@ -175,12 +175,10 @@ def _foot_wrenches(
                 vs1 = v1 + w2 * r0 - w0 * r2
                 vs2 = v2 + w0 * r1 - w1 * r0
                 speed = np.sqrt(vs0 * vs0 + vs1 * vs1 + vs2 * vs2)
-                if v_static_m_s > 0.0:
-                    share = min(speed / v_static_m_s, 1.0)
-                else:
-                    share = 1.0 if speed > 0.0 else 0.0
+                # v_static = 0 is pure RFT: full share for any motion, no static part.
+                share = min(speed / v_static_m_s, 1.0) if v_static_m_s > 0.0 else 1.0
                 e0 = e1 = e2 = 0.0
-                if share > 0.0:
+                if speed > 0.0:
                     e0, e1, e2 = _unit_stress(
                         n0, n1, n2, vs0 / speed, vs1 / speed, vs2 / speed,
                         s0, s1, s2, leading_cos_min,
