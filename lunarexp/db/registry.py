@@ -219,6 +219,7 @@ class RunRegistry:
                 if not self._mark_failed(conn, row, dead_reason):
                     return None
                 row = self._get(conn, row.id)
+                return self._claim(conn, row, claim, artifact_root, "resume", dead_reason)
 
             return self._claim(conn, row, claim, artifact_root, "resume", f"was {row.status}")
 

@@ -49,6 +49,8 @@ FOOT_SAMPLE_COLUMNS: tuple[tuple[str, str, bool], ...] = (
 ROWS_PER_STATEMENT = 128
 """Rows per multi-row INSERT on SQLite (x 8 parameters, far below SQLite's 32766)."""
 
+_PG_TYPES = {"int": "int4", "str": "varchar", "bool": "bool", "float": "float8"}
+
 _iterations = TrainIteration.__table__
 _terms = TrainRewardTerm.__table__
 _rollouts = Rollout.__table__
@@ -186,7 +188,9 @@ def bulk_insert(
     if conn.dialect.name == "postgresql":
         cursor = conn.connection.driver_connection.cursor()
         try:
-            with cursor.copy(f"COPY {table} ({names}) FROM STDIN") as copy:
+            # Binary COPY: ~5x faster to encode than text in psycopg's write_row.
+            with cursor.copy(f"COPY {table} ({names}) FROM STDIN (FORMAT BINARY)") as copy:
+                copy.set_types(["int4", *(_PG_TYPES[kind] for _, kind, _ in spec)])
                 for row in matrix.tolist():
                     copy.write_row([rollout_id, *row])
         finally:
