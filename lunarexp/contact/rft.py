@@ -60,7 +60,7 @@ of 0.1 kg effective mass at 800 Hz.
 resultant force is capped at ``max_force_n`` by scaling its whole wrench. Default cap: 10
 x the robot's lunar weight (13.5 kg x 1.62 m/s^2 = 21.9 N), 218.7 N on one foot: several
 times a dynamic gait's per-foot peak, while with the report's zeta (2.15e7) a fully
-buried 3 cm foot would otherwise see ~2 kN, enough to launch the robot in one substep.
+buried 3 cm foot would otherwise see ~2.5 kN (zeta D 2 pi R^2 (0.128 + 0.872/3)), enough to launch the robot in one substep.
 """
 
 from __future__ import annotations
@@ -226,7 +226,7 @@ def rft_foot_wrenches_numpy(
 ):
     """Vectorised numpy implementation of :func:`rft_foot_wrenches` (same arguments and
     returns), written independently with explicit atan2 angles and :func:`generic_alpha`.
-    A reference for tests and the benchmark, ~30-100x slower than the kernel."""
+    A reference for tests and the benchmark, two orders of magnitude slower than the kernel."""
     r = np.einsum("bij,fj->bfi", rotmat_w, centroid_b)
     n = np.einsum("bij,fj->bfi", rotmat_w, normal_b)
     s = np.broadcast_to(np.asarray(soil_normal_w)[:, None, :], r.shape)
