@@ -11,7 +11,7 @@ from datetime import timedelta
 import pytest
 from sqlalchemy import func, select, update
 
-from _procs import read_message, start
+from db_procs import read_message, start
 from lunarexp.db import (
     Heartbeat,
     LostClaimError,
@@ -23,7 +23,7 @@ from lunarexp.db import (
     write_iteration,
 )
 from lunarexp.db.models import JointSample, utc_now
-from workers import joint_arrays
+from db_workers import joint_arrays
 
 CONFIG = {"contact": "rigid", "ppo": {"lr": 3e-4}}
 HASH = hashlib.sha256(b"config-a").hexdigest()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select, text
 
-from _procs import read_message, start
+from db_procs import read_message, start
 from lunarexp.db import (
     FootSample,
     JointSample,
@@ -23,7 +23,7 @@ from lunarexp.db import (
     store_rollout,
     write_iteration,
 )
-from workers import joint_arrays
+from db_workers import joint_arrays
 
 
 def new_run(engine, tmp_path, name="a"):

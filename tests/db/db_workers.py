@@ -1,6 +1,6 @@
 """Worker processes for the multi-process database tests (run as a script).
 
-    python tests/db/workers.py <command> <url> [args...]
+    python tests/db/db_workers.py <command> <url> [args...]
 
 Each prints JSON lines on stdout. Commands that claim a run keep their process alive
 until stdin closes, so the claim's owner is alive while the test looks at it.

@@ -1,4 +1,4 @@
-"""Starting the worker script of tests/db/workers.py as real processes."""
+"""Starting the worker script of tests/db/db_workers.py as real processes."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-WORKERS = Path(__file__).with_name("workers.py")
+WORKERS = Path(__file__).with_name("db_workers.py")
 REPO = Path(__file__).resolve().parents[2]
 
 
