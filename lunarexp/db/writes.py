@@ -123,12 +123,17 @@ def delete_run_results(conn: Connection, run_id: int) -> None:
     Runs inside the caller's transaction; explicit deletes rather than ON DELETE CASCADE
     so the outcome does not depend on SQLite's foreign_keys pragma.
     """
+    delete_rollouts(conn, run_id)
+    conn.execute(delete(_terms).where(_terms.c.run_id == run_id))
+    conn.execute(delete(_iterations).where(_iterations.c.run_id == run_id))
+
+
+def delete_rollouts(conn: Connection, run_id: int) -> None:
+    """Delete the rollouts of ``run_id`` and their samples, in the caller's transaction."""
     rollout_ids = select(_rollouts.c.id).where(_rollouts.c.run_id == run_id).scalar_subquery()
     for table in (JointSample.__table__, FootSample.__table__):
         conn.execute(delete(table).where(table.c.rollout_id.in_(rollout_ids)))
     conn.execute(delete(_rollouts).where(_rollouts.c.run_id == run_id))
-    conn.execute(delete(_terms).where(_terms.c.run_id == run_id))
-    conn.execute(delete(_iterations).where(_iterations.c.run_id == run_id))
 
 
 def store_rollout(

@@ -1,0 +1,206 @@
+"""Evaluation traversals (report): a deterministic policy walks each scenario's command on
+gently sloped terrain; every control step of every joint and foot goes to the database.
+
+Per scenario, ``scale.eval_traversals`` traversals run side by side as environments of one
+batch, seeded by ``seed + eval.seed_offset`` (commands, spawn yaw, terrain). Commands are
+fixed in the base frame for the whole traversal: vx = speed, vy ~ U[-f, f] x speed,
+yaw rate ~ U[-y, y]. A traversal that falls (terminates) is recorded up to the fall and
+flagged ``fell``; the environment's automatic reset is not recorded.
+
+Samples are at the control rate (``dt_s`` = 1 / control_hz); torques are the actuator
+forces at the end of each control step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from lunarexp.analysis.metrics import (
+    commanded_distance_m,
+    mcot,
+    net_tracking_error,
+    path_length_m,
+    traversal_metrics,
+)
+from lunarexp.analysis.power import DT50M, motor_power
+from lunarexp.db import store_rollout
+from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
+
+
+@dataclass
+class Trace:
+    """One scenario's recorded arrays, (N, T, ...) over N traversals and T steps."""
+
+    commands: np.ndarray  # (N, 3)
+    torque_nm: np.ndarray  # (N, T, 12)
+    qdot_rad_s: np.ndarray  # (N, T, 12)
+    base_xy_m: np.ndarray  # (N, T + 1, 2), including the start
+    v_xy_base: np.ndarray  # (N, T, 2)
+    foot_pos_m: np.ndarray  # (N, T, 4, 3)
+    foot_force_n: np.ndarray  # (N, T, 4)
+    foot_contact: np.ndarray  # (N, T, 4) bool
+    sinkage_m: np.ndarray | None  # (N, T, 4), soft only
+    slip_m_s: np.ndarray  # (N, T, 4)
+    length: np.ndarray  # (N,) steps recorded (up to a fall)
+    fell: np.ndarray  # (N,) bool
+    dt_s: float
+
+
+def eval_config(cfg):
+    """The run's config with the evaluation terrain (gently sloped Perlin at
+    eval.terrain_difficulty; flat when that is 0)."""
+    ecfg = OmegaConf.merge(cfg, {})
+    if float(cfg.eval.terrain_difficulty) > 0:
+        if getattr(ecfg.terrain.kind, "value", ecfg.terrain.kind) != "perlin":
+            from lunarexp.config import compose
+
+            ecfg.terrain = compose(["terrain=perlin_gentle"], validate_config=False).terrain
+        ecfg.terrain.difficulty = float(cfg.eval.terrain_difficulty)
+    return ecfg
+
+
+def scenario_commands(eval_cfg, speed_m_s: float, n: int, rng: np.random.Generator) -> np.ndarray:
+    vy = rng.uniform(-1, 1, n) * float(eval_cfg.side_fraction_max) * speed_m_s
+    yaw = rng.uniform(-1, 1, n) * float(eval_cfg.yaw_rate_max_rad_s)
+    return np.column_stack([np.full(n, speed_m_s), vy, yaw])
+
+
+def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Trace:
+    """Roll out ``n`` traversals of one scenario with a deterministic ``policy``."""
+    from lunarexp.envs import make_env
+
+    ecfg = eval_config(cfg)
+    env = make_env(ecfg, num_envs=n, seed=seed, terrain_difficulty=float(ecfg.terrain.difficulty))
+    rng = np.random.default_rng(seed)
+    dt = env.control_dt
+    steps = max(1, int(round(float(scenario.duration_s) * float(cfg.scale.eval_duration_scale) / dt)))
+    env.max_episode_length = steps + 1  # no time-out inside a traversal
+    env.rewards.curriculum_factor = 1.0
+    commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
+    env.set_commands(commands)
+    obs, _ = env.reset()
+    env.set_commands(commands)
+    obs = env.get_observations()
+
+    soft = env.soft
+    tr = Trace(
+        commands=commands,
+        torque_nm=np.zeros((n, steps, 12)), qdot_rad_s=np.zeros((n, steps, 12)),
+        base_xy_m=np.zeros((n, steps + 1, 2)), v_xy_base=np.zeros((n, steps, 2)),
+        foot_pos_m=np.zeros((n, steps, 4, 3)), foot_force_n=np.zeros((n, steps, 4)),
+        foot_contact=np.zeros((n, steps, 4), bool),
+        sinkage_m=np.zeros((n, steps, 4)) if soft else None,
+        slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
+        dt_s=dt,
+    )
+    tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
+    alive = np.ones(n, bool)
+    threshold = float(cfg.contact.contact_force_threshold_n)
+    with torch.inference_mode():
+        for t in range(steps):
+            actions = policy(obs)
+            obs, _, dones, extras = env.step(actions)
+            # Read the state the step produced (before any automatic reset) from the snapshot.
+            snap = env.last_snapshot
+            tr.torque_nm[:, t] = snap.torque_nm
+            tr.qdot_rad_s[:, t] = snap.qdot
+            tr.v_xy_base[:, t] = snap.base_linvel_b[:, :2]
+            tr.foot_pos_m[:, t] = env.pre_reset_foot_pos_w
+            tr.base_xy_m[:, t + 1] = env.pre_reset_base_pos_w[:, :2]
+            tr.foot_force_n[:, t] = env.foot_normal_force_n
+            tr.foot_contact[:, t] = env.foot_normal_force_n > threshold
+            tr.slip_m_s[:, t] = env.pre_reset_foot_slip_m_s
+            if soft:
+                tr.sinkage_m[:, t] = env.foot_sinkage_m
+            terminated = dones.numpy().astype(bool) & ~extras["time_outs"].numpy().astype(bool)
+            newly = terminated & alive
+            tr.fell[newly] = True
+            tr.length[newly] = t + 1
+            alive &= ~newly
+            if progress is not None:
+                progress.update(1)
+            if not alive.any():
+                break
+    return tr
+
+
+def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
+    """The rollouts row and sample columns of traversal i."""
+    T = int(tr.length[i])
+    tau, qd = tr.torque_nm[i, :T], tr.qdot_rad_s[i, :T]
+    power = motor_power(tau, qd, motor=DT50M)
+    cmd_xy = np.broadcast_to(tr.commands[i, :2], (T, 2))
+    g = float(cfg.env.gravity_m_s2)
+    metrics = traversal_metrics(
+        tr.base_xy_m[i, 1 : T + 1], power["mech"], power["total"], cmd_xy, tr.v_xy_base[i, :T],
+        tr.dt_s, mass_kg=mass_kg, gravity_m_s2=g,
+    )
+    # The path starts at the spawn point, one sample before the first step's position.
+    metrics["distance_m"] = path_length_m(tr.base_xy_m[i, : T + 1])
+    metrics["mcot"] = mcot(metrics["mech_energy_j"], mass_kg, g, metrics["distance_m"])
+    metrics["net_tracking_error"] = net_tracking_error(
+        metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s))
+    steps = np.repeat(np.arange(T), 12)
+    joints = {
+        "step": steps,
+        "joint": np.tile(np.array(JOINT_NAMES, dtype=object), T),
+        "joint_kind": np.tile(np.array([k for _ in LEGS for k in JOINT_KINDS], dtype=object), T),
+        "torque_nm": tau.ravel(),
+        "qdot_rad_s": qd.ravel(),
+        "power_mech_w": power["mech"].ravel(),
+        "power_loss_w": power["loss"].ravel(),
+    }
+    feet = None
+    if cfg.eval.store_foot_samples:
+        feet = {
+            "step": np.repeat(np.arange(T), 4),
+            "foot": np.tile(np.array(FOOT_NAMES, dtype=object), T),
+            "contact": tr.foot_contact[i, :T].ravel(),
+            "normal_force_n": tr.foot_force_n[i, :T].ravel(),
+            "sinkage_m": (tr.sinkage_m[i, :T].ravel() if tr.sinkage_m is not None
+                          else np.full(T * 4, np.nan)),
+            "slip_speed_m_s": tr.slip_m_s[i, :T].ravel(),
+            "foot_x_m": tr.foot_pos_m[i, :T, :, 0].ravel(),
+            "foot_y_m": tr.foot_pos_m[i, :T, :, 1].ravel(),
+            "foot_z_m": tr.foot_pos_m[i, :T, :, 2].ravel(),
+        }
+    return metrics, joints, feet, T
+
+
+def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: bool = True) -> list[int]:
+    """All scenarios of ``cfg.eval``; returns the stored rollout ids."""
+    n = int(cfg.scale.eval_traversals)
+    if n == 0:
+        return []
+    seed = int(cfg.seed) + int(cfg.eval.seed_offset)
+    ids: list[int] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        total = sum(int(round(float(sc.duration_s) * float(cfg.scale.eval_duration_scale)
+                              * float(cfg.env.control_hz))) for sc in cfg.eval.scenarios)
+        bar = tqdm(total=total, desc=f"evaluate {cfg.contact.name} ({n} traversals/scenario)",
+                   unit="step", dynamic_ncols=True)
+    try:
+        for k, scenario in enumerate(cfg.eval.scenarios):
+            tr = run_scenario(cfg, policy, scenario, n, seed + 7919 * k, progress=bar)
+            for i in range(n):
+                metrics, joints, feet, T = _rollout_rows(cfg, tr, i, mass_kg)
+                row = {
+                    "run_id": run_id, "scenario": str(scenario.name), "index": i,
+                    "eval_seed": seed + 7919 * k,
+                    "cmd_vx_m_s": float(tr.commands[i, 0]), "cmd_vy_m_s": float(tr.commands[i, 1]),
+                    "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
+                    "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
+                    **{key: float(v) for key, v in metrics.items()},
+                }
+                ids.append(store_rollout(engine, row, joints, feet))
+    finally:
+        if bar is not None:
+            bar.close()
+    return ids

@@ -1,0 +1,126 @@
+"""One run, in order: registry check -> (rigid twin for a soft run) -> train -> evaluate -> store.
+
+The database is the record. A completed config hash is served from it ("cached"); a run
+another live process is working on is waited for; a failed or interrupted one resumes
+from its last checkpoint. A soft run starts from its rigid twin's checkpoint at the
+transfer iteration; the twin is the same config with the rigid contact preset, and is a
+run of its own (reused when completed, waited for when running elsewhere, else trained).
+"""
+
+from __future__ import annotations
+
+import logging
+import traceback
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+from sqlalchemy import update
+
+from lunarexp.config import compose, config_hash, to_container, validate
+from lunarexp.db import Heartbeat, RunRegistry, begin_write, open_db
+from lunarexp.db.writes import delete_rollouts
+from lunarexp.db.models import Run
+from lunarexp.db.registry import RunRecord
+from lunarexp.train.checkpoints import checkpoint_path
+from lunarexp.train.curriculum import schedule_from_config
+from lunarexp.train.signals import RunInterrupted, sigterm_raises
+
+log = logging.getLogger("lunarexp")
+
+
+def is_soft(cfg) -> bool:
+    return getattr(cfg.contact.kind, "value", cfg.contact.kind) == "rft"
+
+
+def twin_config(cfg: DictConfig) -> DictConfig:
+    """The rigid twin of a soft config: the same config with the rigid contact preset."""
+    twin = OmegaConf.merge(cfg, {})
+    twin.contact = compose(["contact=rigid"], validate_config=False).contact
+    return twin
+
+
+def artifact_root(cfg) -> Path:
+    return Path(str(cfg.results_dir)) / "runs"
+
+
+def run_experiment(cfg: DictConfig, *, engine=None, study_name: str | None = None,
+                   trial_number: int | None = None) -> RunRecord:
+    """Run (or serve from the database) the experiment ``cfg``; returns its runs row."""
+    validate(cfg)
+    engine = engine or open_db(str(cfg.db.url))
+    registry = RunRegistry(engine)
+    return _run(cfg, engine, registry, study_name, trial_number)
+
+
+def _say(msg: str) -> None:
+    print(f"[lunarexp] {msg}", flush=True)
+
+
+def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None) -> RunRecord:
+    h = config_hash(cfg)
+    force = bool(cfg.force)
+    while True:
+        res = registry.resolve(h, to_container(cfg), contact=str(cfg.contact.name),
+                               seed=int(cfg.seed), force=force, artifact_root=artifact_root(cfg),
+                               study_name=study_name, trial_number=trial_number)
+        run = res.run
+        if res.action == "cached":
+            _say(f"cached: run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
+                 f"completed {run.finished_at:%Y-%m-%d %H:%M}; nothing recomputed")
+            return run
+        if res.action != "wait":
+            break
+        _say(f"waiting for run {run.id} ({cfg.contact.name}, seed {cfg.seed}): running in "
+             f"process {run.pid} on {run.host}")
+        registry.wait_for(run.id)
+        force = False  # what we waited for is the fresh result
+
+    verb = "resuming" if res.action == "resume" else "starting"
+    _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) -> {run.artifact_dir}")
+    try:
+        with sigterm_raises(), Heartbeat(registry, run.id):
+            _train_and_evaluate(cfg, engine, registry, run)
+    except RunInterrupted as exc:
+        registry.interrupt(run.id)
+        _say(f"run {run.id} interrupted: {exc}; launch the same command again to resume")
+        raise
+    except BaseException as exc:
+        registry.fail(run.id, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=20)}")
+        _say(f"run {run.id} failed: {type(exc).__name__}: {exc}")
+        raise
+    registry.complete(run.id)
+    _say(f"run {run.id} completed")
+    return registry.get(run.id)
+
+
+def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord) -> None:
+    from lunarexp.evaluate.traversals import evaluate_run
+    from lunarexp.train.trainer import Trainer
+
+    schedule = schedule_from_config(cfg)
+    init_ckpt, init_it = None, 0
+    if is_soft(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0:
+        twin = _run(twin_config(cfg), engine, registry)
+        init_it = schedule.transfer_iteration
+        init_ckpt = checkpoint_path(twin.artifact_dir, init_it)
+        if not init_ckpt.is_file():
+            raise FileNotFoundError(
+                f"rigid twin run {twin.id} has no checkpoint at iteration {init_it} ({init_ckpt})")
+        with begin_write(engine) as conn:
+            conn.execute(update(Run).where(Run.id == run.id).values(parent_run_id=twin.id))
+        _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {init_it}")
+
+    trainer = Trainer(cfg, engine, run.id, run.artifact_dir,
+                      on_checkpoint=lambda it: registry.set_checkpoint(run.id, it))
+    result = trainer.train(init_ckpt, init_it)
+    if result.wall_s > 0:
+        _say(f"run {run.id}: trained {result.iterations} iterations in {result.wall_s:.0f} s "
+             f"({result.steps_per_s:.0f} env steps/s)")
+
+    # An evaluation cut short leaves only whole rollouts; a resume evaluates afresh.
+    with begin_write(engine) as conn:
+        delete_rollouts(conn, run.id)
+    from lunarexp.envs import make_env
+
+    mass = make_env(cfg, num_envs=1).total_mass_kg
+    evaluate_run(cfg, result.policy, engine, run.id, mass, progress=bool(cfg.runtime.progress))

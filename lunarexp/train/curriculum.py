@@ -1,0 +1,70 @@
+"""Reward and terrain curricula in the iterations of one run.
+
+The config writes counts at the report's scale (``curriculum.reference_iterations`` =
+2000); a run of ``scale.iterations`` scales each count by iterations / reference and the
+difficulty rate by its inverse, so every preset goes through the same phases in the same
+proportions (and paper reproduces the report's numbers exactly). Iteration k means "k
+iterations completed"; the factors apply to the iteration about to run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Schedule:
+    total_iterations: int
+    smoothing_off: int
+    """Smoothing factor 0 before this iteration..."""
+    smoothing_ramp: int
+    """...then a linear ramp to 1 over this many."""
+    terrain_start: int | None
+    """First iteration on Perlin terrain; None when the terrain is flat."""
+    terrain_update_every: int
+    terrain_rate_per_iteration: float
+    """Difficulty rise per iteration of this run."""
+    transfer_iteration: int
+    """Soft runs start from the rigid twin's checkpoint taken after this many iterations."""
+
+
+def _scaled(n: int, factor: float) -> int:
+    return int(round(n * factor))
+
+
+def schedule_from_config(cfg) -> Schedule:
+    cur = cfg.curriculum
+    total = int(cfg.scale.iterations)
+    factor = total / float(cur.reference_iterations)
+    soft = getattr(cfg.contact.kind, "value", cfg.contact.kind) == "rft"
+    perlin = getattr(cfg.terrain.kind, "value", cfg.terrain.kind) == "perlin"
+    start = cur.terrain_start_soft if soft else cur.terrain_start_rigid
+    transfer = cfg.scale.transfer_iteration
+    if transfer is None:
+        transfer = _scaled(cur.transfer_iteration, factor)
+    return Schedule(
+        total_iterations=total,
+        smoothing_off=_scaled(cur.smoothing_off_iterations, factor),
+        smoothing_ramp=max(_scaled(cur.smoothing_ramp_iterations, factor), 1),
+        terrain_start=_scaled(start, factor) if perlin else None,
+        terrain_update_every=max(_scaled(cur.terrain_update_every, factor), 1),
+        terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor) if factor > 0 else 0.0,
+        transfer_iteration=min(int(transfer), total),
+    )
+
+
+def reward_factor(s: Schedule, iteration: int) -> float:
+    """Smoothing-group factor in [0, 1] for the iteration about to run."""
+    if iteration < s.smoothing_off:
+        return 0.0
+    return min(1.0, (iteration - s.smoothing_off + 1) / s.smoothing_ramp)
+
+
+def terrain_difficulty(s: Schedule, iteration: int, base: float = 0.0) -> float:
+    """Difficulty in [0, 1]: ``base`` until the start, then rising by the rate, updated every
+    ``terrain_update_every`` iterations (held between updates)."""
+    if s.terrain_start is None or iteration < s.terrain_start:
+        return base
+    since = iteration - s.terrain_start
+    since -= since % s.terrain_update_every
+    return min(1.0, base + since * s.terrain_rate_per_iteration)
