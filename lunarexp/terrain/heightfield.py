@@ -38,6 +38,7 @@ from __future__ import annotations
 from typing import Optional
 
 import mujoco
+import numba
 import numpy as np
 
 from lunarexp.terrain.perlin import quintic_fade, perlin_heightmap
@@ -247,13 +248,16 @@ class Terrain:
         Vectorised over any broadcastable shape S: returns ``z_m`` of shape S and ``normal`` of
         shape S + (3,), world frame, z up, ``normal[..., 2] > 0``. The surface is MuJoCo's
         triangulated heightfield (module docstring): linear on each of the two triangles of a
-        cell, the normal being that triangle's. On an edge both triangles give the same height;
-        the normal is that of the ``s >= t`` half. Points outside the field are clamped to its
+        cell, the normal being that triangle's. On a shared edge both triangles give the same
+        height and the normal is one of theirs (the ``s >= t`` half's on a diagonal). Points outside the field are clamped to its
         border in x and y (height and normal of the nearest border point), although MuJoCo has
         no ground there. Flat terrain: z = 0, normal (0, 0, 1).
         """
         difficulty = _check_difficulty(difficulty)
-        x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float))
+        x_m = np.asarray(x_m, dtype=float)
+        y_m = np.asarray(y_m, dtype=float)
+        if x_m.shape != y_m.shape:
+            x_m, y_m = np.broadcast_arrays(x_m, y_m)
         if self.kind == "flat":
             normal = np.zeros(x_m.shape + (3,))
             normal[..., 2] = 1.0
@@ -285,25 +289,44 @@ def row_amplitude_map(y_m: np.ndarray, size_m: float, rows: int, blend_m: Option
 
 def _query_triangulated(unit_m, size_m, dx_m, dy_m, x_m, y_m, difficulty):
     """Height and normal on the triangulated grid ``difficulty * unit_m`` (see Terrain)."""
-    ny, nx = unit_m.shape
-    u = np.clip((x_m + 0.5 * size_m) / dx_m, 0.0, nx - 1.0)
-    v = np.clip((y_m + 0.5 * size_m) / dy_m, 0.0, ny - 1.0)
-    i = np.minimum(u.astype(np.intp), nx - 2)
-    j = np.minimum(v.astype(np.intp), ny - 2)
-    s = u - i
-    t = v - j
-    flat = unit_m.ravel()
-    k = j * nx + i
-    h00 = flat[k]
-    h11 = flat[k + nx + 1]
-    upper = t > s
-    # The third vertex: (j, i+1) for the s >= t half, (j+1, i) for the t > s half.
-    h_side = np.where(upper, flat[k + nx], flat[k + 1])
-    dh_ds = np.where(upper, h11 - h_side, h_side - h00)
-    dh_dt = np.where(upper, h_side - h00, h11 - h_side)
-    z_m = difficulty * (h00 + s * dh_ds + t * dh_dt)
-    grad_x = (difficulty / dx_m) * dh_ds
-    grad_y = (difficulty / dy_m) * dh_dt
-    inv_norm = 1.0 / np.sqrt(1.0 + grad_x * grad_x + grad_y * grad_y)
-    normal = np.stack([-grad_x * inv_norm, -grad_y * inv_norm, inv_norm], axis=-1)
+    shape = x_m.shape
+    z_m = np.empty(shape)
+    normal = np.empty(shape + (3,))
+    _triangulated_kernel(
+        unit_m, 0.5 * size_m, 1.0 / dx_m, 1.0 / dy_m, difficulty,
+        np.ascontiguousarray(x_m).reshape(-1), np.ascontiguousarray(y_m).reshape(-1),
+        z_m.reshape(-1), normal.reshape(-1, 3),
+    )
     return z_m, normal
+
+
+@numba.njit(cache=True, nogil=True)
+def _triangulated_kernel(unit_m, half_m, inv_dx_m, inv_dy_m, difficulty, x_m, y_m, z_m, normal):
+    # Single-threaded on purpose: ~1000 points take microseconds, less than a thread start.
+    ny, nx = unit_m.shape
+    u_max, v_max = nx - 1.0, ny - 1.0
+    slope_x, slope_y = difficulty * inv_dx_m, difficulty * inv_dy_m
+    for p in range(x_m.shape[0]):
+        u = min(max((x_m[p] + half_m) * inv_dx_m, 0.0), u_max)
+        v = min(max((y_m[p] + half_m) * inv_dy_m, 0.0), v_max)
+        i = min(int(u), nx - 2)
+        j = min(int(v), ny - 2)
+        s = u - i
+        t = v - j
+        h00 = unit_m[j, i]
+        h11 = unit_m[j + 1, i + 1]
+        if t > s:  # triangle (j, i), (j+1, i), (j+1, i+1)
+            h_side = unit_m[j + 1, i]
+            dh_ds = h11 - h_side
+            dh_dt = h_side - h00
+        else:  # triangle (j, i), (j, i+1), (j+1, i+1)
+            h_side = unit_m[j, i + 1]
+            dh_ds = h_side - h00
+            dh_dt = h11 - h_side
+        z_m[p] = difficulty * (h00 + s * dh_ds + t * dh_dt)
+        grad_x = slope_x * dh_ds
+        grad_y = slope_y * dh_dt
+        inv_norm = 1.0 / np.sqrt(1.0 + grad_x * grad_x + grad_y * grad_y)
+        normal[p, 0] = -grad_x * inv_norm
+        normal[p, 1] = -grad_y * inv_norm
+        normal[p, 2] = inv_norm
