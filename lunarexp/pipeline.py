@@ -10,6 +10,7 @@ run of its own (reused when completed, waited for when running elsewhere, else t
 from __future__ import annotations
 
 import logging
+import shutil
 import traceback
 from pathlib import Path
 
@@ -75,6 +76,10 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None)
         registry.wait_for(run.id)
         force = False  # what we waited for is the fresh result
 
+    if res.action == "new":
+        # A forced rerun reuses the row: its old artifacts must not be resumed from.
+        for sub in ("checkpoints", "tensorboard"):
+            shutil.rmtree(Path(run.artifact_dir) / sub, ignore_errors=True)
     verb = "resuming" if res.action == "resume" else "starting"
     _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) -> {run.artifact_dir}")
     try:

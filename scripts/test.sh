@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests, and runs
+# the whole test suite. This is the README's test command and what .ci/run calls.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+if pg_env=$(bash .ci/postgres.sh); then
+  eval "$pg_env"
+else
+  echo "test: PostgreSQL could not start; its database tests will be skipped" >&2
+fi
+exec .venv/bin/python -m pytest "$@"

@@ -1,0 +1,187 @@
+"""The lunarexp CLI end to end, as real processes: smoke run, cache, failure, kill and
+resume, SIGTERM, transfer from a rigid twin, and two soft jobs sharing one twin."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from sqlalchemy import create_engine, text
+
+LUNAREXP = str(Path(sys.executable).parent / "lunarexp")
+TINY = ["scale.num_envs=4", "scale.eval_traversals=1", "scale.eval_duration_scale=0.02",
+        "ppo.num_steps_per_env=4", "runtime.progress=false"]
+
+pytestmark = pytest.mark.slow
+
+
+def _args(tmp_path: Path, *overrides: str) -> list[str]:
+    return [LUNAREXP, f"db.url=sqlite:///{tmp_path}/runs.db", f"results_dir={tmp_path}/results",
+            *TINY, *overrides]
+
+
+def _run(tmp_path, *overrides, check=True, timeout=240):
+    proc = subprocess.run(_args(tmp_path, *overrides), capture_output=True, text=True,
+                          timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"lunarexp failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def _q(tmp_path, sql, **params):
+    eng = create_engine(f"sqlite:///{tmp_path}/runs.db")
+    with eng.connect() as conn:
+        rows = conn.execute(text(sql), params).fetchall()
+    eng.dispose()
+    return rows
+
+
+def test_smoke_run_stores_training_and_every_rollout_sample(tmp_path):
+    _run(tmp_path, "scale.iterations=2")
+    (run_id, status, contact, config_hash, commit, versions), = _q(
+        tmp_path, "select id, status, contact, config_hash, code_version, package_versions from runs")
+    assert status == "completed" and contact == "rigid" and len(config_hash) == 64
+    assert "mujoco" in versions
+    its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations order by iteration")]
+    assert its == [1, 2]
+    rollouts = _q(tmp_path, "select id, scenario, duration_s, dt_s from rollouts order by scenario")
+    assert [r[1] for r in rollouts] == ["fast", "slow"]
+    for rid, scenario, duration_s, dt_s in rollouts:
+        steps = round(duration_s / dt_s)
+        (n,), = _q(tmp_path, "select count(*) from joint_samples where rollout_id = :r", r=rid)
+        assert n == 12 * steps  # every control step of every joint
+        (nf,), = _q(tmp_path, "select count(*) from foot_samples where rollout_id = :r", r=rid)
+        assert nf == 4 * steps
+    # slow: 50 s x 0.02 = 1 s at 50 Hz
+    assert {r[1]: round(r[2] / r[3]) for r in rollouts} == {"slow": 50, "fast": 25}
+
+
+def test_completed_config_is_served_from_the_database(tmp_path):
+    _run(tmp_path, "scale.iterations=1")
+    before = _q(tmp_path, "select count(*) from train_iterations")[0][0]
+    proc = _run(tmp_path, "scale.iterations=1")
+    assert "cached" in proc.stdout and "nothing recomputed" in proc.stdout
+    assert _q(tmp_path, "select count(*) from runs")[0][0] == 1
+    assert _q(tmp_path, "select count(*) from train_iterations")[0][0] == before
+    forced = _run(tmp_path, "scale.iterations=1", "force=true")
+    assert "cached" not in forced.stdout
+    assert _q(tmp_path, "select count(*), min(status) from runs")[0] == (1, "completed")
+
+
+def test_failed_run_is_recorded_with_its_error(tmp_path):
+    bad = tmp_path / "broken_foot.obj"
+    bad.write_text("this is not a mesh\n")
+    proc = _run(tmp_path, "contact=soft", f"contact.foot_mesh={bad}", "scale.iterations=0",
+                check=False)
+    assert proc.returncode != 0
+    (status, error), = _q(tmp_path, "select status, error from runs")
+    assert status == "failed"
+    assert "broken_foot.obj" in error
+
+
+def test_bad_config_value_is_refused_before_any_work(tmp_path):
+    proc = _run(tmp_path, "contact.zeta=-5", check=False)
+    assert proc.returncode == 2
+    assert "contact.zeta" in proc.stderr and "> 0" in proc.stderr
+    assert not (tmp_path / "runs.db").exists()
+
+
+def _wait_for_checkpoint(tmp_path, at_least: int, proc, timeout_s=180.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout_s:
+        assert proc.poll() is None, proc.communicate()
+        if (tmp_path / "runs.db").exists():
+            try:
+                rows = _q(tmp_path, "select last_checkpoint_iteration from runs")
+            except Exception:
+                rows = []
+            if rows and rows[0][0] is not None and rows[0][0] >= at_least:
+                return rows[0][0]
+        time.sleep(0.2)
+    raise AssertionError("no checkpoint in time")
+
+
+def test_sigkilled_run_resumes_from_its_checkpoint_and_continues_the_count(tmp_path):
+    args = ["scale.iterations=30", "ppo.save_interval=3"]
+    proc = subprocess.Popen(_args(tmp_path, *args), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    ckpt = _wait_for_checkpoint(tmp_path, 3, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert _q(tmp_path, "select status from runs")[0][0] == "running"  # what the kill left
+    done_before = _q(tmp_path, "select max(iteration) from train_iterations")[0][0]
+    assert done_before >= ckpt
+
+    out = _run(tmp_path, *args).stdout
+    assert "resuming run 1" in out
+    its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations order by iteration")]
+    assert its == list(range(1, 31))  # every iteration once, retrained ones replaced
+    assert _q(tmp_path, "select status, last_checkpoint_iteration from runs")[0] == ("completed", 30)
+    # The count continued: the rows after the checkpoint were written by the second process.
+    (t_ckpt,), = _q(tmp_path, "select iteration_time_s from train_iterations where iteration = :i",
+                    i=ckpt)
+    assert t_ckpt is not None
+
+
+def test_sigterm_saves_a_checkpoint_and_marks_the_run_interrupted(tmp_path):
+    proc = subprocess.Popen(_args(tmp_path, "scale.iterations=200", "ppo.save_interval=1000"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while time.time() - t0 < 180:
+        assert proc.poll() is None
+        if (tmp_path / "runs.db").exists():
+            try:
+                n = _q(tmp_path, "select count(*) from train_iterations")[0][0]
+            except Exception:
+                n = 0
+            if n >= 2:
+                break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    status, ckpt = _q(tmp_path, "select status, last_checkpoint_iteration from runs")[0]
+    assert status == "interrupted" and ckpt >= 2
+    ckpts = list((tmp_path / "results" / "runs").glob("run_*/checkpoints/model_*.pt"))
+    assert ckpts and not list((tmp_path / "results" / "runs").glob("run_*/checkpoints/*.tmp"))
+
+
+def test_soft_run_trains_its_rigid_twin_and_transfers_from_it(tmp_path):
+    _run(tmp_path, "contact=soft", "scale.iterations=4")
+    rows = _q(tmp_path, "select id, contact, status, parent_run_id from runs order by id")
+    by_contact = {r[1]: r for r in rows}
+    assert set(by_contact) == {"soft", "rigid"}
+    rigid, soft = by_contact["rigid"], by_contact["soft"]
+    assert rigid[2] == soft[2] == "completed"
+    assert soft[3] == rigid[0]
+    # transfer at 800/2000 x 4 = 1.6 -> iteration 2: the soft run trains iterations 3 and 4
+    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations where run_id = :r "
+                                           "order by iteration", r=soft[0])]
+    assert soft_its == [3, 4]
+    # A rigid run of the same config is now served from the database.
+    assert "cached" in _run(tmp_path, "contact=rigid", "scale.iterations=4").stdout
+
+
+def test_two_parallel_soft_jobs_share_one_rigid_twin(tmp_path):
+    procs = [subprocess.Popen(_args(tmp_path, f"contact={c}", "scale.iterations=4"),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for c in ("soft", "soft_report")]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    rows = _q(tmp_path, "select id, contact, status, parent_run_id from runs")
+    rigid = [r for r in rows if r[1] == "rigid"]
+    assert len(rigid) == 1 and rigid[0][2] == "completed"
+    assert sorted(r[1] for r in rows) == ["rigid", "soft", "soft_report"]
+    assert all(r[3] == rigid[0][0] for r in rows if r[1] != "rigid")
+    # trained once: each of its iterations has exactly one row
+    its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations where run_id = :r",
+                            r=rigid[0][0])]
+    assert sorted(its) == [1, 2, 3, 4]
+    stdout = "".join(o[0] for o in outs)
+    assert stdout.count(f"starting run {rigid[0][0]} (rigid") == 1
