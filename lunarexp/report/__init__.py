@@ -1,0 +1,101 @@
+"""The report: traversal, gait, across-seeds and outlier tables and figures from the record.
+
+``build_report(engine, where=...)`` runs the queries (:mod:`.queries`) and builds the
+tables (:mod:`.tables`); :mod:`.figures` writes the PNGs; ``lunarexp-report`` is the CLI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+from sqlalchemy import Engine
+
+from lunarexp.report.queries import (
+    Filter,
+    FilterError,
+    foot_series,
+    parse_filter,
+    rollout_power_partials,
+    select_rollouts,
+    traversal_partials,
+)
+from lunarexp.report.tables import (
+    ReportTable,
+    gait_table,
+    outliers_table,
+    per_run_means,
+    render,
+    rollout_gait,
+    scenario_order,
+    seeds_table,
+    student_t_quantile,
+    traversal_stats,
+    traversal_table,
+    welch_interval,
+)
+
+
+class EmptyReport(LookupError):
+    """No rollouts in the database (or none that match the filter)."""
+
+
+@dataclass
+class Report:
+    """Query results and the tables built from them."""
+
+    rollouts: pd.DataFrame
+    """One row per selected traversal (:func:`select_rollouts`)."""
+    power_partials: pd.DataFrame
+    """Per-rollout partial sums over joint samples (:func:`rollout_power_partials`)."""
+    tables: list[ReportTable]
+
+
+def gait_per_rollout(conn, rollouts: pd.DataFrame) -> pd.DataFrame:
+    """:func:`rollout_gait` of every rollout with foot samples, one query per rollout so
+    memory stays bounded by the longest traversal."""
+    rows = []
+    for r in rollouts.itertuples(index=False):
+        summary = rollout_gait(foot_series(conn, r.rollout_id), float(r.dt_s), r.contact)
+        if summary is not None:
+            rows.append({"rollout_id": r.rollout_id, "contact": r.contact, "scenario": r.scenario, **summary})
+    return pd.DataFrame(rows, columns=["rollout_id", "contact", "scenario", "duty_factor", "stride_length_m",
+                                       "stride_frequency_hz", "swing_height_m", "slip_m_s", "gait"])
+
+
+def build_report(engine: Engine, where: str | Filter | None = None, gait: bool = True) -> Report:
+    """All tables over the rollouts selected by ``where`` (a ``--where`` string or a
+    parsed :class:`Filter`). Raises :class:`FilterError` for a bad filter and
+    :class:`EmptyReport` when nothing is selected."""
+    flt = where if isinstance(where, Filter) else parse_filter(where)
+    with engine.connect() as conn:
+        rollouts = select_rollouts(conn, flt)
+        if rollouts.empty:
+            raise EmptyReport(
+                "no rollouts match the filter" if flt.source else "the database holds no rollouts"
+            )
+        partials = rollout_power_partials(conn, flt)
+        per_traversal = traversal_partials(conn, flt)
+        gaits = gait_per_rollout(conn, rollouts) if gait else None
+    stats = traversal_stats(per_traversal, rollouts, partials)
+    tables = [traversal_table(stats, s, per_traversal) for s in scenario_order(rollouts["scenario"])]
+    if gaits is not None and not gaits.empty:
+        tables.append(gait_table(gaits))
+    tables.append(seeds_table(per_run_means(rollouts, partials)))
+    tables.append(outliers_table(rollouts, partials))
+    return Report(rollouts=rollouts, power_partials=partials, tables=tables)
+
+
+__all__ = [
+    "EmptyReport",
+    "Filter",
+    "FilterError",
+    "Report",
+    "ReportTable",
+    "build_report",
+    "gait_per_rollout",
+    "parse_filter",
+    "render",
+    "student_t_quantile",
+    "welch_interval",
+]

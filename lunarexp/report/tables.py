@@ -1,0 +1,455 @@
+"""Report tables from the query results of :mod:`lunarexp.report.queries` (pure pandas).
+
+Every table is a :class:`ReportTable`: ``data`` holds the numbers (long format, what CSV
+gets), ``display`` the formatted table (what markdown and LaTeX get). Statistics:
+
+- mean, sd (n - 1 denominator) and max are combined from partial sums
+  ``(n, sum, sum of squares, max)``: sd = sqrt((ss - s^2 / n) / (n - 1));
+- the across-seeds difference uses Welch's t interval over per-run means, with the
+  Student t quantile computed here (:func:`student_t_quantile`; no scipy);
+- outliers follow the robust rule value > median + 3 MAD within (contact, scenario), with
+  MAD = 1.4826 median |x - median| (the consistent estimate of sd for normal data, as in
+  Leys et al. 2013, J. Exp. Soc. Psychol. 49:764), so "3 MAD" is a robust "3 sd".
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from tabulate import tabulate
+
+from lunarexp.analysis.gait import (
+    RIGID_CONTACT_THRESHOLD_N,
+    SOFT_CONTACT_THRESHOLD_N,
+    contact_from_force,
+    gait_summary,
+)
+from lunarexp.report.queries import SAMPLE_METRICS, TRAVERSAL_COLUMNS
+from lunarexp.robot.model import LEGS
+
+REFERENCE_CONTACT = "rigid"
+"""Contact model listed first and subtracted from in the across-seeds differences."""
+
+METRIC_LABELS = {
+    "abs_torque": "Absolute joint torque (Nm, per joint)",
+    "mech_power": "Mechanical power (W, per robot)",
+    "power_loss": "Power loss (W, per joint)",
+    "total_power": "Total power (W, per robot)",
+    "distance_m": "Distance (m, per traversal)",
+    "total_energy_j": "Total energy (J, per traversal)",
+    "mcot": "MCOT (-, per traversal)",
+    "tracking_error": "Tracking error (-, per traversal)",
+    "net_tracking_error": "Net tracking error (-, per traversal)",
+    "fell": "Fell (fraction of traversals)",
+}
+"""Row labels of the traversal tables: unit and what one value is (NOTES slip 6)."""
+
+SEED_METRICS = {
+    "distance_m": "Distance (m, per traversal)",
+    "total_energy_j": "Total energy (J, per traversal)",
+    "mcot": "MCOT (-, per traversal)",
+    "tracking_error": "Tracking error (-, per traversal)",
+    "mech_power": "Mean mechanical power (W, per robot)",
+    "total_power": "Mean total power (W, per robot)",
+}
+
+MAD_TO_SD = 1.4826
+"""1 / Phi^-1(3/4): scales the median absolute deviation to sd for normal data."""
+OUTLIER_MADS = 3.0
+
+GAIT_COLUMNS = {
+    "duty_factor": "Duty factor (-)",
+    "stride_length_m": "Stride length (m)",
+    "stride_frequency_hz": "Stride frequency (Hz)",
+    "swing_height_m": "Swing height (m)",
+    "slip_m_s": "Slip (m/s)",
+}
+FOOT_NAMES = tuple(f"{leg}_foot" for leg in LEGS)
+
+
+@dataclass
+class ReportTable:
+    """One table of the report."""
+
+    name: str
+    """File stem (``traversal_slow``)."""
+    title: str
+    display: pd.DataFrame
+    """Formatted strings; the index is the first column."""
+    data: pd.DataFrame
+    """Numbers, long format."""
+    notes: list[str] = field(default_factory=list)
+
+
+def contact_order(contacts: Sequence[str]) -> list[str]:
+    """The reference contact first, then the others alphabetically."""
+    unique = sorted(set(contacts))
+    return sorted(unique, key=lambda c: (c != REFERENCE_CONTACT, c))
+
+
+def scenario_order(scenarios: Sequence[str]) -> list[str]:
+    """The report's order (slow, then fast), then any other scenario alphabetically."""
+    unique = set(scenarios)
+    return [s for s in ("slow", "fast") if s in unique] + sorted(unique - {"slow", "fast"})
+
+
+def fmt(x: float | None) -> str:
+    """Three significant figures, as in the report's tables; "n/a" for a missing value."""
+    if x is None or not np.isfinite(x):
+        return "n/a"
+    if abs(x) >= 1000:
+        return f"{x:.0f}"
+    return f"{x:.3g}"
+
+
+def stats_from_sums(n: np.ndarray, s: np.ndarray, ss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and sd (n - 1 denominator; NaN for n < 2) from count, sum and sum of squares."""
+    n = np.asarray(n, dtype=float)
+    s = np.asarray(s, dtype=float)
+    ss = np.asarray(ss, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(n > 0, s / n, np.nan)
+        var = np.where(n > 1, np.maximum(ss - s * mean, 0.0) / (n - 1), np.nan)
+    return mean, np.sqrt(var)
+
+
+def _combine(frame: pd.DataFrame, prefix: str, by: list[str]) -> pd.DataFrame:
+    """Add up the partials ``prefix_n/_s/_ss`` and take the max of ``prefix_max`` per group."""
+    cols = [f"{prefix}_{k}" for k in ("n", "s", "ss", "max")]
+    grouped = frame.groupby(by, sort=True)[cols]
+    agg = grouped.agg({cols[0]: "sum", cols[1]: "sum", cols[2]: "sum", cols[3]: "max"}).reset_index()
+    mean, sd = stats_from_sums(agg[cols[0]], agg[cols[1]], agg[cols[2]])
+    return pd.DataFrame(
+        {**{k: agg[k] for k in by}, "metric": prefix, "n": agg[cols[0]].astype("int64"),
+         "mean": mean, "sd": sd, "max": agg[cols[3]].astype(float)}
+    )
+
+
+def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
+                    power_partials: pd.DataFrame) -> pd.DataFrame:
+    """Long table (contact, scenario, metric, n, mean, sd, max) of every traversal-table
+    metric: sample metrics pooled over all samples of the group, traversal metrics over
+    its traversals (``fell``: mean = fraction that fell)."""
+    by = ["contact", "scenario"]
+    samples = power_partials.merge(rollouts[["rollout_id", *by]], on="rollout_id")
+    parts = [_combine(samples, m, by) for m in SAMPLE_METRICS]
+    parts += [_combine(traversal_partials, m, by) for m in (*TRAVERSAL_COLUMNS, "fell")]
+    out = pd.concat(parts, ignore_index=True)
+    rank = list(METRIC_LABELS).index
+    return out.sort_values(["scenario", "contact", "metric"], key=lambda c: c.map(rank) if c.name == "metric" else c,
+                           ignore_index=True)
+
+
+def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame) -> ReportTable:
+    """Rows = metrics, columns = contact model x (mean ± sd, max), for one scenario."""
+    data = stats[stats["scenario"] == scenario]
+    contacts = contact_order(data["contact"])
+    counts = traversals[traversals["scenario"] == scenario].set_index("contact")["traversals"]
+    rows = {}
+    for metric, label in METRIC_LABELS.items():
+        row = {}
+        for contact in contacts:
+            cell = data[(data["contact"] == contact) & (data["metric"] == metric)]
+            if cell.empty:
+                row[f"{contact} mean ± sd"], row[f"{contact} max"] = "n/a", "n/a"
+                continue
+            c = cell.iloc[0]
+            if metric == "fell":
+                fell = int(round(c["mean"] * c["n"])) if c["n"] else 0
+                row[f"{contact} mean ± sd"] = f"{fmt(c['mean'])} ({fell}/{c['n']})"
+                row[f"{contact} max"] = ""
+            else:
+                row[f"{contact} mean ± sd"] = f"{fmt(c['mean'])} ± {fmt(c['sd'])}"
+                row[f"{contact} max"] = fmt(c["max"])
+        rows[label] = row
+    rows["Traversals (n)"] = {
+        **{f"{c} mean ± sd": str(int(counts.get(c, 0))) for c in contacts},
+        **{f"{c} max": "" for c in contacts},
+    }
+    display = pd.DataFrame.from_dict(rows, orient="index")
+    display = display[[f"{c} {k}" for c in contacts for k in ("mean ± sd", "max")]]
+    display.index.name = "Metric"
+    n_text = ", ".join(f"{c}: {int(counts.get(c, 0))}" for c in contacts)
+    return ReportTable(
+        name=f"traversal_{scenario}",
+        title=f"Traversal statistics, scenario '{scenario}' ({n_text} traversals): "
+              "mean ± sd and max; per joint = pooled over joints and steps, per robot = "
+              "sum over the joints at each step, pooled over steps",
+        display=display,
+        data=data.reset_index(drop=True),
+    )
+
+
+# --- Student t quantile and Welch interval ---------------------------------------------
+
+def _beta_continued_fraction(a: float, b: float, x: float) -> float:
+    """Continued fraction of the regularized incomplete beta (modified Lentz), for
+    x < (a + 1) / (a + b + 2), where it converges fast."""
+    tiny, eps = 1e-300, 1e-15
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    result = d
+    for m in range(1, 10_000):
+        # Even step d_2m = m (b - m) x / ((a + 2m - 1)(a + 2m)), then the odd step
+        # d_2m+1 = -(a + m)(a + b + m) x / ((a + 2m)(a + 2m + 1)).
+        for num in (
+            m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+            -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1)),
+        ):
+            d = 1.0 + num * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + num / c
+            c = c if abs(c) > tiny else tiny
+            result *= c * d
+        if abs(c * d - 1.0) < eps:
+            return result
+    raise ArithmeticError(f"incomplete beta did not converge for a={a}, b={b}, x={x}")
+
+
+def regularized_beta(x: float, a: float, b: float) -> float:
+    """I_x(a, b), the regularized incomplete beta function, for 0 <= x <= 1, a, b > 0."""
+    if not 0.0 <= x <= 1.0:
+        raise ValueError(f"x must lie in [0, 1], got {x}")
+    if x in (0.0, 1.0):
+        return x
+    log_front = (math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
+                 + a * math.log(x) + b * math.log1p(-x))
+    if x < (a + 1.0) / (a + b + 2.0):
+        return math.exp(log_front) * _beta_continued_fraction(a, b, x) / a
+    return 1.0 - math.exp(log_front) * _beta_continued_fraction(b, a, 1.0 - x) / b
+
+
+def student_t_cdf(t: float, df: float) -> float:
+    """P(T <= t) for Student's t with ``df`` (> 0, not necessarily integer) degrees of
+    freedom: 1 - I_{df / (df + t^2)}(df / 2, 1 / 2) / 2 for t >= 0, symmetric below."""
+    if df <= 0:
+        raise ValueError(f"df must be positive, got {df}")
+    tail = 0.5 * regularized_beta(df / (df + t * t), 0.5 * df, 0.5)
+    return 1.0 - tail if t >= 0 else tail
+
+
+def student_t_quantile(p: float, df: float) -> float:
+    """The t with P(T <= t) = p, by bisection on :func:`student_t_cdf` (to ~1e-12 relative)."""
+    if not 0.0 < p < 1.0:
+        raise ValueError(f"p must lie in (0, 1), got {p}")
+    if p < 0.5:
+        return -student_t_quantile(1.0 - p, df)
+    lo, hi = 0.0, 1.0
+    while student_t_cdf(hi, df) < p:
+        lo, hi = hi, 2.0 * hi
+    while hi - lo > 1e-12 * max(1.0, hi):
+        mid = 0.5 * (lo + hi)
+        if student_t_cdf(mid, df) < p:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class WelchInterval:
+    """Welch's interval for mean(a) - mean(b)."""
+
+    diff: float
+    low: float
+    high: float
+    df: float
+
+
+def welch_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> WelchInterval | None:
+    """Welch t interval for mean(a) - mean(b); None when either sample has fewer than 2
+    values. Welch-Satterthwaite df; with both variances 0 the interval is the point."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if len(a) < 2 or len(b) < 2:
+        return None
+    diff = float(a.mean() - b.mean())
+    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
+    se = math.sqrt(va + vb)
+    if se == 0.0:
+        return WelchInterval(diff, diff, diff, math.nan)
+    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
+    half = student_t_quantile(0.5 + level / 2.0, df) * se
+    return WelchInterval(diff, diff - half, diff + half, df)
+
+
+# --- across seeds ------------------------------------------------------------------------
+
+def per_run_means(rollouts: pd.DataFrame, power_partials: pd.DataFrame) -> pd.DataFrame:
+    """One row per run and scenario: mean over its traversals of the per-traversal
+    metrics, and its per-robot mean powers pooled over all its steps."""
+    by = ["contact", "scenario", "run_id", "seed"]
+    traversal = rollouts.groupby(by)[[m for m in SEED_METRICS if m in rollouts]].mean()
+    merged = rollouts[["rollout_id", *by]].merge(power_partials, on="rollout_id")
+    sums = merged.groupby(by)[["mech_power_s", "mech_power_n", "total_power_s", "total_power_n"]].sum()
+    power = pd.DataFrame({
+        "mech_power": sums["mech_power_s"] / sums["mech_power_n"],
+        "total_power": sums["total_power_s"] / sums["total_power_n"],
+    })
+    return traversal.join(power, how="left").reset_index()
+
+
+def seeds_table(runs: pd.DataFrame, level: float = 0.95) -> ReportTable:
+    """Per scenario and metric: across-run mean ± sd (n seeds) per contact, and the
+    reference contact minus each other contact with a Welch t interval."""
+    contacts = contact_order(runs["contact"])
+    others = [c for c in contacts if c != REFERENCE_CONTACT] if REFERENCE_CONTACT in contacts else []
+    pct = f"{level * 100:g} %"
+    rows, records = [], []
+    for scenario in scenario_order(runs["scenario"]):
+        sub = runs[runs["scenario"] == scenario]
+        for metric, label in SEED_METRICS.items():
+            row = {"Scenario": scenario, "Metric": label}
+            values = {c: sub.loc[sub["contact"] == c, metric].dropna().to_numpy(float) for c in contacts}
+            for c in contacts:
+                v = values[c]
+                sd = v.std(ddof=1) if len(v) > 1 else math.nan
+                row[f"{c} mean ± sd (n seeds)"] = f"{fmt(v.mean() if len(v) else math.nan)} ± {fmt(sd)} ({len(v)})"
+                records.append({"scenario": scenario, "metric": metric, "contact": c, "n_seeds": len(v),
+                                "mean": v.mean() if len(v) else math.nan, "sd": sd})
+            for c in others:
+                interval = welch_interval(values[REFERENCE_CONTACT], values[c], level)
+                key = f"{REFERENCE_CONTACT} - {c} [{pct} CI]"
+                if interval is None:
+                    row[key] = "n/a (1 seed)"
+                    continue
+                row[key] = f"{fmt(interval.diff)} [{fmt(interval.low)}, {fmt(interval.high)}]"
+                records.append({"scenario": scenario, "metric": metric,
+                                "contact": f"{REFERENCE_CONTACT} - {c}", "diff": interval.diff,
+                                "ci_low": interval.low, "ci_high": interval.high, "welch_df": interval.df})
+            rows.append(row)
+    display = pd.DataFrame(rows).set_index(["Scenario", "Metric"])
+    return ReportTable(
+        name="seeds",
+        title=f"Across seeds: each run's mean over its traversals, then mean ± sd over runs "
+              f"(n seeds); difference {REFERENCE_CONTACT} - other with a {pct} Welch t interval "
+              "over the per-run means",
+        display=display,
+        data=pd.DataFrame(records),
+    )
+
+
+# --- gait ----------------------------------------------------------------------------------
+
+def rollout_gait(feet: pd.DataFrame, dt_s: float, contact_model: str) -> dict[str, float | str] | None:
+    """:func:`gait_summary` of one rollout's foot samples (rows step x foot); None when a
+    foot of the robot is missing. Stance is the stored ``contact`` flag, or, where it is
+    NULL, the normal force above the contact model's default threshold."""
+    if feet.empty or not set(FOOT_NAMES) <= set(feet["foot"]):
+        return None
+    wide = feet.pivot(index="step", columns="foot")
+    force = wide["normal_force_n"][list(FOOT_NAMES)].to_numpy(float)
+    stored = wide["contact"][list(FOOT_NAMES)]
+    if stored.isna().to_numpy().any():
+        threshold = RIGID_CONTACT_THRESHOLD_N if contact_model == "rigid" else SOFT_CONTACT_THRESHOLD_N
+        contact = contact_from_force(force, threshold)
+    else:
+        contact = stored.to_numpy().astype(bool)
+    pos = np.stack([wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"], axis=-1)
+    slip = wide["slip_speed_m_s"][list(FOOT_NAMES)].to_numpy(float)
+    return gait_summary(contact, pos, slip, dt_s, feet=LEGS)
+
+
+def gait_table(gaits: pd.DataFrame) -> ReportTable:
+    """Per scenario and contact model: gait parameters averaged over rollouts (NaN
+    rollouts skipped) and the most common gait class with its share."""
+    rows, records = [], []
+    for (scenario, contact), grp in gaits.groupby(["scenario", "contact"], sort=True):
+        means = grp[list(GAIT_COLUMNS)].mean(skipna=True)
+        counts = grp["gait"].value_counts()
+        top = sorted(counts.index, key=lambda g: (-counts[g], g))[0]
+        rows.append({"Scenario": scenario, "Contact": contact, "Traversals": len(grp),
+                     **{label: fmt(means[k]) for k, label in GAIT_COLUMNS.items()},
+                     "Most common gait": f"{top} ({counts[top]}/{len(grp)})"})
+        records.append({"scenario": scenario, "contact": contact, "traversals": len(grp),
+                        **means.to_dict(), "gait": top, "gait_count": int(counts[top])})
+    display = pd.DataFrame(rows)
+    if not display.empty:
+        rank = {"Scenario": scenario_order(display["Scenario"]), "Contact": contact_order(display["Contact"])}
+        display = display.sort_values(["Scenario", "Contact"], key=lambda c: c.map(rank[c.name].index))
+        display = display.set_index(["Scenario", "Contact"])
+    return ReportTable(
+        name="gait",
+        title="Gait per contact model and scenario: means over traversals of the per-rollout "
+              "means over feet (lunarexp.analysis.gait.gait_summary)",
+        display=display,
+        data=pd.DataFrame(records),
+    )
+
+
+# --- outliers ------------------------------------------------------------------------------
+
+OUTLIER_METRICS = {
+    "total_energy_j": "total energy (J, per traversal)",
+    "total_power_max": "peak total power (W, per robot)",
+}
+
+
+def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
+                   n_mads: float = OUTLIER_MADS) -> ReportTable:
+    """Traversals with a value > median + n_mads x MAD (scaled, see module docstring) of
+    their contact and scenario, with what it takes to replay them."""
+    keys = ["run_id", "contact", "seed", "scenario", "traversal_index", "eval_seed", "rollout_id"]
+    frame = rollouts.merge(power_partials[["rollout_id", "total_power_max"]], on="rollout_id", how="left")
+    found = []
+    for (contact, scenario), grp in frame.groupby(["contact", "scenario"], sort=True):
+        for metric in OUTLIER_METRICS:
+            values = grp[metric].astype(float)
+            median = values.median()
+            mad = MAD_TO_SD * (values - median).abs().median()
+            threshold = median + n_mads * mad
+            hit = grp[values > threshold]
+            for _, row in hit.iterrows():
+                found.append({**{k: row[k] for k in keys}, "metric": metric,
+                              "value": float(row[metric]), "median": median, "threshold": threshold})
+    data = pd.DataFrame(found, columns=[*keys, "metric", "value", "median", "threshold"])
+    display = data.assign(
+        metric=data["metric"].map(OUTLIER_METRICS),
+        value=data["value"].map(fmt), median=data["median"].map(fmt),
+        threshold=data["threshold"].map(fmt),
+    ).rename(columns={"traversal_index": "index"}).set_index("run_id")
+    title = (f"Outliers: traversals with total energy or peak per-robot total power > median + "
+             f"{n_mads:g} MAD of their contact and scenario (MAD scaled by {MAD_TO_SD} to "
+             "estimate sd); replay with the run's checkpoint, the scenario, index and eval_seed")
+    notes = [] if len(data) else ["No outliers."]
+    return ReportTable(name="outliers", title=title, display=display, data=data, notes=notes)
+
+
+# --- rendering -----------------------------------------------------------------------------
+
+_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                  "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
+
+
+def _latex_escape(value: object) -> str:
+    escaped = "".join(_LATEX_SPECIAL.get(ch, ch) for ch in str(value))
+    return escaped.replace("±", r"$\pm$")
+
+
+def render(table: ReportTable, fmt_name: str) -> str:
+    """The table as markdown (with its title as a heading), LaTeX (booktabs tabular in a
+    table float with its title as caption) or CSV (of ``data``)."""
+    if fmt_name == "csv":
+        return table.data.to_csv(index=False)
+    frame = table.display.reset_index()
+    if fmt_name == "markdown":
+        body = tabulate(frame, headers="keys", tablefmt="github", showindex=False, disable_numparse=True) if len(frame) else ""
+        notes = "".join(f"\n{n}\n" for n in table.notes)
+        return f"## {table.title}\n\n{body}\n{notes}"
+    if fmt_name == "latex":
+        # tabulate escapes LaTeX's special characters; ± then becomes math mode.
+        body = tabulate(frame, headers="keys", tablefmt="latex_booktabs", showindex=False,
+                        disable_numparse=True) if len(frame) else ""
+        body = body.replace("±", r"$\pm$")
+        notes = "".join(f"{_latex_escape(n)}\n" for n in table.notes)
+        return (f"\\begin{{table}}[!ht]\n\\centering\n\\caption{{{_latex_escape(table.title)}}}\n"
+                f"\\label{{tab:{table.name}}}\n{body}\n{notes}\\end{{table}}\n")
+    raise ValueError(f"unknown format {fmt_name!r}; use markdown, latex or csv")
+
+
+FILE_SUFFIXES = {"markdown": ".md", "latex": ".tex", "csv": ".csv"}
