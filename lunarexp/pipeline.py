@@ -24,7 +24,7 @@ from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
 from lunarexp.train.checkpoints import checkpoint_path
 from lunarexp.train.curriculum import schedule_from_config
-from lunarexp.train.signals import RunInterrupted, sigterm_raises
+from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
 
 log = logging.getLogger("lunarexp")
 
@@ -45,19 +45,26 @@ def artifact_root(cfg) -> Path:
 
 
 def run_experiment(cfg: DictConfig, *, engine=None, study_name: str | None = None,
-                   trial_number: int | None = None) -> RunRecord:
-    """Run (or serve from the database) the experiment ``cfg``; returns its runs row."""
+                   trial_number: int | None = None, on_iteration=None) -> RunRecord:
+    """Run (or serve from the database) the experiment ``cfg``; returns its runs row.
+
+    ``on_iteration(iteration, row)`` is called after each training iteration of this run
+    (not of a rigid twin trained on the way, nor of a cached run); raising
+    :class:`lunarexp.train.trainer.StopTraining` from it ends the run as failed, with the
+    exception's message as the error.
+    """
     validate(cfg)
     engine = engine or open_db(str(cfg.db.url))
     registry = RunRegistry(engine)
-    return _run(cfg, engine, registry, study_name, trial_number)
+    return _run(cfg, engine, registry, study_name, trial_number, on_iteration)
 
 
 def _say(msg: str) -> None:
     print(f"[lunarexp] {msg}", flush=True)
 
 
-def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None) -> RunRecord:
+def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
+         on_iteration=None) -> RunRecord:
     h = config_hash(cfg)
     force = bool(cfg.force)
     while True:
@@ -84,7 +91,11 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None)
     _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) -> {run.artifact_dir}")
     try:
         with sigterm_raises(), Heartbeat(registry, run.id):
-            _train_and_evaluate(cfg, engine, registry, run)
+            _train_and_evaluate(cfg, engine, registry, run, on_iteration)
+    except StopTraining as exc:
+        registry.fail(run.id, f"stopped: {exc}")
+        _say(f"run {run.id} stopped: {exc}")
+        raise
     except RunInterrupted as exc:
         registry.interrupt(run.id)
         _say(f"run {run.id} interrupted: {exc}; launch the same command again to resume")
@@ -98,7 +109,8 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None)
     return registry.get(run.id)
 
 
-def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord) -> None:
+def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
+                        on_iteration=None) -> None:
     from lunarexp.evaluate.traversals import evaluate_run
     from lunarexp.train.trainer import Trainer
 
@@ -116,7 +128,8 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord) -> N
         _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {init_it}")
 
     trainer = Trainer(cfg, engine, run.id, run.artifact_dir,
-                      on_checkpoint=lambda it: registry.set_checkpoint(run.id, it))
+                      on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
+                      on_iteration=on_iteration)
     result = trainer.train(init_ckpt, init_it)
     if result.wall_s > 0:
         _say(f"run {run.id}: trained {result.iterations} iterations in {result.wall_s:.0f} s "

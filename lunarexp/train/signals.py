@@ -1,4 +1,5 @@
-"""SIGTERM as an exception in the main thread, like Ctrl-C's KeyboardInterrupt."""
+"""Ways a run is told to stop: SIGTERM as an exception in the main thread (like Ctrl-C's
+KeyboardInterrupt), and :class:`StopTraining` from a per-iteration callback."""
 
 from __future__ import annotations
 
@@ -8,6 +9,12 @@ import signal
 
 class RunInterrupted(Exception):
     """The run was asked to stop (SIGTERM or Ctrl-C)."""
+
+
+class StopTraining(Exception):
+    """Raised by a trainer's ``on_iteration`` callback to end training early (e.g. an
+    Optuna prune). The iteration's row is already written; no checkpoint is saved for the
+    stop, and the pipeline marks the run failed with the message as its error."""
 
 
 @contextlib.contextmanager

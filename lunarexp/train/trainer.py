@@ -24,7 +24,9 @@ from lunarexp.db import delete_iterations_after, write_iteration
 from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
 from lunarexp.train.curriculum import Schedule, reward_factor, schedule_from_config, terrain_difficulty
 from lunarexp.train.ppo_config import rsl_rl_train_cfg
-from lunarexp.train.signals import RunInterrupted
+from lunarexp.train.signals import RunInterrupted, StopTraining
+
+__all__ = ["StopTraining", "TrainResult", "Trainer", "make_runner", "set_threads"]
 
 
 @dataclass
@@ -54,13 +56,18 @@ class Trainer:
     """Trains ``cfg`` into ``artifact_dir``; rows go to ``train_iterations`` of run_id."""
 
     def __init__(self, cfg, engine, run_id: int, artifact_dir: str | Path, *,
-                 on_checkpoint=None, progress: bool | None = None):
+                 on_checkpoint=None, on_iteration=None, progress: bool | None = None):
+        """``on_checkpoint(iteration)`` runs after each checkpoint is saved;
+        ``on_iteration(iteration, row)`` after each iteration's row is written (``row``: the
+        columns given to ``write_iteration``, with ``terms`` and ``extra`` as dicts); it may
+        raise :class:`StopTraining` to end training."""
         self.cfg = cfg
         self.engine = engine
         self.run_id = run_id
         self.dir = Path(artifact_dir)
         self.schedule: Schedule = schedule_from_config(cfg)
         self.on_checkpoint = on_checkpoint
+        self.on_iteration = on_iteration
         self.progress = cfg.runtime.progress if progress is None else progress
 
     def train(self, init_checkpoint: Path | None = None, init_iteration: int = 0) -> TrainResult:
@@ -151,13 +158,13 @@ class Trainer:
                     "action_std": float(alg.get_policy().output_std.detach().mean()),
                     **{f"loss_{k}": float(v) for k, v in losses.items()},
                 }
-                write_iteration(
-                    self.engine, self.run_id, done_its,
+                row = dict(
                     mean_reward=mean_reward, mean_episode_length=mean_len,
                     steps_per_s=steps / dt, iteration_time_s=dt,
                     reward_curriculum=factor, terrain_difficulty=difficulty,
                     terms=terms, extra=extra,
                 )
+                write_iteration(self.engine, self.run_id, done_its, **row)
                 self._log_tb(writer, done_its, mean_reward, mean_len, steps / dt, factor,
                              difficulty, terms, extra)
                 if bar is not None:
@@ -167,6 +174,8 @@ class Trainer:
                 if self._should_save(done_its):
                     self._save(runner, done_its, infos)
                 it = done_its
+                if self.on_iteration is not None:
+                    self.on_iteration(done_its, row)
         except (KeyboardInterrupt, RunInterrupted):
             self._save(runner, it, infos)
             raise RunInterrupted(f"interrupted after {it} iterations; checkpoint saved")
