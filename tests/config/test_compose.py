@@ -1,0 +1,71 @@
+"""Composition, presets, validation and the config hash.
+
+Preset values are the ones the conf/ files derive in their comments (zeta for JSC-1A in
+lunar gravity, 2.08e5 N/m^3; the report's published 2.15e7 N/m^3).
+"""
+
+from __future__ import annotations
+
+import pytest
+from hydra.errors import HydraException
+from omegaconf.errors import OmegaConfBaseException
+
+from lunarexp.config import ConfigError, compose, config_hash
+
+
+def test_defaults_compose_to_the_reports_rigid_setup():
+    cfg = compose([])
+    assert cfg.contact.kind.value == "rigid"
+    assert cfg.contact.physics_hz == 400
+    assert cfg.env.control_hz == 50
+    assert cfg.env.gravity_m_s2 == 1.62
+    assert cfg.robot.base_mass_kg == 4.5
+
+
+def test_soft_preset_is_rft_at_800_hz_with_the_unit_consistent_zeta():
+    cfg = compose(["contact=soft"])
+    assert cfg.contact.kind.value == "rft"
+    assert cfg.contact.physics_hz == 800
+    # 0.488 x 1e6 x (1.62 / 9.81) x 1500 / 580 N/m^3 (conf/contact/soft.yaml)
+    assert cfg.contact.zeta == pytest.approx(0.488e6 * (1.62 / 9.81) * 1500 / 580, rel=0.01)
+    assert cfg.contact.zeta == pytest.approx(2.08e5, rel=1e-9)
+
+
+def test_soft_report_preset_keeps_the_published_zeta():
+    cfg = compose(["contact=soft_report"])
+    assert cfg.contact.kind.value == "rft"
+    assert cfg.contact.physics_hz == 800
+    assert cfg.contact.zeta == pytest.approx(2.15e7, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("contact.zeta=-1.0", "contact.zeta"),
+        ("contact.zeta=nan", "contact.zeta"),
+        ("scale.num_envs=0", "scale.num_envs"),
+        ("contact.physics_hz=410", "contact.physics_hz"),  # 410 / 50 = 8.2 substeps
+        ("+reward.weights.bogus=1", "reward.weights.bogus"),
+        ("contact.foot_mesh=/nonexistent/foot.stl", "contact.foot_mesh"),
+    ],
+)
+def test_invalid_value_is_refused_naming_its_key(override, key):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        compose([override])
+
+
+def test_unknown_key_is_refused_by_hydra():
+    with pytest.raises((HydraException, OmegaConfBaseException), match="bogus_key"):
+        compose(["robot.bogus_key=1"])
+
+
+def test_config_hash_is_stable_and_ignores_run_irrelevant_keys():
+    base = config_hash(compose([]))
+    assert config_hash(compose([])) == base
+    for override in ("db.url=sqlite:///elsewhere.db", "runtime.sim_threads=1",
+                     "runtime.progress=false", "results_dir=/tmp/other_results"):
+        assert config_hash(compose([override])) == base, override
+
+
+def test_config_hash_changes_with_the_seed():
+    assert config_hash(compose(["seed=1"])) != config_hash(compose(["seed=0"]))
