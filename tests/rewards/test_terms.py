@@ -1,0 +1,122 @@
+"""Each reward term against a hand-made snapshot of two environments.
+
+Expected values are worked out in the comments from the term definitions of the report's
+reward table (kernels exp(-|e|^2 / 0.25), squared penalties).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lunarexp.rewards import TERMS, StepSnapshot, TermParams
+
+from .reward_snapshots import N, snapshot
+
+P = TermParams(lin_vel_sigma_sq=0.25, yaw_rate_sigma_sq=0.25)
+TESTED: set[str] = set()
+
+
+def check(name: str, snap: StepSnapshot, expected, params: TermParams = P):
+    TESTED.add(name)
+    value = TERMS[name](snap, params)
+    assert value.shape == (N,)
+    np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_track_lin_vel_is_a_gaussian_of_the_planar_error():
+    cmd = np.array([[0.5, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    # env 0: error (0.3, -0.1) -> |e|^2 = 0.1 -> exp(-0.4); vertical velocity is ignored.
+    # env 1: standing still under 0.2 m/s -> exp(-0.04 / 0.25) = exp(-0.16) = 0.852 (NOTES 8).
+    v = np.array([[0.2, 0.1, 0.7], [0.0, 0.0, 0.0]])
+    check("track_lin_vel", snapshot(cmd=cmd, base_linvel_b=v), [math.exp(-0.4), math.exp(-0.16)])
+
+
+def test_track_lin_vel_width_comes_from_params():
+    cmd = np.array([[0.2, 0.0, 0.0]] * N)
+    check("track_lin_vel", snapshot(cmd=cmd), [math.exp(-0.04 / 0.1)] * N,
+          TermParams(lin_vel_sigma_sq=0.1))
+
+
+def test_track_yaw_rate_is_a_gaussian_of_the_yaw_rate_error():
+    cmd = np.array([[0.0, 0.0, 0.5], [1.0, 1.0, -0.25]])
+    w = np.array([[0.4, 0.4, 0.0], [0.0, 0.0, -0.25]])  # roll/pitch rates ignored
+    # env 0: e = 0.5 -> exp(-0.25 / 0.25) = e^-1; env 1: e = 0 -> 1.
+    check("track_yaw_rate", snapshot(cmd=cmd, base_angvel_b=w), [math.exp(-1.0), 1.0])
+
+
+def test_flat_orientation_is_zero_level_and_two_minus_two_cos_tilt():
+    theta = 0.3
+    g = np.array([[math.sin(theta), 0.0, -math.cos(theta)], [0.0, 0.0, 1.0]])
+    # tilt theta: |(0,0,-1) - (sin t, 0, -cos t)|^2 = sin^2 t + (1 - cos t)^2 = 2 - 2 cos t;
+    # upside down: |(0, 0, -2)|^2 = 4.
+    check("flat_orientation", snapshot(projected_gravity_b=g), [2 - 2 * math.cos(theta), 4.0])
+    check("flat_orientation", snapshot(), [0.0, 0.0])
+
+
+def test_joint_limit_violation_sums_squared_excess_on_both_sides():
+    q = np.zeros((N, 12))
+    q[0, 0] = 1.1    # 0.1 above q_max = 1
+    q[0, 5] = -1.2   # 0.2 below q_min = -1
+    q[1, 3] = 0.99   # inside
+    check("joint_limit_violation", snapshot(q=q), [0.1**2 + 0.2**2, 0.0])
+
+
+def test_undesired_contact_counts_bodies():
+    check("undesired_contact", snapshot(undesired_contacts=np.array([3, 0])), [3.0, 0.0])
+
+
+def test_foot_impact_velocity_sums_vz_squared_of_touching_down_feet_only():
+    touchdown = np.array([[True, False, True, False], [False] * 4])
+    vel = np.zeros((N, 4, 3))
+    vel[0, 0] = [0.5, 0.0, -0.3]
+    vel[0, 1] = [0.0, 0.0, -1.0]  # not touching down: not counted
+    vel[0, 2] = [0.0, 0.2, -0.4]
+    vel[1, :, 2] = -2.0           # no touchdown in env 1
+    # 0.3^2 + 0.4^2 = 0.25 (horizontal velocity does not count)
+    check("foot_impact_velocity", snapshot(foot_touchdown=touchdown, foot_vel_w=vel), [0.25, 0.0])
+
+
+def test_joint_torque_is_sum_of_squared_torques():
+    tau = np.zeros((N, 12))
+    tau[0] = 2.0
+    tau[1, :3] = [1.0, -2.0, 3.0]
+    check("joint_torque", snapshot(torque_nm=tau), [12 * 4.0, 1 + 4 + 9])
+
+
+def test_joint_acceleration_is_sum_of_squared_accelerations():
+    qdd = np.zeros((N, 12))
+    qdd[0, :3] = 10.0
+    check("joint_acceleration", snapshot(qddot=qdd), [300.0, 0.0])
+
+
+def test_action_rate_is_squared_change_of_action():
+    a = np.full((N, 12), 0.5)
+    last = np.zeros((N, 12))
+    last[1] = 0.5
+    check("action_rate", snapshot(action=a, last_action=last), [12 * 0.25, 0.0])
+
+
+def test_total_power_squares_the_signed_sum_of_joint_powers():
+    tau = np.full((N, 12), 2.0)
+    qdot = np.full((N, 12), 0.5)
+    qdot[1, 6:] = -0.5  # half the joints brake: the signed powers cancel
+    # env 0: (12 x 2 x 0.5)^2 = 144 W^2; env 1: (6 x 1 - 6 x 1)^2 = 0.
+    check("total_power", snapshot(torque_nm=tau, qdot=qdot), [144.0, 0.0])
+
+
+def test_lin_vel_z_is_squared_vertical_base_velocity():
+    v = np.array([[1.0, 1.0, 0.3], [0.0, 0.0, -0.2]])
+    check("lin_vel_z", snapshot(base_linvel_b=v), [0.09, 0.04])
+
+
+def test_ang_vel_xy_is_squared_roll_and_pitch_rate():
+    w = np.array([[0.3, 0.4, 5.0], [0.0, 0.0, 0.0]])
+    check("ang_vel_xy", snapshot(base_angvel_b=w), [0.25, 0.0])
+
+
+def test_every_registered_term_has_a_hand_computed_test():
+    # Runs last in this file (pytest keeps definition order).
+    assert TESTED == set(TERMS), f"untested terms: {set(TERMS) - TESTED}"
