@@ -1,0 +1,34 @@
+# @package _global_
+# One machine, 2 cores, 10-15 minutes per rigid run: enough to learn a visible improvement
+# (tracking error on the slow traversal clearly below the untrained policy's).
+# Departures from the report, each because it is what learns in this budget (measured in
+# a scratch experiment, shared/reference/API-FACTS.md "Learning on this machine"):
+#  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
+#    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
+#  - tracking width sigma^2 = 0.1 instead of 0.25 (NOTES slip 8: with 0.25 standing still
+#    under a 0.2 m/s command earns 85 % of the reward and the policy learns a dead band);
+#  - initial action std 0.5 instead of 1.0 (with 1.0 exploration kicks the 13.5 kg robot
+#    into the air in lunar gravity);
+#  - small base z-velocity and roll/pitch-rate penalties (not in the report) against hopping;
+#  - commands |vx|, |vy| <= 0.5 m/s and |yaw rate| <= 0.5 rad/s instead of 1.0 / 0.75: above
+#    ~0.5 m/s this leg length runs in lunar gravity (Froude ~0.5), and the evaluation asks
+#    for 0.2 and 0.4 m/s.
+scale:
+  name: quick
+  num_envs: 256
+  iterations: 600
+  eval_traversals: 10
+  eval_duration_scale: 1.0
+ppo:
+  actor_hidden_dims: [256, 128, 64]
+  critic_hidden_dims: [256, 128, 64]
+  init_std: 0.5
+reward:
+  lin_vel_sigma_sq: 0.1
+  weights:
+    lin_vel_z: -1.0
+    ang_vel_xy: -0.05
+env:
+  cmd_vx_range: [-0.5, 0.5]
+  cmd_vy_range: [-0.5, 0.5]
+  cmd_yaw_rate_range: [-0.5, 0.5]
