@@ -276,6 +276,9 @@ class QuadrupedEnv(VecEnv):
         a = np.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
         self.last_actions[:] = self.actions
         self.actions[:] = a
+        # The policy sees omega(t - 7 dt) .. omega(t - dt) (report): push the pre-step value.
+        self.angvel_hist = np.roll(self.angvel_hist, -1, axis=1)
+        self.angvel_hist[:, -1] = self.base_angvel_b
         self.ctrl[:] = self.cfg.env.action_scale * a + self.info.default_q
         self._physics_step()
         self._compute_state()
@@ -315,8 +318,6 @@ class QuadrupedEnv(VecEnv):
         self.prev_foot_vel = foot_linvel.copy()
         self.prev_foot_contact = foot_contact
         self.prev_qdot = self.qdot.copy()
-        self.angvel_hist = np.roll(self.angvel_hist, -1, axis=1)
-        self.angvel_hist[:, -1] = self.base_angvel_b
 
         steps = self.episode_length_buf.numpy()
         resample = np.nonzero((steps % self.resample_steps == 0) & ~done)[0]
