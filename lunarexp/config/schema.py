@@ -145,11 +145,14 @@ class ContactConfig:
     the foot centre; None = built-in hemisphere of robot.foot_radius_m."""
     foot_faces: int = 688
     """Faces of the built-in hemisphere (report: 688)."""
-    v_static_m_s: float = 0.01
-    """RFT rest regularisation: a resting foot is treated as intruding at this speed along
-    the soil normal, so granular media carry static load (see lunarexp.contact.rft)."""
-    max_force_n: float = 120.0
-    """Per-foot RFT force cap, N (stability bound; see lunarexp.contact.rft)."""
+    v_static_m_s: float = 0.05
+    """RFT rest regularisation: a face moving at speed s gets the share min(s / v_static, 1)
+    of Li's stress and the rest as a static intrusion along -soil normal, so a resting foot
+    is supported (derivation: lunarexp.contact.rft)."""
+    max_force_n: float = 218.7
+    """Per-foot RFT force cap, N: 10 x the robot's lunar weight (stability bound against the
+    report's launches on slopes; see lunarexp.contact.rft). Depth is also clipped at
+    soil_depth_m, below which the rigid fallback ground carries the foot."""
     contact_force_threshold_n: float = 0.27
     """Gait analysis: a foot is in stance when its vertical ground force exceeds this
     (default 5 % of the per-foot static load 13.5 x 1.62 / 4 = 5.47 N)."""

@@ -330,6 +330,10 @@ class QuadrupedEnv(VecEnv):
         extras["log"]["/divergence/resets"] = float(diverged.sum())
         extras["log"]["/episode/terminations"] = float(terminated.sum())
         self.divergence_resets += int(diverged.sum())
+        # What the step produced, before automatic resets overwrite it (evaluation reads these).
+        self.pre_reset_base_pos_w = self.base_pos_w.copy()
+        self.pre_reset_foot_pos_w = self.foot_positions_w()
+        self.pre_reset_foot_slip_m_s = np.linalg.norm(foot_linvel[..., :2], axis=-1)
         done_ids = np.nonzero(done)[0]
         if len(done_ids):
             self.reset_idx(done_ids)
