@@ -316,7 +316,8 @@ def seeds_table(runs: pd.DataFrame, level: float = 0.95) -> ReportTable:
                 interval = welch_interval(values[REFERENCE_CONTACT], values[c], level)
                 key = f"{REFERENCE_CONTACT} - {c} [{pct} CI]"
                 if interval is None:
-                    row[key] = "n/a (1 seed)"
+                    fewest = min(len(values[REFERENCE_CONTACT]), len(values[c]))
+                    row[key] = f"n/a ({fewest} seed{'' if fewest == 1 else 's'})"
                     continue
                 row[key] = f"{fmt(interval.diff)} [{fmt(interval.low)}, {fmt(interval.high)}]"
                 records.append({"scenario": scenario, "metric": metric,
