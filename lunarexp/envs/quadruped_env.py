@@ -134,6 +134,7 @@ class QuadrupedEnv(VecEnv):
             self.friction = np.full(self.num_envs, float(self.cfg.contact.friction.soft_fallback))
             fr = self.batch.expand("geom_friction")
             fr[:, self.info.ground_geom, 0] = self.friction
+            fr[:, self.info.foot_geoms, 0] = 0.0  # else the pair's max is the foot's default 1
         if state is not None:
             qpos, qvel, ctrl = state
             self.qpos[:] = qpos
