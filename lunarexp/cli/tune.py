@@ -1,0 +1,102 @@
+"""``lunarexp-tune``: search reward weights that converge under rigid and granular contact.
+
+    lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --trials 40 --workers 2 \\
+        scale=smoke terrain=flat
+    lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --export
+
+Each trial trains a rigid run and its soft run (by transfer) with sampled weights and
+scores both (lunarexp.tune.study). Running the same command again resumes the study and
+adds ``--trials`` more. ``--export`` writes the best weights to
+``conf/reward/tuned_<study>.yaml`` (use them as ``reward=tuned_<study>``). Trailing
+arguments are Hydra overrides applied to every run, as for ``lunarexp``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from lunarexp.tune.study import TuneSettings
+
+_EXIT_USAGE = 2
+_EXIT_INTERRUPTED = 130
+
+
+def parser() -> argparse.ArgumentParser:
+    d = TuneSettings(db_url="", study="")
+    p = argparse.ArgumentParser(
+        prog="lunarexp-tune", description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--db", required=True, metavar="URL",
+                   help="results database URL; the Optuna study is stored there too")
+    p.add_argument("--study", required=True, metavar="NAME",
+                   help="study name (letters, digits, _ and -); the same name resumes it")
+    p.add_argument("--trials", type=int, default=0, metavar="N",
+                   help="trials to run now (added to those the study has)")
+    p.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="worker processes sharing the storage (SQLite: a few, one machine)")
+    p.add_argument("--space", default=d.space,
+                   help="search space: conf/tune/<space>.yaml, or a path to a yaml file")
+    p.add_argument("--soft-contact", default=d.soft_contact, metavar="PRESET",
+                   help="contact preset of the soft run (conf/contact/<preset>.yaml)")
+    p.add_argument("--multi-objective", action="store_true",
+                   help="maximise (score_rigid, score_soft) as a Pareto front, not their "
+                        "minimum (no pruning)")
+    p.add_argument("--pruner", choices=("median", "none"), default=d.pruner,
+                   help="prune trials on the rigid run's running score")
+    p.add_argument("--n-startup-trials", type=int, default=d.n_startup_trials,
+                   help="trials run to the end before the pruner may prune")
+    p.add_argument("--n-warmup-steps", type=int, default=d.n_warmup_steps,
+                   help="iterations of a trial before it may be pruned")
+    p.add_argument("--heartbeat-s", type=int, default=d.heartbeat_s,
+                   help="trial heartbeat period; a trial silent for 2x this is failed and "
+                        "re-queued")
+    p.add_argument("--tail-fraction", type=float, default=d.tail_fraction,
+                   help="fraction of the last iterations a score averages over")
+    p.add_argument("--fall-penalty", type=float, default=d.fall_penalty,
+                   help="score lost per fall per full-length episode (capped at one)")
+    p.add_argument("--seed", type=int, default=None, help="sampler seed (worker k: seed + k)")
+    p.add_argument("--export", action="store_true",
+                   help="after the trials, write the best weights to "
+                        "conf/reward/tuned_<study>.yaml")
+    p.add_argument("overrides", nargs="*", help="Hydra overrides for every run, e.g. scale=smoke")
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parser().parse_args(argv)
+    from hydra.errors import HydraException
+
+    from lunarexp.config import ConfigError
+    from lunarexp.train.signals import RunInterrupted
+    from lunarexp.tune.space import SpaceError
+    from lunarexp.tune.study import TuneError, best_line, export_best, run_study
+
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the progress lines say it
+    settings = TuneSettings(
+        db_url=args.db, study=args.study, overrides=tuple(args.overrides), space=args.space,
+        soft_contact=args.soft_contact, multi_objective=args.multi_objective,
+        pruner=args.pruner, n_startup_trials=args.n_startup_trials,
+        n_warmup_steps=args.n_warmup_steps, heartbeat_s=args.heartbeat_s,
+        tail_fraction=args.tail_fraction, fall_penalty=args.fall_penalty,
+        sampler_seed=args.seed)
+    try:
+        if args.trials > 0 or not args.export:
+            study = run_study(settings, args.trials, args.workers)
+            print(f"[tune] study {args.study}: {len(study.trials)} trials; "
+                  f"best: {best_line(study)}", flush=True)
+        if args.export:
+            path = export_best(args.db, args.study)
+            print(f"[tune] wrote {path}; use reward=tuned_{args.study}", flush=True)
+    except (ConfigError, HydraException, SpaceError, TuneError) as exc:
+        print(f"lunarexp-tune: {exc}", file=sys.stderr)
+        sys.exit(_EXIT_USAGE)
+    except (KeyboardInterrupt, RunInterrupted):
+        print("lunarexp-tune: interrupted; run the same command to resume", file=sys.stderr)
+        sys.exit(_EXIT_INTERRUPTED)
+
+
+if __name__ == "__main__":
+    main()
