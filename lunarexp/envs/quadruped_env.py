@@ -37,6 +37,10 @@ HISTORY = 7
 TERRAIN_TILES = 4
 """Perlin terrain is a TERRAIN_TILES x TERRAIN_TILES grid; tile rows scale the amplitude."""
 NUM_ACTIONS = 12
+#: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
+#: defaults (bad qpos/qvel/qacc): divergences, though the state they leave is finite.
+INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+                        int(mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
 def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
@@ -124,6 +128,7 @@ class QuadrupedEnv(VecEnv):
         self.site_xpos = self.batch.bind("site_xpos")
         self.site_xmat = self.batch.bind("site_xmat")
         self.actuator_force = self.batch.bind("actuator_force")
+        self._warnings_seen = self._instability_warnings()
         if not self.soft:
             fr = self.batch.expand("geom_friction")
             if not hasattr(self, "friction"):
@@ -155,6 +160,10 @@ class QuadrupedEnv(VecEnv):
         state = (self.qpos.copy(), self.qvel.copy(), self.ctrl.copy())
         self.terrain.update_model(self.model, difficulty)
         self._make_batch(state)
+
+    def _instability_warnings(self) -> np.ndarray:
+        """(N,) running count of INSTABILITY_WARNINGS per simulation (reset with its data)."""
+        return np.asarray(self.batch.warning)[:, INSTABILITY_WARNINGS, 1].sum(axis=1)
 
     def _foot_state(self):
         sd = self.sensordata
@@ -245,6 +254,7 @@ class QuadrupedEnv(VecEnv):
         if len(env_ids) == 0:
             return
         self.batch.reset(env_ids, keyframe=0, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self._warnings_seen[env_ids] = self._instability_warnings()[env_ids]
         pos, yaw = self.spawn_pose(env_ids)
         self.qpos[env_ids, :3] = pos
         self.qpos[env_ids, 3] = np.cos(yaw / 2)
@@ -348,6 +358,9 @@ class QuadrupedEnv(VecEnv):
         finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
         bad = ~finite
         bad |= np.asarray(self.batch.status) != 0
+        warnings = self._instability_warnings()
+        bad |= warnings > self._warnings_seen
+        self._warnings_seen = warnings
         with np.errstate(invalid="ignore"):
             bad |= np.linalg.norm(self.base_linvel_w, axis=1) > self.cfg.env.max_base_speed_m_s
             bad |= np.abs(self.qdot).max(axis=1) > self.cfg.env.max_joint_speed_rad_s
