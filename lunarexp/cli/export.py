@@ -1,0 +1,46 @@
+"""``lunarexp-export``: write a run's trained actor, observation normaliser included.
+
+    lunarexp-export --db URL --run ID --format onnx|jit [--out PATH]
+
+Input: the raw 66-value ``policy`` observation (float32, batch x 66); output: 12 actions.
+ONNX names them "obs" and "actions" with a dynamic batch axis; TorchScript takes one tensor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lunarexp-export", description=__doc__.split("\n")[0])
+    p.add_argument("--db", required=True, help="database URL, e.g. sqlite:////path/runs.db")
+    p.add_argument("--run", type=int, required=True, help="run id")
+    p.add_argument("--format", choices=("onnx", "jit"), required=True)
+    p.add_argument("--out", type=Path, help="output file (default: <artifact_dir>/export/"
+                   "policy_run<ID>.onnx or .pt)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    from lunarexp.db import open_db
+    from lunarexp.export import default_export_path, export_actor, load_actor, load_run
+
+    engine = open_db(args.db)
+    try:
+        run = load_run(engine, args.run)
+        actor, checkpoint = load_actor(run)
+    except (LookupError, FileNotFoundError) as exc:
+        print(f"lunarexp-export: {exc}", file=sys.stderr)
+        return 4
+    finally:
+        engine.dispose()
+    path = export_actor(actor, args.out or default_export_path(run, args.format), args.format)
+    print(f"wrote {path} ({args.format}) from {checkpoint} (run {run.id}, {run.contact})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,240 @@
+"""Replay of a stored evaluation traversal from its run's checkpoint, seed and command.
+
+States are not stored, so a traversal is simulated again exactly as
+``lunarexp.evaluate.traversals.run_scenario`` produced it: the run's evaluation config,
+all ``scale.eval_traversals`` traversals of the scenario as one batch seeded by the
+rollout's ``eval_seed`` (spawn poses, friction, soil and commands come from that seed's
+draws over the whole batch), the deterministic actor of the latest checkpoint. The
+traversal is environment ``index`` of that batch. Replaying the whole batch costs
+``eval_traversals`` times a single traversal, and is the only way that does not
+re-derive the environment's random draws by hand.
+
+Fidelity: the replayed joint torques and speeds must equal the stored ``joint_samples``
+(the simulation is deterministic, so they agree to the bit when code and config are those
+of the run); :class:`ReplayMismatch` says by how much they do not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from lunarexp.export import StoredRun, load_actor, load_run
+from lunarexp.robot.model import JOINT_NAMES
+
+DEFAULT_ATOL = 1e-6
+"""Largest accepted |replayed - stored| for torque (N m) and joint speed (rad/s)."""
+
+
+class ReplayMismatch(RuntimeError):
+    """The replayed traversal is not the stored one."""
+
+
+@dataclass
+class Replay:
+    """One replayed traversal, sampled after each control step (T steps)."""
+
+    run: StoredRun
+    scenario: str
+    index: int
+    eval_seed: int
+    command: np.ndarray  # (3,) vx, vy (m/s), yaw rate (rad/s), base frame
+    dt_s: float
+    qpos: np.ndarray  # (T, nq) state after each step, before any automatic reset
+    torque_nm: np.ndarray  # (T, 12) joints in JOINT_NAMES order
+    qdot_rad_s: np.ndarray  # (T, 12)
+    base_linvel_b: np.ndarray  # (T, 3) base frame
+    yaw_rate_rad_s: np.ndarray  # (T,) base angular velocity about base z
+    foot_contact: np.ndarray  # (T, 4) bool, feet in FOOT_NAMES order
+    power_total_w: np.ndarray  # (T,) the robot's electrical power (12 drives)
+    fell: bool
+    max_dev_torque_nm: float
+    max_dev_qdot_rad_s: float
+    model: object  # MjModel of the evaluation terrain
+    soil_offset_m: float | None  # soil surface above the rigid terrain (soft contact)
+
+    @property
+    def steps(self) -> int:
+        return int(self.torque_nm.shape[0])
+
+
+@dataclass(frozen=True)
+class StoredRollout:
+    id: int
+    scenario: str
+    index: int
+    eval_seed: int
+    command: np.ndarray  # (3,)
+    dt_s: float
+    steps: int
+    fell: bool
+    torque_nm: np.ndarray  # (T, 12)
+    qdot_rad_s: np.ndarray  # (T, 12)
+
+
+def stored_rollout(engine, run_id: int, scenario: str, index: int) -> StoredRollout:
+    """A rollout row and its joint samples as (T, 12) arrays; LookupError if absent."""
+    from sqlalchemy import select
+
+    from lunarexp.db import JointSample, Rollout
+
+    with engine.connect() as conn:
+        row = conn.execute(select(Rollout).where(
+            Rollout.run_id == int(run_id), Rollout.scenario == scenario,
+            Rollout.traversal_index == int(index))).first()
+        if row is None:
+            have = conn.execute(select(Rollout.scenario, Rollout.traversal_index)
+                                .where(Rollout.run_id == int(run_id))
+                                .order_by(Rollout.scenario, Rollout.traversal_index)).all()
+            listed = ", ".join(f"{s}/{i}" for s, i in have) or "none"
+            raise LookupError(f"run {run_id} has no rollout {scenario}/{index} "
+                              f"(stored scenario/index: {listed})")
+        samples = conn.execute(
+            select(JointSample.step, JointSample.joint, JointSample.torque_nm,
+                   JointSample.qdot_rad_s).where(JointSample.rollout_id == row.id)).all()
+    steps = int(round(row.duration_s / row.dt_s))
+    column = {name: j for j, name in enumerate(JOINT_NAMES)}
+    tau = np.full((steps, 12), np.nan)
+    qd = np.full((steps, 12), np.nan)
+    for step, joint, torque, qdot in samples:
+        tau[step, column[joint]] = torque
+        qd[step, column[joint]] = qdot
+    if np.isnan(tau).any() or np.isnan(qd).any():
+        raise ReplayMismatch(f"rollout {row.id} lacks joint samples for some of its "
+                             f"{steps} steps x 12 joints")
+    command = np.array([row.cmd_vx_m_s, row.cmd_vy_m_s, row.cmd_yaw_rate_rad_s])
+    return StoredRollout(id=row.id, scenario=row.scenario, index=int(index),
+                         eval_seed=int(row.eval_seed), command=command, dt_s=float(row.dt_s),
+                         steps=steps, fell=bool(row.fell), torque_nm=tau, qdot_rad_s=qd)
+
+
+class _PreResetState:
+    """Keeps env ``index``'s qpos from just before the env resets anything in a step.
+
+    The env overwrites a fallen traversal's state with its respawn before ``step``
+    returns (it keeps only base and foot positions from before); the frame of the fall
+    needs the whole state.
+    """
+
+    def __init__(self, env, index: int):
+        self.env, self.index = env, index
+        self.qpos: np.ndarray | None = None
+        self._reset_idx = env.reset_idx
+        env.reset_idx = self._hook
+
+    def _hook(self, env_ids) -> None:
+        if self.qpos is None:
+            self.qpos = self.env.qpos[self.index].copy()
+        self._reset_idx(env_ids)
+
+    def take(self) -> np.ndarray:
+        """The state the last step produced, and forget it."""
+        qpos = self.qpos if self.qpos is not None else self.env.qpos[self.index].copy()
+        self.qpos = None
+        return qpos
+
+
+def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, *,
+                   max_steps: int | None = None, atol: float = DEFAULT_ATOL,
+                   check: bool = True) -> Replay:
+    """Simulate stored traversal ``scenario``/``index`` of run ``run_id`` again.
+
+    ``max_steps`` replays only the first steps (the prefix of a deterministic rollout is
+    exact). Raises ReplayMismatch when ``check`` and the replay leaves the stored samples
+    by more than ``atol`` or the command differs.
+    """
+    from lunarexp.analysis.power import DT50M, motor_power
+    from lunarexp.envs import make_env
+    from lunarexp.evaluate.traversals import eval_config, scenario_commands
+    from lunarexp.train.trainer import set_threads
+
+    run = load_run(engine, run_id)
+    stored = stored_rollout(engine, run_id, scenario, index)
+    cfg = run.cfg
+    scenarios = {str(s.name): s for s in cfg.eval.scenarios}
+    if scenario not in scenarios:
+        raise LookupError(f"run {run_id}'s config has no scenario {scenario!r} "
+                          f"(has {sorted(scenarios)})")
+    n = int(cfg.scale.eval_traversals)
+    seed = stored.eval_seed
+    set_threads(cfg)
+    actor, _ = load_actor(run)
+
+    # The set-up of run_scenario, draw for draw.
+    ecfg = eval_config(cfg)
+    env = make_env(ecfg, num_envs=n, seed=seed, terrain_difficulty=float(ecfg.terrain.difficulty))
+    rng = np.random.default_rng(seed)
+    steps = stored.steps if max_steps is None else min(stored.steps, int(max_steps))
+    env.max_episode_length = stored.steps + 1
+    env.rewards.curriculum_factor = 1.0
+    commands = scenario_commands(cfg.eval, float(scenarios[scenario].speed_m_s), n, rng)
+    env.set_commands(commands)
+    obs, _ = env.reset()
+    env.set_commands(commands)
+    obs = env.get_observations()
+    if check and not np.array_equal(commands[index], stored.command):
+        raise ReplayMismatch(
+            f"run {run_id} {scenario}/{index}: the seed {seed} gives command "
+            f"{commands[index].tolist()}, the database holds {stored.command.tolist()}: the "
+            f"command draws changed since the run (recorded with code {run.code_version})")
+
+    pre_reset = _PreResetState(env, index)
+    qpos = np.zeros((steps, env.model.nq))
+    tau = np.zeros((steps, 12))
+    qd = np.zeros((steps, 12))
+    linvel = np.zeros((steps, 3))
+    yaw_rate = np.zeros(steps)
+    contact = np.zeros((steps, 4), bool)
+    threshold = float(cfg.contact.contact_force_threshold_n)
+    fell = False
+    with torch.inference_mode():
+        for t in range(steps):
+            obs, _, dones, extras = env.step(actor(obs))
+            snap = env.last_snapshot
+            qpos[t] = pre_reset.take()
+            tau[t] = snap.torque_nm[index]
+            qd[t] = snap.qdot[index]
+            linvel[t] = snap.base_linvel_b[index]
+            yaw_rate[t] = snap.base_angvel_b[index, 2]
+            contact[t] = env.foot_normal_force_n[index] > threshold
+            if bool(dones[index]) and not bool(extras["time_outs"][index]):
+                fell = True
+                steps = t + 1
+                break
+    qpos, tau, qd, linvel, yaw_rate, contact = (
+        a[:steps] for a in (qpos, tau, qd, linvel, yaw_rate, contact))
+    dev_tau = np.abs(tau - stored.torque_nm[:steps])
+    dev_qd = np.abs(qd - stored.qdot_rad_s[:steps])
+    replay = Replay(
+        run=run, scenario=scenario, index=int(index), eval_seed=seed, command=commands[index],
+        dt_s=env.control_dt, qpos=qpos, torque_nm=tau, qdot_rad_s=qd, base_linvel_b=linvel,
+        yaw_rate_rad_s=yaw_rate, foot_contact=contact,
+        power_total_w=motor_power(tau, qd, motor=DT50M)["total"].sum(axis=-1),
+        fell=fell, max_dev_torque_nm=float(dev_tau.max(initial=0.0)),
+        max_dev_qdot_rad_s=float(dev_qd.max(initial=0.0)), model=env.model,
+        soil_offset_m=env.soil_offset_m if env.soft else None,
+    )
+    if check:
+        _check_fidelity(replay, stored, dev_tau, dev_qd, atol)
+    return replay
+
+
+def _check_fidelity(replay: Replay, stored: StoredRollout, dev_tau, dev_qd, atol: float) -> None:
+    run = replay.run
+    where = f"run {run.id} ({run.contact}) {replay.scenario}/{replay.index}"
+    why = (f"the run was recorded with code {run.code_version}; a changed environment, "
+           f"contact model, robot model or policy since then breaks the replay")
+    if replay.max_dev_torque_nm > atol or replay.max_dev_qdot_rad_s > atol:
+        first = int(np.argmax((dev_tau > atol).any(axis=1) | (dev_qd > atol).any(axis=1)))
+        raise ReplayMismatch(
+            f"{where}: the replay leaves the stored joint_samples from step {first} on: "
+            f"max |torque - stored| = {replay.max_dev_torque_nm:.3g} N m, max |qdot - stored| "
+            f"= {replay.max_dev_qdot_rad_s:.3g} rad/s (tolerance {atol:g}); {why}")
+    ended = replay.fell or replay.steps == stored.steps
+    if ended and (replay.fell, replay.steps) != (stored.fell, stored.steps):
+        raise ReplayMismatch(
+            f"{where}: the replay {'fell' if replay.fell else 'did not fall'} after "
+            f"{replay.steps} steps, the stored traversal {'fell' if stored.fell else 'ran'} "
+            f"{stored.steps} steps; {why}")
