@@ -1,0 +1,135 @@
+"""Environment step cost against bare MuJoCo Batch stepping of the same model.
+
+Times, at N envs on T threads (MuJoCo Batch and numba alike):
+  (a) bare ``mujoco.batch.Batch`` substeps of the rigid model, on a plane and on the Perlin
+      heightfield, ``physics_hz / control_hz`` substeps per call as the env does;
+  (b) ``QuadrupedEnv.step`` with zero actions, rigid contact, flat ground;
+  (c) the same with RFT (soft) contact;
+  (d) inside (c), the RFT kernel calls alone (``env.rft.wrenches`` wrapped with a timer).
+Prints a table, then as the last line a JSON object with the summary ratios.
+
+    python benchmarks/env_step.py [--num-envs 256] [--threads 2] [--steps 30] [--soft-steps 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import mujoco
+import mujoco.batch
+import numba
+import numpy as np
+import torch
+
+from lunarexp.config import compose
+from lunarexp.envs import make_env
+
+
+def loadavg() -> str:
+    with open("/proc/loadavg") as f:
+        return " ".join(f.read().split()[:3])
+
+
+def bare_batch_s_per_substep(env, threads: int, calls: int) -> float:
+    """Seconds per substep of a fresh Batch of env.model started from env's current state."""
+    batch = mujoco.batch.Batch(env.model, env.num_envs, threads, persistent=True)
+    batch.bind("qpos")[:] = env.qpos
+    batch.bind("qvel")[:] = env.qvel
+    batch.bind("ctrl")[:] = env.ctrl
+    batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+    batch.step(nstep=env.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)  # warm-up
+    t0 = time.perf_counter()
+    for _ in range(calls):
+        batch.step(nstep=env.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+    return (time.perf_counter() - t0) / (calls * env.substeps)
+
+
+def env_s_per_step(env, steps: int, warmup: int = 3) -> float:
+    zero = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(warmup):
+        env.step(zero)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(zero)
+    return (time.perf_counter() - t0) / steps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--num-envs", type=int, default=256)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=30, help="control steps timed per case")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved repeats (best kept)")
+    ap.add_argument("--soft-steps", type=int, default=8, help="soft control steps timed")
+    args = ap.parse_args()
+    n, threads = args.num_envs, args.threads
+    soft_steps = args.soft_steps
+    numba.set_num_threads(threads)
+    torch.set_num_threads(1)
+    load_start = loadavg()
+    common = [f"runtime.sim_threads={threads}"]
+
+    rigid = make_env(compose(common + ["contact=rigid", "terrain=flat"]), num_envs=n, seed=0)
+    rigid_hf = make_env(compose(common + ["contact=rigid", "terrain=perlin_gentle"]), num_envs=n,
+                        seed=0, terrain_difficulty=0.5)
+    for e in (rigid, rigid_hf):  # settle onto the ground so contacts are realistic
+        env_s_per_step(e, 10, warmup=0)
+    # The machine is shared: bare and env runs are interleaved and the best of each kept, so
+    # that a burst of someone else's load does not land on one side of a ratio only.
+    bare_flat = bare_hf = rigid_step = float("inf")
+    for _ in range(args.rounds):
+        bare_flat = min(bare_flat, bare_batch_s_per_substep(rigid, threads, args.steps))
+        bare_hf = min(bare_hf, bare_batch_s_per_substep(rigid_hf, threads, args.steps))
+        rigid_step = min(rigid_step, env_s_per_step(rigid, args.steps))
+    del rigid_hf
+    rigid_sub = rigid_step / rigid.substeps
+
+    soft = make_env(compose(common + ["contact=soft", "terrain=flat"]), num_envs=n, seed=0)
+    env_s_per_step(soft, 10, warmup=0)  # settle into the soil (feet submerged, as in use)
+    kernel_s = [0.0]
+    kernel_calls = [0]
+    wrenches = soft.rft.wrenches
+
+    def timed(*a):
+        t = time.perf_counter()
+        out = wrenches(*a)
+        kernel_s[0] += time.perf_counter() - t
+        kernel_calls[0] += 1
+        return out
+
+    soft.rft.wrenches = timed
+    soft_step = env_s_per_step(soft, soft_steps, warmup=0)
+    soft_sub = soft_step / soft.substeps
+    rft_per_call = kernel_s[0] / kernel_calls[0]
+    rft_share = kernel_s[0] / (soft_step * soft_steps)
+
+    rows = [
+        ("bare Batch, plane", f"{n / bare_flat:,.0f} env-substeps/s", f"{bare_flat * 1e3:.3f} ms"),
+        ("bare Batch, heightfield", f"{n / bare_hf:,.0f} env-substeps/s",
+         f"{bare_hf * 1e3:.3f} ms"),
+        (f"rigid env step ({rigid.substeps} substeps)", f"{1 / rigid_step:,.1f} steps/s",
+         f"{rigid_sub * 1e3:.3f} ms"),
+        (f"soft env step ({soft.substeps} substeps)", f"{1 / soft_step:,.1f} steps/s",
+         f"{soft_sub * 1e3:.3f} ms"),
+        (f"RFT kernel call ({4 * n} feet)", f"{1 / rft_per_call:,.0f} calls/s",
+         f"{rft_per_call * 1e3:.3f} ms"),
+    ]
+    print(f"N={n} threads={threads} load average: start {load_start}, end {loadavg()}")
+    print(f"{'case':38s} {'rate':>22s} {'time per substep':>18s}")
+    for name, rate, per in rows:
+        print(f"{name:38s} {rate:>22s} {per:>18s}")
+    summary = {
+        "bare_substeps_per_s": n / bare_flat,  # env-substeps (N per Batch substep), as NOTES
+        "rigid_env_steps_per_s": 1 / rigid_step,
+        "soft_env_steps_per_s": 1 / soft_step,
+        "rigid_overhead": rigid_sub / bare_flat,
+        "soft_substep_over_rigid": soft_sub / rigid_sub,
+        "rft_share": rft_share,
+    }
+    print(json.dumps({k: round(v, 4) for k, v in summary.items()}))
+
+
+if __name__ == "__main__":
+    main()
