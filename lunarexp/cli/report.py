@@ -7,6 +7,7 @@ Exit status: 0 success; 1 nothing to report (no rollouts, or none match ``--wher
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -42,6 +43,16 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
+def _print_stdout(text_: str) -> None:
+    """Print; a reader that stops early (``| head``) is not an error: the files are written."""
+    try:
+        print(text_)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # Point stdout at /dev/null so the interpreter's final flush does not fail again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
 
@@ -72,10 +83,11 @@ def main(argv: list[str] | None = None) -> int:
             if missing:
                 return _fail(f"--rollout {missing}: no such rollout among the selected ones", EXIT_BAD_INPUT)
         args.out.mkdir(parents=True, exist_ok=True)
+        texts = []
         for table in report.tables:
             text_ = render(table, args.format)
             (args.out / f"{table.name}{FILE_SUFFIXES[args.format]}").write_text(text_)
-            print(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv" else text_)
+            texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv" else text_)
         written = []
         if not args.no_plots:
             from lunarexp.report.figures import write_figures
@@ -84,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
                 written = write_figures(conn, report.rollouts, args.out, args.rollout)
         print(f"lunarexp-report: {len(report.tables)} tables and {len(written)} figures in {args.out}",
               file=sys.stderr)
+        _print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)
     finally:

@@ -28,7 +28,7 @@ _ROLLOUT_COLUMNS = {c.name: c for c in Rollout.__table__.columns}
 _TABLE_ALIASES = {"runs": ("r", _RUN_COLUMNS), "rollouts": ("ro", _ROLLOUT_COLUMNS)}
 
 FILTER_COLUMNS: tuple[str, ...] = tuple(
-    sorted((set(_RUN_COLUMNS) ^ set(_ROLLOUT_COLUMNS)))
+    sorted(set(_RUN_COLUMNS) ^ set(_ROLLOUT_COLUMNS))
     + sorted(f"{table}.{name}" for table, (_, cols) in _TABLE_ALIASES.items() for name in cols)
 )
 """Identifiers a ``--where`` filter may use: every unambiguous column name bare, and every
@@ -308,7 +308,7 @@ def traversal_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame
     """Per contact and scenario, ``<metric>_n/_s/_ss/_max`` of each per-traversal metric
     (:data:`TRAVERSAL_COLUMNS` and ``fell`` as 0/1), plus ``traversals`` (row count)."""
     parts = [_moments(f"ro.{col}", col) for col in TRAVERSAL_COLUMNS]
-    parts.append(_moments("CASE WHEN ro.fell THEN 1.0 WHEN NOT ro.fell THEN 0.0 END", "fell"))
+    parts.append(_moments("CASE WHEN ro.fell THEN 1 WHEN NOT ro.fell THEN 0 END", "fell"))
     sql = f"""
         SELECT r.contact, ro.scenario, CAST(COUNT(*) AS BIGINT) AS traversals, {", ".join(parts)}
         {_selected(flt)}
