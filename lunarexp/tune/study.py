@@ -45,6 +45,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
@@ -97,7 +98,7 @@ class TuneSettings:
     fall_penalty: float = 0.5
     """Score lost per fall per full-length episode (capped at one fall)."""
     sampler_seed: int | None = None
-    """TPE seed (worker k uses seed + k); None: random."""
+    """TPE seed, mixed with the worker index and the study's trial count; None: random."""
 
 
 # ----------------------------------------------------------------------------- scoring
@@ -292,8 +293,17 @@ def _directions(settings: TuneSettings) -> list[str]:
     return ["maximize", "maximize"] if settings.multi_objective else ["maximize"]
 
 
-def _sampler(settings: TuneSettings, worker: int) -> optuna.samplers.BaseSampler:
-    seed = None if settings.sampler_seed is None else settings.sampler_seed + worker
+def _sampler(settings: TuneSettings, worker: int, n_done: int) -> optuna.samplers.BaseSampler:
+    """TPE with a constant liar (parallel workers do not all sample near the same point).
+
+    The seed mixes in the worker and the trials already in the study: a resumed study with
+    the same seed would otherwise replay its first samples, whose runs are then served
+    from the database instead of exploring.
+    """
+    seed = None
+    if settings.sampler_seed is not None:
+        seq = np.random.SeedSequence([settings.sampler_seed, worker, n_done])
+        seed = int(seq.generate_state(1)[0])
     return optuna.samplers.TPESampler(seed=seed, constant_liar=True)
 
 
@@ -468,8 +478,9 @@ def work(settings: TuneSettings, n_trials: int, *, worker: int = 0, workers: int
 
     space = load_space(settings.space)
     storage = open_storage(settings.db_url, settings.heartbeat_s)
+    n_done = len(optuna.load_study(study_name=settings.study, storage=storage).trials)
     study = optuna.load_study(study_name=settings.study, storage=storage,
-                              sampler=_sampler(settings, worker),
+                              sampler=_sampler(settings, worker, n_done),
                               pruner=pruner or _pruner(settings))
     objective = Objective(settings, space, run_overrides(settings, space, workers))
     label = worker if workers > 1 else None
@@ -506,7 +517,8 @@ def shares(n_trials: int, workers: int) -> list[int]:
 def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
               pruner: optuna.pruners.BasePruner | None = None) -> optuna.Study:
     """Create or resume the study, then run ``n_trials`` more trials on ``workers``
-    processes (1: in this process; more: spawned processes sharing the storage).
+    processes (1: in this process; more: spawned processes sharing the storage). A
+    ``pruner`` object replaces the settings' pruner and runs in this process.
 
     Raises RuntimeError when a worker process exits with an error.
     """

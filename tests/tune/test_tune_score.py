@@ -1,0 +1,92 @@
+"""The convergence score and the search space, without training."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from lunarexp.config import CONF_DIR, compose
+from lunarexp.tune.space import SpaceError, load_space, parse_space, weight_overrides
+from lunarexp.tune.study import IterationStats, ScoreSpec, convergence_score, score_spec
+
+SPEC = ScoreSpec(tracking_weights={"track_lin_vel": 1.0, "track_yaw_rate": 0.5}, dt_s=0.02,
+                 env_steps_per_iteration=64, episode_steps=100, tail_fraction=0.2,
+                 fall_penalty=0.5)
+
+
+def _row(lin, yaw, failures=0.0):
+    return IterationStats(terms={"track_lin_vel": lin, "track_yaw_rate": yaw,
+                                 "action_rate": -5.0}, failures=failures)
+
+
+def test_score_averages_the_last_fifth_and_charges_falls_per_episode():
+    # 10 iterations -> tail of ceil(0.2 x 10) = 2. Early rows must not count.
+    rows = [_row(0.0, 0.0, failures=50.0)] * 8 + [_row(0.015, 0.006), _row(0.018, 0.009, 1.0)]
+    # tracking = (0.021 + 0.027) / (2 x (1.0 + 0.5) x 0.02) = 0.048 / 0.06 = 0.8
+    # falls = 1 failure / (2 x 64 env-steps) x 100 steps per episode = 0.78125
+    # score = 0.8 - 0.5 x 0.78125 = 0.409375
+    assert convergence_score(rows, SPEC) == pytest.approx(0.409375)
+
+
+def test_score_is_one_for_exact_tracking_without_falls():
+    # Tracking kernels exp(-|e|^2 / sigma^2) are 1 at zero error: weighted value = w x dt.
+    perfect = _row(1.0 * 0.02, 0.5 * 0.02)
+    assert convergence_score([perfect] * 5, SPEC) == pytest.approx(1.0)
+
+
+def test_fall_penalty_is_capped_at_one_fall_per_episode():
+    rows = [_row(0.03, 0.0, failures=1e6)]
+    # tracking = 0.03 / 0.03 = 1; falls capped at 1 -> 1 - 0.5
+    assert convergence_score(rows, SPEC) == pytest.approx(0.5)
+
+
+def test_score_of_no_iterations_is_the_full_penalty():
+    assert convergence_score([], SPEC) == -0.5
+
+
+def test_score_spec_of_the_smoke_config():
+    spec = score_spec(compose([]))
+    # conf/reward/report.yaml: tracking weights 1.0 and 0.5; env.control_hz 50 -> dt 0.02;
+    # scale/smoke: 8 envs x 8 steps; env.episode_s 20 s x 50 Hz = 1000 steps.
+    assert dict(spec.tracking_weights) == {"track_lin_vel": 1.0, "track_yaw_rate": 0.5}
+    assert spec.dt_s == pytest.approx(0.02)
+    assert spec.env_steps_per_iteration == 64
+    assert spec.episode_steps == 1000
+    assert spec.max_tracking_per_step == pytest.approx(0.03)
+
+
+def test_report_space_brackets_the_report_weights_with_their_signs():
+    space = load_space("report")
+    report = yaml.safe_load((CONF_DIR / "reward" / "report.yaml").read_text())["weights"]
+    assert space.base == "report"
+    assert {r.term for r in space.ranges} <= set(report)
+    for r in space.ranges:
+        assert r.param == f"reward.{r.term}"
+        assert r.sign == math.copysign(1, report[r.term])
+        assert r.low < abs(report[r.term]) < r.high
+
+
+def test_space_rejects_an_unknown_term():
+    with pytest.raises(SpaceError, match="terms.track_lin_velocity: unknown reward term"):
+        parse_space({"base": "report",
+                     "terms": {"track_lin_velocity": {"sign": 1, "low": 0.1, "high": 1}}},
+                    name="bad")
+
+
+def test_space_rejects_a_sign_against_the_base_preset():
+    with pytest.raises(SpaceError, match="action_rate.sign = 1: the base preset"):
+        parse_space({"terms": {"action_rate": {"sign": 1, "low": 0.01, "high": 1}}}, name="bad")
+
+
+def test_space_rejects_an_empty_or_inverted_range():
+    with pytest.raises(SpaceError, match="need 0 < low < high"):
+        parse_space({"terms": {"action_rate": {"sign": -1, "low": 1.0, "high": 0.1}}}, name="bad")
+
+
+def test_weight_overrides_compose_to_the_exact_values():
+    weights = {"action_rate": -0.012345678901234567, "joint_torque": -3.3e-06}
+    cfg = compose(weight_overrides(weights))
+    assert cfg.reward.weights.action_rate == weights["action_rate"]
+    assert cfg.reward.weights.joint_torque == weights["joint_torque"]
