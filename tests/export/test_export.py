@@ -1,0 +1,80 @@
+"""lunarexp-export: the exported actor (normaliser inside) reproduces the policy's actions
+on observations recorded by stepping the environment with that policy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+TINY = ["contact=rigid", "scale.num_envs=4", "scale.iterations=1", "ppo.num_steps_per_env=4",
+        "scale.eval_traversals=1", "scale.eval_duration_scale=0.02", "runtime.progress=false"]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """(database URL, run id, actor, recorded observations (N, 66), its actions (N, 12))."""
+    from lunarexp.config import compose
+    from lunarexp.envs import make_env
+    from lunarexp.export import load_actor, load_run
+    from lunarexp.db import open_db
+    from lunarexp.pipeline import run_experiment
+
+    root = tmp_path_factory.mktemp("export")
+    url = f"sqlite:///{root}/runs.db"
+    engine = open_db(url)
+    try:
+        run = run_experiment(compose([f"db.url={url}", f"results_dir={root}/results", *TINY]),
+                             engine=engine)
+        actor, _ = load_actor(load_run(engine, run.id))
+    finally:
+        engine.dispose()
+    env = make_env(compose(TINY), num_envs=4, seed=3)
+    obs, _ = env.reset()
+    recorded, actions = [], []
+    with torch.inference_mode():
+        for _ in range(75):  # 4 envs x 75 steps = 300 observations
+            a = actor(obs)
+            recorded.append(obs["policy"].clone())
+            actions.append(a.clone())
+            obs, *_ = env.step(a)
+    return url, run.id, actor, torch.cat(recorded), torch.cat(actions).numpy()
+
+
+def test_trained_normaliser_is_not_the_identity(trained):
+    _, _, actor, _, _ = trained
+    # One iteration of observations moved its statistics: exporting without it would differ.
+    assert actor.obs_normalization
+    assert actor.obs_normalizer._mean.abs().max() > 1e-3
+
+
+@pytest.mark.parametrize("fmt", ["onnx", "jit"])
+def test_export_reproduces_the_policys_actions(trained, tmp_path, fmt, capsys):
+    from lunarexp.cli.export import main
+
+    url, run_id, _, obs, expected = trained
+    out = tmp_path / f"policy.{fmt}"
+    assert main(["--db", url, "--run", str(run_id), "--format", fmt, "--out", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    x = obs.numpy().astype(np.float32)
+    assert x.shape == (300, 66)
+    if fmt == "onnx":
+        import onnxruntime
+
+        session = onnxruntime.InferenceSession(str(out), providers=["CPUExecutionProvider"])
+        got = session.run(["actions"], {"obs": x})[0]
+    else:
+        with torch.inference_mode():
+            got = torch.jit.load(str(out))(torch.from_numpy(x)).numpy()
+    assert got.shape == (300, 12)
+    err = float(np.abs(got - expected).max())
+    print(f"{fmt}: max |action - policy action| = {err:.2g}")
+    assert err < 1e-5
+
+
+def test_export_of_a_missing_run_exits_4(trained, capsys):
+    from lunarexp.cli.export import main
+
+    url, *_ = trained
+    assert main(["--db", url, "--run", "999", "--format", "onnx"]) == 4
+    assert "no run 999" in capsys.readouterr().err
