@@ -159,6 +159,8 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
                           f"(has {sorted(scenarios)})")
     n = int(cfg.scale.eval_traversals)
     seed = stored.eval_seed
+    # The evaluation ran with the run's torch thread count; matching it keeps the actor's
+    # float sums in the same order (this sets the process-wide count).
     set_threads(cfg)
     actor, _ = load_actor(run)
 

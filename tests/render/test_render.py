@@ -201,8 +201,8 @@ def test_video_cli_reports_fidelity_and_writes_the_file(gl_backend, tiny_record,
     assert out.stat().st_size > 0
 
 
-def test_video_cli_rejects_odd_sizes(tiny_record):
+def test_video_cli_rejects_odd_sizes(capsys):
     from lunarexp.cli.video import main
 
-    url, runs = tiny_record
-    assert main(["--db", url, "--run", str(runs["rigid"]), "--width", "99"]) == 2
+    assert main(["--db", "sqlite:////nonexistent/runs.db", "--run", "1", "--width", "99"]) == 2
+    assert "even" in capsys.readouterr().err
