@@ -30,7 +30,8 @@ trials. Each running trial beats a heartbeat; a trial whose worker died (SIGKILL
 host) is marked FAIL when any worker next starts a trial, and re-queued once with the
 same weights, whose runs then resume from their checkpoints. A trial whose training
 raises is FAIL with user attr ``error`` and the worker goes on; SIGTERM / Ctrl-C stops
-the worker (the runs are marked interrupted and resume next time).
+the worker: the trial is FAIL, its runs are marked interrupted, and its weights are queued
+so that the next start resumes those runs.
 """
 
 from __future__ import annotations
@@ -356,7 +357,11 @@ class Objective:
             return self._run(trial)
         except StopTraining as exc:
             raise optuna.TrialPruned(str(exc)) from exc
-        except RunInterrupted:
+        except RunInterrupted as exc:
+            # Queue the same weights: the next start resumes this trial's runs from their
+            # checkpoints instead of losing them.
+            trial.set_user_attr("error", f"interrupted: {exc}")
+            trial.study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
             raise
         except Exception as exc:
             trial.set_user_attr("error", f"{type(exc).__name__}: {exc}"[:4000])

@@ -187,3 +187,23 @@ def test_a_trial_whose_worker_died_is_failed_and_requeued(db_url, tmp_path, monk
     assert stale.state == TrialState.FAIL
     assert retry.system_attrs["failed_trial"] == 0
     assert retry.params["reward.action_rate"] == 0.08  # the same weights, run again
+
+
+def test_an_interrupted_trial_is_queued_again_with_its_weights(db_url, tmp_path, monkeypatch):
+    import lunarexp.pipeline
+    from lunarexp.train.signals import RunInterrupted
+
+    def sigterm(cfg, **kw):
+        raise RunInterrupted("received signal SIGTERM")
+
+    monkeypatch.setattr(lunarexp.pipeline, "run_experiment", sigterm)
+    settings = _settings(db_url, tmp_path, "sigterm")
+    with pytest.raises(RunInterrupted):
+        run_study(settings, 2)  # the worker stops at the first interrupted trial
+
+    interrupted, queued = _trials(db_url, "sigterm")
+    assert interrupted.state == TrialState.FAIL
+    assert interrupted.user_attrs["error"] == "interrupted: received signal SIGTERM"
+    assert queued.state == TrialState.WAITING
+    assert queued.user_attrs["retry_of"] == 0
+    assert queued.system_attrs["fixed_params"] == interrupted.params
