@@ -32,6 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--where", default=None,
                         help="filter on runs/rollouts columns, e.g. \"seed < 3 AND scenario = 'slow'\"")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
+    parser.add_argument("--videos", action="store_true",
+                        help="also render one clip per contact model and scenario into --out "
+                             "(replayed from checkpoints; needs an offscreen GL backend)")
     parser.add_argument("--rollout", type=int, action="append", metavar="ID",
                         help="plot the traces of this rollout id (repeatable; default: the first "
                              "traversal of each contact model and scenario)")
@@ -94,8 +97,13 @@ def main(argv: list[str] | None = None) -> int:
 
             with engine.connect() as conn:
                 written = write_figures(conn, report.rollouts, args.out, args.rollout)
-        print(f"lunarexp-report: {len(report.tables)} tables and {len(written)} figures in {args.out}",
-              file=sys.stderr)
+        clips = []
+        if args.videos:
+            from lunarexp.render.video import render_report_clips
+
+            clips = render_report_clips(engine, args.out)
+        print(f"lunarexp-report: {len(report.tables)} tables, {len(written)} figures and "
+              f"{len(clips)} videos in {args.out}", file=sys.stderr)
         _print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)
