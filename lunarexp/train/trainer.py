@@ -165,6 +165,9 @@ class Trainer:
                     terms=terms, extra=extra,
                 )
                 write_iteration(self.engine, self.run_id, done_its, **row)
+                # From here the policy and the database both hold done_its iterations: an
+                # interrupt now checkpoints them as such.
+                it = done_its
                 self._log_tb(writer, done_its, mean_reward, mean_len, steps / dt, factor,
                              difficulty, terms, extra)
                 if bar is not None:
@@ -173,7 +176,6 @@ class Trainer:
                     bar.update(1)
                 if self._should_save(done_its):
                     self._save(runner, done_its, infos)
-                it = done_its
                 if self.on_iteration is not None:
                     self.on_iteration(done_its, row)
         except (KeyboardInterrupt, RunInterrupted):
