@@ -9,7 +9,9 @@ of 1250 steps (fast, 25 s) x 12 joints, N chosen so that joint_samples holds abo
 (the second run reads a warm page cache):
 
 - ``rollouts``, ``traversal_partials``, ``power_partials``: the three SQL queries
-  behind the traversal tables (the last is the one pass over joint_samples);
+  behind the traversal tables (the last reads rollout_moments, the per-rollout moments
+  ``store_rollout`` writes; a schema-1 file is migrated first, which makes that one pass
+  over joint_samples);
 - ``tables``: building every table but the gait table from their results;
 - ``filtered``: the three queries with ``--where "scenario = 'slow' AND seed = 0"``.
 

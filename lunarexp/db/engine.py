@@ -26,14 +26,46 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError, OperationalError
 
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
+from lunarexp.db.moments import rollout_moments_sql
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 """The schema version this code reads and writes."""
 
 Migration = Callable[[Connection], None]
-MIGRATIONS: dict[int, Migration] = {}
+
+
+def _add_rollout_moments(conn: Connection) -> None:
+    """1 -> 2: table ``rollout_moments``, filled from ``joint_samples``.
+
+    The DDL and column list are spelled out as they were at version 2 (not taken from
+    today's models) so that this step stays right when a later version changes the table.
+    """
+    columns = [
+        f"{metric}_{kind}"
+        for metric in ("abs_torque", "mech_power", "power_loss", "total_power")
+        for kind in ("n", "s", "ss", "max")
+    ]
+    ddl = ",\n".join(
+        f"{name} BIGINT NOT NULL" if name.endswith("_n") else f"{name} FLOAT" for name in columns
+    )
+    conn.execute(text(f"""
+        CREATE TABLE rollout_moments (
+            rollout_id INTEGER NOT NULL,
+            {ddl},
+            PRIMARY KEY (rollout_id),
+            FOREIGN KEY (rollout_id) REFERENCES rollouts (id) ON DELETE CASCADE
+        )
+    """))
+    names = ", ".join(columns)
+    conn.execute(text(
+        f"INSERT INTO rollout_moments (rollout_id, {names}) "
+        f"SELECT rollout_id, {names} FROM ({rollout_moments_sql('SELECT id FROM rollouts')}) m"
+    ))
+
+
+MIGRATIONS: dict[int, Migration] = {1: _add_rollout_moments}
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
-transaction it is given. Version 1 is the first released schema, so none exist yet."""
+transaction it is given. Version 1 is the first released schema."""
 
 SQLITE_BUSY_TIMEOUT_MS = 30_000
 _WRITE_OPTION = "lunarexp_write"

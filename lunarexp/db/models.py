@@ -18,6 +18,7 @@ from sqlalchemy import (
     BigInteger,
     Boolean,
     CheckConstraint,
+    Column,
     DateTime,
     Float,
     ForeignKey,
@@ -25,6 +26,7 @@ from sqlalchemy import (
     Index,
     Integer,
     String,
+    Table,
     Text,
     UniqueConstraint,
 )
@@ -34,6 +36,12 @@ from sqlalchemy.types import TypeDecorator
 
 RUN_STATUSES = ("pending", "running", "completed", "failed", "interrupted")
 JOINT_KINDS = ("yaw", "pitch", "knee")
+SAMPLE_METRICS = ("abs_torque", "mech_power", "power_loss", "total_power")
+"""Metrics of ``rollout_moments``: |torque_nm| and power_loss_w over joint samples (per
+joint); per-step sums over joints of power_mech_w and of power_mech_w + power_loss_w
+(per robot)."""
+MOMENT_KINDS = ("n", "s", "ss", "max")
+"""Suffixes of a metric's ``rollout_moments`` columns: count, sum, sum of squares, max."""
 
 
 def utc_now() -> datetime:
@@ -254,6 +262,30 @@ class FootSample(Base):
     foot_x_m: Mapped[float | None] = mapped_column(Float)
     foot_y_m: Mapped[float | None] = mapped_column(Float)
     foot_z_m: Mapped[float | None] = mapped_column(Float)
+
+
+class RolloutMoments(Base):
+    """Moments of the joint samples of one rollout, written with them.
+
+    For each metric ``m`` of :data:`SAMPLE_METRICS`: ``m_n`` the number of non-NULL values,
+    ``m_s`` their sum, ``m_ss`` their sum of squares, ``m_max`` their maximum (NULL when
+    ``m_n`` is 0). Per-robot metrics have one value per step, the SQL ``SUM`` over the
+    step's joints (NULL when every term is NULL); ``power_mech_w + power_loss_w`` is NULL
+    where either is. Exactly one row per rollout that has joint samples; the definition
+    in SQL and numpy is :mod:`lunarexp.db.moments`.
+    """
+
+    __table__ = Table(
+        "rollout_moments",
+        Base.metadata,
+        Column("rollout_id", Integer, ForeignKey("rollouts.id", ondelete="CASCADE"),
+               primary_key=True, autoincrement=False),
+        *(
+            Column(f"{metric}_{kind}", BigInteger if kind == "n" else Float, nullable=kind != "n")
+            for metric in SAMPLE_METRICS
+            for kind in MOMENT_KINDS
+        ),
+    )
 
 
 LUNAREXP_TABLES = tuple(Base.metadata.tables)

@@ -3,7 +3,8 @@
 Sample arrays are column arrays: ``{"step": int[n], "joint": str[n], ...}``, one entry
 per column of ``joint_samples`` / ``foot_samples`` (minus ``rollout_id``), all of length
 n. NaN in a float column is stored as NULL on both backends (SQLite would do so anyway;
-PostgreSQL would keep NaN), so SQL aggregates skip it the same way everywhere.
+PostgreSQL would keep NaN), so SQL aggregates skip it the same way everywhere. A rollout's
+``rollout_moments`` row is computed from its arrays and written with them.
 Bulk rows go straight to the driver: ``executemany`` on SQLite, ``COPY`` on PostgreSQL.
 """
 
@@ -20,9 +21,11 @@ from lunarexp.db.models import (
     FootSample,
     JointSample,
     Rollout,
+    RolloutMoments,
     TrainIteration,
     TrainRewardTerm,
 )
+from lunarexp.db.moments import sample_moments
 
 # (column, kind, nullable) in insert order; kind is one of int, str, bool, float.
 JOINT_SAMPLE_COLUMNS: tuple[tuple[str, str, bool], ...] = (
@@ -54,6 +57,7 @@ _PG_TYPES = {"int": "int4", "str": "varchar", "bool": "bool", "float": "float8"}
 _iterations = TrainIteration.__table__
 _terms = TrainRewardTerm.__table__
 _rollouts = Rollout.__table__
+_moments = RolloutMoments.__table__
 
 
 def write_iteration(
@@ -118,7 +122,8 @@ def _delete_iterations(conn: Connection, run_id: int, iteration: int, *, only: b
 
 
 def delete_run_results(conn: Connection, run_id: int) -> None:
-    """Delete every result row of ``run_id`` (iterations, terms, rollouts, samples).
+    """Delete every result row of ``run_id`` (iterations, terms, rollouts, samples,
+    moments).
 
     Runs inside the caller's transaction; explicit deletes rather than ON DELETE CASCADE
     so the outcome does not depend on SQLite's foreign_keys pragma.
@@ -129,9 +134,10 @@ def delete_run_results(conn: Connection, run_id: int) -> None:
 
 
 def delete_rollouts(conn: Connection, run_id: int) -> None:
-    """Delete the rollouts of ``run_id`` and their samples, in the caller's transaction."""
+    """Delete the rollouts of ``run_id``, their samples and moments, in the caller's
+    transaction."""
     rollout_ids = select(_rollouts.c.id).where(_rollouts.c.run_id == run_id).scalar_subquery()
-    for table in (JointSample.__table__, FootSample.__table__):
+    for table in (JointSample.__table__, FootSample.__table__, _moments):
         conn.execute(delete(table).where(table.c.rollout_id.in_(rollout_ids)))
     conn.execute(delete(_rollouts).where(_rollouts.c.run_id == run_id))
 
@@ -142,7 +148,8 @@ def store_rollout(
     joint_samples: Mapping[str, np.ndarray],
     foot_samples: Mapping[str, np.ndarray] | None = None,
 ) -> int:
-    """Insert one rollout row and all its samples in ONE transaction; returns its id.
+    """Insert one rollout row, all its samples and (when it has joint samples) its
+    ``rollout_moments`` row in ONE transaction; returns its id.
 
     ``rollout`` maps ``rollouts`` columns to values (``run_id``, ``scenario``, ``index``
     — or ``traversal_index`` — and the metrics). A process killed mid-call leaves no
@@ -158,6 +165,7 @@ def store_rollout(
         if foot_samples is not None
         else None
     )
+    moments = sample_moments(joint_samples)
 
     def run() -> int:
         with begin_write(engine) as conn:
@@ -165,6 +173,8 @@ def store_rollout(
                 insert(_rollouts).returning(_rollouts.c.id), [values]
             ).scalar_one()
             bulk_insert(conn, "joint_samples", rollout_id, JOINT_SAMPLE_COLUMNS, joint_rows)
+            if moments is not None:
+                conn.execute(insert(_moments), [{"rollout_id": rollout_id, **moments}])
             if foot_rows is not None:
                 bulk_insert(conn, "foot_samples", rollout_id, FOOT_SAMPLE_COLUMNS, foot_rows)
             return rollout_id

@@ -2,10 +2,10 @@
 
 Every query reads ``rollouts ro JOIN runs r ON r.id = ro.run_id`` restricted by one
 :class:`Filter`, so a filter may name any (non-JSON) column of either table. The heavy
-work, a pass over ``joint_samples``, happens in one grouped query
-(:func:`rollout_power_partials`) that returns per-rollout partial sums
-``(n, sum, sum of squares, max)``; the tables combine those partials by addition, so the
-same pass serves every grouping (contact x scenario, run x scenario, one rollout).
+work, a pass over ``joint_samples``, is done once per rollout when it is written: its
+partial sums ``(n, sum, sum of squares, max)`` are stored in ``rollout_moments``, which
+:func:`rollout_power_partials` reads. The tables combine those partials by addition, so
+they serve every grouping (contact x scenario, run x scenario, one rollout).
 
 Units are those of the columns: N m, W, m, J; the per-step robot power is the sum over
 the joints recorded at that step (12 for the report's robot).
@@ -20,7 +20,8 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Boolean, Connection, text
 
-from lunarexp.db.models import Rollout, Run
+from lunarexp.db.models import SAMPLE_METRICS, Rollout, Run
+from lunarexp.db.moments import MOMENT_COLUMNS, moments_sql, rollout_moments_sql
 
 _EXCLUDED_COLUMNS = {"config", "package_versions"}  # JSON documents: not comparable in SQL
 _RUN_COLUMNS = {c.name: c for c in Run.__table__.columns if c.name not in _EXCLUDED_COLUMNS}
@@ -297,18 +298,11 @@ def select_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
     return df
 
 
-def _moments(expr: str, prefix: str) -> str:
-    return (
-        f"CAST(COUNT({expr}) AS BIGINT) AS {prefix}_n, SUM({expr}) AS {prefix}_s, "
-        f"SUM(({expr}) * ({expr})) AS {prefix}_ss, MAX({expr}) AS {prefix}_max"
-    )
-
-
 def traversal_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
     """Per contact and scenario, ``<metric>_n/_s/_ss/_max`` of each per-traversal metric
     (:data:`TRAVERSAL_COLUMNS` and ``fell`` as 0/1), plus ``traversals`` (row count)."""
-    parts = [_moments(f"ro.{col}", col) for col in TRAVERSAL_COLUMNS]
-    parts.append(_moments("CASE WHEN ro.fell THEN 1 WHEN NOT ro.fell THEN 0 END", "fell"))
+    parts = [moments_sql(f"ro.{col}", col) for col in TRAVERSAL_COLUMNS]
+    parts.append(moments_sql("CASE WHEN ro.fell THEN 1 WHEN NOT ro.fell THEN 0 END", "fell"))
     sql = f"""
         SELECT r.contact, ro.scenario, CAST(COUNT(*) AS BIGINT) AS traversals, {", ".join(parts)}
         {_selected(flt)}
@@ -318,46 +312,34 @@ def traversal_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame
     return pd.read_sql(text(sql), conn, params=flt.params)
 
 
-SAMPLE_METRICS = ("abs_torque", "mech_power", "power_loss", "total_power")
-"""Prefixes of :func:`rollout_power_partials`: |torque_nm| and power_loss_w over joint
-samples (per joint); per-step sums over joints of power_mech_w and of power_mech_w +
-power_loss_w (per robot)."""
-
-
 def rollout_power_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
-    """Per selected rollout, ``<metric>_n/_s/_ss/_max`` for :data:`SAMPLE_METRICS`.
+    """Per selected rollout with joint samples, ``<metric>_n/_s/_ss/_max`` for
+    :data:`SAMPLE_METRICS`, ordered by rollout.
 
-    One pass over ``joint_samples``: the inner query groups by (rollout, step), which is
-    the order of the table's primary key, so neither backend needs to sort; per-joint
-    moments are summed through the step level unchanged.
+    Read from ``rollout_moments``, written with each rollout; a selected rollout without
+    a row there (one without joint samples, or written around the schema's back) is
+    aggregated from ``joint_samples`` by the same definition (:mod:`lunarexp.db.moments`).
     """
-    sql = f"""
-        WITH sel AS (SELECT ro.id AS rollout_id {_selected(flt)}),
-        per_step AS (
-            SELECT js.rollout_id, js.step,
-                   SUM(js.power_mech_w) AS mech_w,
-                   SUM(js.power_mech_w + js.power_loss_w) AS total_w,
-                   COUNT(js.torque_nm) AS tau_n, SUM(ABS(js.torque_nm)) AS tau_s,
-                   SUM(js.torque_nm * js.torque_nm) AS tau_ss, MAX(ABS(js.torque_nm)) AS tau_max,
-                   COUNT(js.power_loss_w) AS loss_n, SUM(js.power_loss_w) AS loss_s,
-                   SUM(js.power_loss_w * js.power_loss_w) AS loss_ss,
-                   MAX(js.power_loss_w) AS loss_max
-            FROM joint_samples js
-            WHERE js.rollout_id IN (SELECT rollout_id FROM sel)
-            GROUP BY js.rollout_id, js.step
-        )
-        SELECT rollout_id,
-               CAST(SUM(tau_n) AS BIGINT) AS abs_torque_n, SUM(tau_s) AS abs_torque_s,
-               SUM(tau_ss) AS abs_torque_ss, MAX(tau_max) AS abs_torque_max,
-               {_moments("mech_w", "mech_power")},
-               CAST(SUM(loss_n) AS BIGINT) AS power_loss_n, SUM(loss_s) AS power_loss_s,
-               SUM(loss_ss) AS power_loss_ss, MAX(loss_max) AS power_loss_max,
-               {_moments("total_w", "total_power")}
-        FROM per_step
-        GROUP BY rollout_id
-        ORDER BY rollout_id
+    columns = ", ".join(f"m.{name}" for name in MOMENT_COLUMNS)
+    stored = pd.read_sql(text(f"""
+        SELECT m.rollout_id, {columns}
+        FROM rollout_moments m JOIN rollouts ro ON ro.id = m.rollout_id
+        JOIN runs r ON r.id = ro.run_id
+        WHERE {flt.sql}
+        ORDER BY m.rollout_id
+    """), conn, params=flt.params)
+    missing = f"""
+        SELECT ro.id {_selected(flt)}
+        AND NOT EXISTS (SELECT 1 FROM rollout_moments m WHERE m.rollout_id = ro.id)
     """
-    return pd.read_sql(text(sql), conn, params=flt.params)
+    if not conn.execute(text(f"SELECT EXISTS ({missing})"), flt.params).scalar_one():
+        return stored
+    aggregated = pd.read_sql(text(rollout_moments_sql(missing)), conn, params=flt.params)
+    if aggregated.empty:
+        return stored
+    if stored.empty:
+        return aggregated.sort_values("rollout_id", ignore_index=True)
+    return pd.concat([stored, aggregated]).sort_values("rollout_id", ignore_index=True)
 
 
 def joint_series(conn: Connection, rollout_id: int) -> pd.DataFrame:

@@ -2,11 +2,24 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
-from sqlalchemy import Integer, inspect, select, text
+from sqlalchemy import Integer, insert, inspect, select, text
 
-from lunarexp.db import SCHEMA_VERSION, SchemaError, SchemaInfo, init_db, make_engine, open_db
+from lunarexp.db import (
+    SCHEMA_VERSION,
+    Rollout,
+    RolloutMoments,
+    Run,
+    SchemaError,
+    SchemaInfo,
+    init_db,
+    make_engine,
+    open_db,
+)
 from lunarexp.db.models import LUNAREXP_TABLES, Base
+from lunarexp.db.moments import MOMENT_COLUMNS, sample_moments
+from lunarexp.db.writes import JOINT_SAMPLE_COLUMNS, bulk_insert, sample_matrix
 
 
 def test_open_db_creates_every_table_at_the_current_version(db_url):
@@ -66,8 +79,8 @@ def test_older_database_is_migrated_by_the_registered_steps(db_url):
 
 def test_migration_with_a_missing_step_is_refused(db_url):
     engine = open_db(db_url)
-    with pytest.raises(SchemaError, match="no migration from schema version 1"):
-        init_db(engine, target_version=2, migrations={})
+    with pytest.raises(SchemaError, match=f"no migration from schema version {SCHEMA_VERSION}"):
+        init_db(engine, target_version=SCHEMA_VERSION + 1, migrations={})
     engine.dispose()
 
 
@@ -107,6 +120,58 @@ def test_bad_url_error_names_the_url(url):
 def test_metadata_tables_are_the_documented_interface():
     assert set(Base.metadata.tables) == {
         "schema_info", "runs", "train_iterations", "train_reward_terms",
-        "rollouts", "joint_samples", "foot_samples",
+        "rollouts", "joint_samples", "foot_samples", "rollout_moments",
     }
     assert "index" in Base.metadata.tables["rollouts"].c
+
+
+def _version_1_database(db_url):
+    """The version-1 schema (today's tables but rollout_moments) with one run: rollout 0
+    with random joint samples (NaNs in each float column), rollout 1 with none."""
+    engine = make_engine(db_url)
+    v1_tables = [t for t in Base.metadata.sorted_tables if t.name != "rollout_moments"]
+    rng = np.random.default_rng(3)
+    n = 40 * 12
+    samples = {
+        "step": np.repeat(np.arange(40), 12),
+        "joint": np.tile(np.array([f"j{i:02d}" for i in range(12)], dtype=object), 40),
+        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object), 40),
+        **{name: rng.normal(0.5, 1.0, n) for name in ("torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w")},
+    }
+    for name in ("torque_nm", "power_mech_w", "power_loss_w"):
+        samples[name][rng.random(n) < 0.05] = np.nan
+    with engine.begin() as conn:
+        Base.metadata.create_all(conn, tables=v1_tables)
+        conn.execute(SchemaInfo.__table__.insert().values(version=1))
+        run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
+            "config_hash": "v1".ljust(64, "0"), "contact": "rigid", "seed": 0,
+            "status": "completed", "config": {}}]).scalar_one()
+        ids = [conn.execute(insert(Rollout.__table__).returning(Rollout.__table__.c.id),
+                            [{"run_id": run_id, "scenario": "slow", "index": i}]).scalar_one()
+               for i in range(2)]
+        bulk_insert(conn, "joint_samples", ids[0], JOINT_SAMPLE_COLUMNS,
+                    sample_matrix(samples, JOINT_SAMPLE_COLUMNS, "joint_samples"))
+    return engine, ids, samples
+
+
+def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url):
+    engine, (with_samples, without_samples), samples = _version_1_database(db_url)
+    assert "rollout_moments" not in inspect(engine).get_table_names()
+
+    assert init_db(engine) == SCHEMA_VERSION
+    with engine.connect() as conn:
+        assert conn.execute(select(SchemaInfo.version)).scalar_one() == SCHEMA_VERSION
+        got = conn.execute(select(RolloutMoments.__table__)).mappings().all()
+    assert [row["rollout_id"] for row in got] == [with_samples], (
+        f"one row per rollout with joint samples; {without_samples} has none")
+    expected = sample_moments(samples)
+    assert {k: got[0][k] for k in MOMENT_COLUMNS} == pytest.approx(expected, rel=1e-9)
+    assert expected["abs_torque_n"] < 480, "the NaN samples are not counted"
+
+    reflected = inspect(engine).get_columns("rollout_moments")
+    declared = RolloutMoments.__table__.columns
+    assert [c["name"] for c in reflected] == [c.name for c in declared]
+    for got_column, column in zip(reflected, declared, strict=True):
+        assert isinstance(got_column["type"], type(column.type)), column.name
+        assert got_column["nullable"] == column.nullable, column.name
+    engine.dispose()

@@ -9,7 +9,7 @@ import pytest
 from sqlalchemy import text
 
 from lunarexp.report import build_report
-from lunarexp.report.queries import FilterError, parse_filter, select_rollouts
+from lunarexp.report.queries import FilterError, parse_filter, rollout_power_partials, select_rollouts
 from lunarexp.report.tables import welch_interval
 
 
@@ -96,6 +96,23 @@ def test_sql_statistics_equal_pandas_over_raw_rows(random_db):
                 (len(values), values.mean(), values.std(ddof=1), values.max()), rel=1e-9)
             checked += 1
     assert checked == 2 * 2 * len(sources)
+
+
+def test_moments_stored_at_write_time_equal_the_sql_aggregation(random_db):
+    # random_db's power_loss_w has NaN samples (stored as NULL); the SQL aggregation over
+    # joint_samples is what rollout_power_partials falls back to for rollouts without a
+    # rollout_moments row, so deleting rows there switches the source, not the result.
+    _, engine = random_db
+    flt = parse_filter("seed <= 1 OR contact = 'soft'")
+    with engine.connect() as conn:
+        stored = rollout_power_partials(conn, flt)
+    assert len(stored) == 20 and (stored["power_loss_n"] < stored["abs_torque_n"]).any()
+    for deleted in ("rollout_id % 2 = 0", "1 = 1"):
+        with engine.begin() as conn:
+            conn.execute(text(f"DELETE FROM rollout_moments WHERE {deleted}"))
+        with engine.connect() as conn:
+            recomputed = rollout_power_partials(conn, flt)
+        pd.testing.assert_frame_equal(recomputed, stored, check_exact=False, rtol=1e-9)
 
 
 def test_welch_interval_covers_the_true_difference_95_percent_of_the_time():
