@@ -164,31 +164,6 @@ def random_db(tmp_path):
 
 
 @pytest.fixture
-def pg_url():
-    """URL of a fresh PostgreSQL database (dropped afterwards); skips without
-    LUNAREXP_TEST_PG_URL (``eval "$(bash .ci/postgres.sh)"``)."""
-    import os
-    import uuid
-
-    from sqlalchemy import create_engine, text
-    from sqlalchemy.engine import make_url
-
-    base = os.environ.get("LUNAREXP_TEST_PG_URL")
-    if not base:
-        pytest.skip("LUNAREXP_TEST_PG_URL is unset; run: eval \"$(bash .ci/postgres.sh)\"")
-    name = f"lunarexp_report_{uuid.uuid4().hex[:12]}"
-    admin = create_engine(base, isolation_level="AUTOCOMMIT")
-    with admin.connect() as conn:
-        conn.execute(text(f'CREATE DATABASE "{name}"'))
-    try:
-        yield make_url(base).set(database=name).render_as_string(hide_password=False)
-    finally:
-        with admin.connect() as conn:
-            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
-        admin.dispose()
-
-
-@pytest.fixture
 def pg_hand_db(pg_url):
     engine = build_hand_db(pg_url)
     yield pg_url, engine

@@ -1,0 +1,31 @@
+"""Fixtures shared by every test folder."""
+
+from __future__ import annotations
+
+import os
+import uuid
+
+import pytest
+from sqlalchemy import create_engine, text
+from sqlalchemy.engine import make_url
+
+PG_ENV = "LUNAREXP_TEST_PG_URL"
+
+
+@pytest.fixture
+def pg_url():
+    """URL of a fresh PostgreSQL database, dropped afterwards. Skips, saying how to start
+    the server, when LUNAREXP_TEST_PG_URL is unset (``eval "$(bash .ci/postgres.sh)"``)."""
+    base = os.environ.get(PG_ENV)
+    if not base:
+        pytest.skip(f"{PG_ENV} is unset; run: eval \"$(bash .ci/postgres.sh)\"")
+    name = f"lunarexp_t_{uuid.uuid4().hex[:12]}"
+    admin = create_engine(base, isolation_level="AUTOCOMMIT")
+    with admin.connect() as conn:
+        conn.execute(text(f'CREATE DATABASE "{name}"'))
+    try:
+        yield make_url(base).set(database=name).render_as_string(hide_password=False)
+    finally:
+        with admin.connect() as conn:
+            conn.execute(text(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)'))
+        admin.dispose()
