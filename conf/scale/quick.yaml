@@ -5,11 +5,13 @@
 # a scratch experiment, shared/reference/API-FACTS.md "Learning on this machine"):
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
-#  - tracking width sigma^2 = 0.04 instead of 0.25 (NOTES slip 8: with 0.25 standing still
-#    under a 0.2 m/s command earns 85 % of the reward and the policy learns a dead band;
-#    measured here with 0.1, which still pays 67 %: after 600 iterations the policy walked
-#    the fast traversal (tracking error 0.53) but stood still on the slow one (1.00); 0.04
-#    pays 37 % for standing at 0.2 m/s);
+#  - tracking width sigma^2 = 0.1 instead of 0.25, and a progress term (lin_vel_progress,
+#    weight 0.5: speed along the command / command speed, clipped to [-1, 1]). NOTES slip 8:
+#    with 0.25 standing still under a 0.2 m/s command earns 85 % of the reward. Measured
+#    here, 600 iterations each: sigma^2 0.1 alone walked the fast traversal (tracking error
+#    0.53) but stood still on the slow one (1.00); sigma^2 0.04 alone learned less (0.84 /
+#    0.99). The policy's first gait is a fast one, and any Gaussian width pays standing
+#    better than overshooting a slow command; the progress term pays nothing for standing;
 #  - initial action std 0.5 instead of 1.0 (with 1.0 exploration kicks the 13.5 kg robot
 #    into the air in lunar gravity);
 #  - small base z-velocity and roll/pitch-rate penalties (not in the report) against hopping;
@@ -27,8 +29,9 @@ ppo:
   critic_hidden_dims: [256, 128, 64]
   init_std: 0.5
 reward:
-  lin_vel_sigma_sq: 0.04
+  lin_vel_sigma_sq: 0.1
   weights:
+    lin_vel_progress: 0.5
     lin_vel_z: -1.0
     ang_vel_xy: -0.05
 env:

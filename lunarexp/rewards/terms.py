@@ -140,6 +140,18 @@ def total_power(s: StepSnapshot, p: TermParams) -> np.ndarray:
     return np.sum(s.torque_nm * s.qdot, axis=1) ** 2
 
 
+@term("lin_vel_progress")
+def lin_vel_progress(s: StepSnapshot, p: TermParams) -> np.ndarray:
+    """Planar velocity along the command direction over the command speed, clipped to
+    [-1, 1]; 0 for commands slower than 0.05 m/s. Not in the report: a Gaussian tracking
+    kernel pays a robot that stands still under a slow command (NOTES slip 8), this term
+    pays nothing for standing and full marks for moving at least as fast as asked."""
+    cmd = s.cmd[:, :2]
+    speed = np.linalg.norm(cmd, axis=1)
+    along = np.sum(s.base_linvel_b[:, :2] * cmd, axis=1) / np.maximum(speed, 1e-9) ** 2
+    return np.where(speed > 0.05, np.clip(along, -1.0, 1.0), 0.0)
+
+
 @term("lin_vel_z")
 def lin_vel_z(s: StepSnapshot, p: TermParams) -> np.ndarray:
     """v_z^2 of the base, (m/s)^2. Not in the report; quick uses it against hopping."""

@@ -107,6 +107,20 @@ def test_total_power_squares_the_signed_sum_of_joint_powers():
     check("total_power", snapshot(torque_nm=tau, qdot=qdot), [144.0, 0.0])
 
 
+def test_lin_vel_progress_is_speed_along_the_command_over_command_speed_clipped():
+    cmd = np.array([[0.2, 0.0, 0.0], [0.3, 0.4, 0.0]])
+    # env 0: standing still under 0.2 m/s -> 0 (no dead band reward);
+    # env 1: |c| = 0.5, v = (0.3, 0.4) / 2 -> v.c / |c|^2 = (0.045 + 0.08) / 0.25 = 0.5.
+    v = np.array([[0.0, 0.0, 0.0], [0.15, 0.2, 0.3]])
+    check("lin_vel_progress", snapshot(cmd=cmd, base_linvel_b=v), [0.0, 0.5])
+    # faster than asked is clipped to 1, backwards to -1; commands under 0.05 m/s give 0.
+    cmd = np.array([[0.2, 0.0, 0.0], [0.0, 0.04, 0.0]])
+    v = np.array([[0.6, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    check("lin_vel_progress", snapshot(cmd=cmd, base_linvel_b=v), [1.0, 0.0])
+    check("lin_vel_progress", snapshot(cmd=np.array([[0.2, 0.0, 0.0]] * N),
+                                       base_linvel_b=np.array([[-0.5, 0.0, 0.0]] * N)), [-1.0] * N)
+
+
 def test_lin_vel_z_is_squared_vertical_base_velocity():
     v = np.array([[1.0, 1.0, 0.3], [0.0, 0.0, -0.2]])
     check("lin_vel_z", snapshot(base_linvel_b=v), [0.09, 0.04])
