@@ -9,7 +9,6 @@ run of its own (reused when completed, waited for when running elsewhere, else t
 
 from __future__ import annotations
 
-import logging
 import shutil
 import traceback
 from pathlib import Path
@@ -25,8 +24,6 @@ from lunarexp.db.registry import RunRecord
 from lunarexp.train.checkpoints import checkpoint_path
 from lunarexp.train.curriculum import schedule_from_config
 from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
-
-log = logging.getLogger("lunarexp")
 
 
 def is_soft(cfg) -> bool:
@@ -138,7 +135,5 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
     # An evaluation cut short leaves only whole rollouts; a resume evaluates afresh.
     with begin_write(engine) as conn:
         delete_rollouts(conn, run.id)
-    from lunarexp.envs import make_env
-
-    mass = make_env(cfg, num_envs=1).total_mass_kg
-    evaluate_run(cfg, result.policy, engine, run.id, mass, progress=bool(cfg.runtime.progress))
+    evaluate_run(cfg, result.policy, engine, run.id, result.mass_kg,
+                 progress=bool(cfg.runtime.progress))

@@ -37,6 +37,8 @@ class TrainResult:
     steps_per_s: float
     policy: object = None
     """Deterministic actor (rsl-rl MLPModel in eval mode), observation normaliser included."""
+    mass_kg: float = 0.0
+    """Total robot mass of the trained model (for cost of transport)."""
 
 
 def set_threads(cfg) -> None:
@@ -102,7 +104,8 @@ class Trainer:
         if start >= s.total_iterations:
             last = latest_checkpoint(self.dir)
             path = last[1] if last else self._save(runner, start, infos)
-            return TrainResult(start, path, 0.0, 0.0, runner.get_inference_policy())
+            return TrainResult(start, path, 0.0, 0.0, runner.get_inference_policy(),
+                               env.total_mass_kg)
         writer = self._tensorboard()
         alg = runner.alg
         alg.train_mode()
@@ -189,7 +192,7 @@ class Trainer:
         wall = time.time() - t_start
         path = self._save(runner, s.total_iterations, infos)
         return TrainResult(s.total_iterations, path, wall, steps_done / max(wall, 1e-9),
-                           runner.get_inference_policy())
+                           runner.get_inference_policy(), env.total_mass_kg)
 
     def _should_save(self, done_its: int) -> bool:
         s = self.schedule
