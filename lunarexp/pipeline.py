@@ -21,7 +21,7 @@ from lunarexp.db import Heartbeat, RunRegistry, begin_write, open_db
 from lunarexp.db.writes import delete_rollouts
 from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
-from lunarexp.train.checkpoints import checkpoint_path
+from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
 from lunarexp.train.curriculum import schedule_from_config
 from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
 
@@ -122,7 +122,12 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
                 f"rigid twin run {twin.id} has no checkpoint at iteration {init_it} ({init_ckpt})")
         with begin_write(engine) as conn:
             conn.execute(update(Run).where(Run.id == run.id).values(parent_run_id=twin.id))
-        _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {init_it}")
+        own = latest_checkpoint(run.artifact_dir)
+        if own is None:
+            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {init_it}")
+        else:
+            _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
+                 f"(transferred from rigid twin run {twin.id} at iteration {init_it})")
 
     trainer = Trainer(cfg, engine, run.id, run.artifact_dir,
                       on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
