@@ -21,8 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from lunarexp.db import RunRegistry, open_db, store_rollout
+from lunarexp.robot.model import JOINT_NAMES
 
-JOINTS = [f"{leg}_{kind}" for leg in ("FL", "FR", "HL", "HR") for kind in ("yaw", "pitch", "knee")]
+JOINTS = list(JOINT_NAMES)
 
 
 def joint_arrays(steps: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
