@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
+import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
 import mujoco
 import mujoco.batch
 import numba
@@ -63,6 +65,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=30, help="control steps timed per case")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved repeats (best kept)")
     ap.add_argument("--soft-steps", type=int, default=8, help="soft control steps timed")
+    ap.add_argument("--settle-steps", type=int, default=100,
+                    help="soft control steps run before timing, to come to rest")
     args = ap.parse_args()
     n, threads = args.num_envs, args.threads
     soft_steps = args.soft_steps
@@ -87,7 +91,10 @@ def main() -> None:
     rigid_sub = rigid_step / rigid.substeps
 
     soft = make_env(compose(common + ["contact=soft", "terrain=flat"]), num_envs=n, seed=0)
-    env_s_per_step(soft, 10, warmup=0)  # settle into the soil (feet submerged, as in use)
+    # Settle to rest in the soil (2 s of simulated time): the drop overshoots to ~37 mm and
+    # takes ~1.5 s to come back to the standing depth, which sets how many faces are wet.
+    env_s_per_step(soft, args.settle_steps, warmup=0)
+    depth_mm = 1e3 * float(soft.foot_sinkage_m.mean())
     kernel_s = [0.0]
     kernel_calls = [0]
     wrenches = soft.rft.wrenches
@@ -116,7 +123,9 @@ def main() -> None:
         (f"RFT kernel call ({4 * n} feet)", f"{1 / rft_per_call:,.0f} calls/s",
          f"{rft_per_call * 1e3:.3f} ms"),
     ]
-    print(f"N={n} threads={threads} load average: start {load_start}, end {loadavg()}")
+    print(f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
+          f"load average: start {load_start}, end {loadavg()}")
+    print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm")
     print(f"{'case':38s} {'rate':>22s} {'time per substep':>18s}")
     for name, rate, per in rows:
         print(f"{name:38s} {rate:>22s} {per:>18s}")

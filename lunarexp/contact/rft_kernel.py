@@ -9,6 +9,19 @@ The soil under each foot is taken as locally *planar* (a point on the surface an
 normal, pointing out of the soil, evaluated by the caller at the foot's xy): the foot is
 ~3 cm across while the terrain's wavelengths are metres, so the curvature of the surface
 under one foot is negligible.
+
+How it is fast (``benchmarks/rft_kernel.py``, ``benchmarks/env_step.py``):
+
+- Per foot, the soil normal and the foot's velocities are turned into the foot frame once;
+  the faces are never rotated, and the wrench is turned back once.
+- Faces are sorted by height in the foot frame and boxed in chunks (:class:`FacePack`); a
+  foot visits only the span of chunks whose boxes reach into the soil.
+- The face loop is branch-free (selects), uses no trig (cos/sin of 2 beta and gamma come
+  from dot products) and runs in **float32**, so LLVM vectorises it 8 faces wide. Inputs,
+  per-foot totals, the force cap and the outputs stay float64. Rounding: a foot's wrench
+  agrees with a float64 evaluation to ~1e-7 of its force typically, and within the
+  summation bound ~F x 6e-8 (4e-5 for 688 faces) always, far below the model's own error.
+- Feet with no chunk in the soil cost a few dozen operations.
 """
 
 from __future__ import annotations
@@ -54,74 +67,74 @@ class RFTParams(NamedTuple):
     """A face leads when (outward normal) . (unit direction of motion) exceeds this."""
 
 
-@njit(cache=True, fastmath=False)
-def _unit_stress(n0, n1, n2, u0, u1, u2, s0, s1, s2, leading_cos_min):
-    """World-frame RFT stress on one face per unit (zeta x depth), face normal n, unit
-    motion direction u, unit soil normal s. Returns 0 for a trailing face."""
-    if n0 * u0 + n1 * u1 + n2 * u2 <= leading_cos_min:
-        return 0.0, 0.0, 0.0
-    u_n = u0 * s0 + u1 * s1 + u2 * s2
-    t0 = u0 - u_n * s0
-    t1 = u1 - u_n * s1
-    t2 = u2 - u_n * s2
-    t_len = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-    if t_len <= _TANGENT_EPS:
-        # Motion along the soil normal: the plane of Li's model is the one holding the
-        # face normal; if that is also normal to the soil any tangent gives alpha_x = 0.
-        n_n = n0 * s0 + n1 * s1 + n2 * s2
-        t0 = n0 - n_n * s0
-        t1 = n1 - n_n * s1
-        t2 = n2 - n_n * s2
-        t_len = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        if t_len <= _TANGENT_EPS:
-            if abs(s0) < 0.9:
-                t0, t1, t2 = 1.0 - s0 * s0, -s0 * s1, -s0 * s2
-            else:
-                t0, t1, t2 = -s1 * s0, 1.0 - s1 * s1, -s1 * s2
-            t_len = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-    x0 = t0 / t_len
-    x1 = t1 / t_len
-    x2 = t2 / t_len
-    # Segment frame (x, y = s cross x, z = s). u has no y part by the choice of x, so
-    # (u.x, u.s) is the unit in-plane velocity: gamma = atan2(-u_z, u_x) in [-pi/2, pi/2].
-    cos_g = u0 * x0 + u1 * x1 + u2 * x2
-    sin_g = -u_n
-    n_x = n0 * x0 + n1 * x1 + n2 * x2
-    n_z = n0 * s0 + n1 * s1 + n2 * s2
-    r2 = n_x * n_x + n_z * n_z
-    if r2 <= _TANGENT_EPS * _TANGENT_EPS:
-        return 0.0, 0.0, 0.0
-    # beta = atan2(n_x, -n_z) of the in-plane normal; only 2 beta enters the fit, so its
-    # pi-periodicity is automatic.
-    cos_2b = (n_z * n_z - n_x * n_x) / r2
-    sin_2b = -2.0 * n_x * n_z / r2
-    alpha_z = (
-        A00
-        + A10 * cos_2b
-        + B01 * sin_g
-        + B11 * (sin_2b * cos_g + cos_2b * sin_g)
-        + BM11 * (sin_g * cos_2b - cos_g * sin_2b)
-    )
-    alpha_x = (
-        C01 * cos_g
-        + C11 * (cos_g * cos_2b - sin_g * sin_2b)
-        + CM11 * (cos_g * cos_2b + sin_g * sin_2b)
-        + D10 * sin_2b
-    )
-    # |n_xz| = area of the face seen along its in-plane normal (out-of-plane tilt).
-    r = np.sqrt(r2)
-    return (
-        r * (alpha_z * s0 - alpha_x * x0),
-        r * (alpha_z * s1 - alpha_x * x1),
-        r * (alpha_z * s2 - alpha_x * x2),
-    )
+def _as_f64(name, array, shape):
+    out = np.ascontiguousarray(array, dtype=np.float64)
+    if out.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {out.shape}")
+    return out
 
 
-@njit(parallel=True, fastmath=False, cache=True)
+class FacePack(NamedTuple):
+    """A foot mesh's faces laid out for the kernel (build with :func:`pack_faces`).
+
+    Faces are sorted by centroid height in the foot frame, then by azimuth, and cut into
+    C chunks of ``CHUNK_FACES`` consecutive faces (the last one padded with zero-area
+    faces), each with the axis-aligned box of its centroids. A foot's face loop runs over
+    the span of chunks whose boxes reach into the soil; for a foot near upright the chunks
+    are thin horizontal bands and that span is the run of bands below the surface.
+    """
+
+    soa: np.ndarray
+    """(7, C x CHUNK_FACES) float32: centroid x, y, z (m), unit outward normal x, y, z,
+    area (m^2), foot frame, one row each (structure of arrays, for the vector loop)."""
+    chunk_centre_b: np.ndarray
+    """(C, 3) float64: centre of chunk k's centroid box, m."""
+    chunk_half_m: np.ndarray
+    """(C, 3) float64: half extents of that box, m."""
+
+
+CHUNK_FACES = 16
+
+
+def pack_faces(centroid_b, normal_b, area_m2) -> FacePack:
+    """:class:`FacePack` of the faces (F, 3) m, (F, 3) unit normals, (F,) m^2, foot frame."""
+    centroid_b = np.asarray(centroid_b, dtype=np.float64)
+    n_faces = centroid_b.shape[0] if centroid_b.ndim == 2 else -1
+    if centroid_b.shape != (n_faces, 3) or n_faces < 1:
+        raise ValueError(f"centroid_b must have shape (F, 3) with F >= 1, got {centroid_b.shape}")
+    normal_b = _as_f64("normal_b", normal_b, (n_faces, 3))
+    area_m2 = _as_f64("area_m2", area_m2, (n_faces,))
+    azimuth = np.arctan2(centroid_b[:, 1], centroid_b[:, 0])
+    order = np.lexsort((azimuth, np.round(centroid_b[:, 2], 9)))
+    n_chunks = -(-n_faces // CHUNK_FACES)
+    pad = n_chunks * CHUNK_FACES - n_faces
+    # Padding repeats the last face's centroid (the boxes stay tight) with zero area.
+    centroid = np.vstack([centroid_b[order], np.repeat(centroid_b[order[-1:]], pad, axis=0)])
+    normal = np.vstack([normal_b[order], np.tile([0.0, 0.0, 1.0], (pad, 1))])
+    area = np.concatenate([area_m2[order], np.zeros(pad)])
+    soa = np.vstack([centroid.T, normal.T, area[None, :]])
+    boxes = centroid.reshape(n_chunks, CHUNK_FACES, 3)
+    lo, hi = boxes.min(axis=1), boxes.max(axis=1)
+    return FacePack(np.ascontiguousarray(soa, dtype=np.float32), 0.5 * (lo + hi), 0.5 * (hi - lo))
+
+
+# float32 copies of the constants the face loop uses: a float64 scalar would promote the
+# whole loop to float64 and halve its vector width.
+_F32 = np.float32
+_Z, _ONE, _TWO, _TINY2 = _F32(0.0), _F32(1.0), _F32(2.0), _F32(1e-36)
+_EPS2 = _F32(_TANGENT_EPS * _TANGENT_EPS)
+_A00, _A10, _B01, _B11, _BM11 = _F32(A00), _F32(A10), _F32(B01), _F32(B11), _F32(BM11)
+_C01, _C11, _CM11, _D10 = _F32(C01), _F32(C11), _F32(CM11), _F32(D10)
+_STATIC_Z0 = _F32(A00 + B01)
+_STATIC_Z2 = _F32(A10 + B11 + BM11)
+_STATIC_X = _F32(2.0 * (D10 + CM11 - C11))
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def _foot_wrenches(
-    centroid_b,
-    normal_b,
-    area_m2,
+    soa,
+    chunk_centre_b,
+    chunk_half_m,
     pos_w,
     rotmat_w,
     linvel_w,
@@ -137,72 +150,145 @@ def _foot_wrenches(
     torque_w,
     depth_m,
 ):
-    n_faces = centroid_b.shape[0]
+    fcx, fcy, fcz = soa[0], soa[1], soa[2]
+    fnx, fny, fnz = soa[3], soa[4], soa[5]
+    farea = soa[6]
+    n_chunks = chunk_centre_b.shape[0]
     r_bound = 0.0
-    for f in range(n_faces):
-        c = centroid_b[f]
-        r_bound = max(r_bound, np.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]))
+    for k in range(n_chunks):
+        cc, ch = chunk_centre_b[k], chunk_half_m[k]
+        r_bound = max(r_bound, np.sqrt((abs(cc[0]) + ch[0]) ** 2 + (abs(cc[1]) + ch[1]) ** 2
+                                       + (abs(cc[2]) + ch[2]) ** 2))
+    pure_rft = v_static_m_s <= 0.0
+    inv_v_static = _F32(0.0 if pure_rft else 1.0 / v_static_m_s)
+    soil_depth = _F32(soil_depth_m)
+    lead_min = _F32(leading_cos_min)
     for b in prange(pos_w.shape[0]):
-        s0, s1, s2 = soil_normal_w[b, 0], soil_normal_w[b, 1], soil_normal_w[b, 2]
-        p0, p1, p2 = pos_w[b, 0], pos_w[b, 1], pos_w[b, 2]
+        sw0, sw1, sw2 = soil_normal_w[b, 0], soil_normal_w[b, 1], soil_normal_w[b, 2]
         height = (
-            (p0 - soil_point_w[b, 0]) * s0
-            + (p1 - soil_point_w[b, 1]) * s1
-            + (p2 - soil_point_w[b, 2]) * s2
+            (pos_w[b, 0] - soil_point_w[b, 0]) * sw0
+            + (pos_w[b, 1] - soil_point_w[b, 1]) * sw1
+            + (pos_w[b, 2] - soil_point_w[b, 2]) * sw2
         )
         f0 = f1 = f2 = 0.0
         m0 = m1 = m2 = 0.0
         deepest = 0.0
+        rot = rotmat_w[b]
         if height < r_bound:
-            rot = rotmat_w[b]
-            v0, v1, v2 = linvel_w[b, 0], linvel_w[b, 1], linvel_w[b, 2]
-            w0, w1, w2 = angvel_w[b, 0], angvel_w[b, 1], angvel_w[b, 2]
-            stress_scale = zeta_n_m3[b] * abs(s2)
-            for f in range(n_faces):
-                c = centroid_b[f]
-                r0 = rot[0, 0] * c[0] + rot[0, 1] * c[1] + rot[0, 2] * c[2]
-                r1 = rot[1, 0] * c[0] + rot[1, 1] * c[1] + rot[1, 2] * c[2]
-                r2 = rot[2, 0] * c[0] + rot[2, 1] * c[1] + rot[2, 2] * c[2]
-                depth = -height - (r0 * s0 + r1 * s1 + r2 * s2)
-                if depth <= 0.0:
+            # Everything per face happens in the foot frame, x_b = R^T x_w, in float32.
+            s0 = _F32(rot[0, 0] * sw0 + rot[1, 0] * sw1 + rot[2, 0] * sw2)
+            s1 = _F32(rot[0, 1] * sw0 + rot[1, 1] * sw1 + rot[2, 1] * sw2)
+            s2 = _F32(rot[0, 2] * sw0 + rot[1, 2] * sw1 + rot[2, 2] * sw2)
+            lw0, lw1, lw2 = linvel_w[b, 0], linvel_w[b, 1], linvel_w[b, 2]
+            v0 = _F32(rot[0, 0] * lw0 + rot[1, 0] * lw1 + rot[2, 0] * lw2)
+            v1 = _F32(rot[0, 1] * lw0 + rot[1, 1] * lw1 + rot[2, 1] * lw2)
+            v2 = _F32(rot[0, 2] * lw0 + rot[1, 2] * lw1 + rot[2, 2] * lw2)
+            aw0, aw1, aw2 = angvel_w[b, 0], angvel_w[b, 1], angvel_w[b, 2]
+            w0 = _F32(rot[0, 0] * aw0 + rot[1, 0] * aw1 + rot[2, 0] * aw2)
+            w1 = _F32(rot[0, 1] * aw0 + rot[1, 1] * aw1 + rot[2, 1] * aw2)
+            w2 = _F32(rot[0, 2] * aw0 + rot[1, 2] * aw1 + rot[2, 2] * aw2)
+            stress_scale = _F32(zeta_n_m3[b] * abs(sw2))
+            neg_height = _F32(-height)
+            # A chunk's centroids lie in its box, so its deepest one is within +-reach of
+            # the box centre's depth. The deepest centroid overall is searched (scalar,
+            # after the vectorised sums) only in chunks that can beat the best floor.
+            floor = 0.0
+            k_lo, k_hi = n_chunks, 0
+            for k in range(n_chunks):
+                cc, ch = chunk_centre_b[k], chunk_half_m[k]
+                reach = ch[0] * abs(s0) + ch[1] * abs(s1) + ch[2] * abs(s2)
+                centre_depth = -height - (cc[0] * s0 + cc[1] * s1 + cc[2] * s2)
+                floor = max(floor, centre_depth - reach)
+                if centre_depth + reach > 0.0:  # part of the chunk's box is in the soil
+                    k_lo = min(k_lo, k)
+                    k_hi = k + 1
+            # One vectorised pass over the span of chunks that reach into the soil (for a
+            # near-upright foot, a run of the lowest bands); faces above the soil in it
+            # contribute exactly 0.
+            lo = k_lo * CHUNK_FACES
+            hi = max(k_hi * CHUNK_FACES, lo)
+            kx, ky, kz = fcx[lo:hi], fcy[lo:hi], fcz[lo:hi]
+            kn0, kn1, kn2 = fnx[lo:hi], fny[lo:hi], fnz[lo:hi]
+            karea = farea[lo:hi]
+            g0 = g1 = g2 = h0 = h1 = h2 = _Z
+            for f in range(hi - lo):
+                c0, c1, c2 = kx[f], ky[f], kz[f]
+                n0, n1, n2 = kn0[f], kn1[f], kn2[f]
+                depth = neg_height - (c0 * s0 + c1 * s1 + c2 * s2)
+                # Face velocity v + w x c, split along the soil normal and in its plane.
+                u0 = v0 + w1 * c2 - w2 * c1
+                u1 = v1 + w2 * c0 - w0 * c2
+                u2 = v2 + w0 * c1 - w1 * c0
+                u_s = u0 * s0 + u1 * s1 + u2 * s2
+                t0 = u0 - u_s * s0
+                t1 = u1 - u_s * s1
+                t2 = u2 - u_s * s2
+                tt = t0 * t0 + t1 * t1 + t2 * t2
+                speed2 = tt + u_s * u_s
+                inv_speed = _ONE / np.sqrt(max(speed2, _TINY2))
+                speed = speed2 * inv_speed
+                n_s = n0 * s0 + n1 * s1 + n2 * s2
+                n_u = n0 * u0 + n1 * u1 + n2 * u2
+                q0 = n0 - n_s * s0  # in-soil-plane part of the face normal, |q|^2 = 1 - n_s^2
+                q1 = n1 - n_s * s1
+                q2 = n2 - n_s * s2
+                qq = max(_ONE - n_s * n_s, _Z)
+                # Segment x axis (unnormalised): tangential motion t, else the normal's part q.
+                use_t = tt > _EPS2 * speed2
+                x0 = t0 if use_t else q0
+                x1 = t1 if use_t else q1
+                x2 = t2 if use_t else q2
+                xx = tt if use_t else qq
+                inv_x = _ONE / np.sqrt(max(xx, _TINY2))
+                x_len = xx * inv_x
+                cos_g = x_len * inv_speed if use_t else _Z
+                sin_g = -u_s * inv_speed
+                n_x = ((n_u - n_s * u_s) if use_t else qq) * inv_x  # n . x_hat
+                r2 = n_x * n_x + n_s * n_s
+                inv_r = _ONE / np.sqrt(max(r2, _TINY2))
+                r = r2 * inv_r  # |n_xz|, the face's area factor in the plane
+                rc = (n_s * n_s - n_x * n_x) * inv_r  # |n_xz| cos 2 beta
+                rs = -_TWO * n_x * n_s * inv_r  # |n_xz| sin 2 beta
+                # Li's series (see generic_alpha), regrouped by r, rc, rs; all times |n_xz|.
+                alpha_z = (r * (_A00 + _B01 * sin_g) + rc * (_A10 + (_B11 + _BM11) * sin_g)
+                           + rs * cos_g * (_B11 - _BM11))
+                alpha_x = (cos_g * (_C01 * r + (_C11 + _CM11) * rc)
+                           + rs * (_D10 + (_CM11 - _C11) * sin_g))
+                share = _ONE if pure_rft else min(speed * inv_v_static, _ONE)
+                leads = (n_u > lead_min * speed) & (speed > _Z) & (r2 > _EPS2)
+                w_dyn = share if leads else _Z
+                # Static intrusion along -s (u = -s): x = q / |q|, cos_g = 0, sin_g = 1,
+                # |n_xz| = 1, cos 2b = 2 n_s^2 - 1, so alpha_x x = -2 K n_s q exactly.
+                w_static = (_ONE - share) if -n_s > lead_min else _Z
+                lift = w_dyn * alpha_z + w_static * (
+                    _STATIC_Z0 + _STATIC_Z2 * (_TWO * n_s * n_s - _ONE))
+                a_dyn = w_dyn * alpha_x * inv_x
+                a_static = w_static * _STATIC_X * n_s
+                kk = stress_scale * min(depth, soil_depth) * karea[f]
+                kk = kk if depth > _Z else _Z
+                e0 = kk * (lift * s0 - a_dyn * x0 + a_static * q0)
+                e1 = kk * (lift * s1 - a_dyn * x1 + a_static * q1)
+                e2 = kk * (lift * s2 - a_dyn * x2 + a_static * q2)
+                g0 += e0
+                g1 += e1
+                g2 += e2
+                h0 += c1 * e2 - c2 * e1
+                h1 += c2 * e0 - c0 * e2
+                h2 += c0 * e1 - c1 * e0
+            f0 += g0
+            f1 += g1
+            f2 += g2
+            m0 += h0
+            m1 += h1
+            m2 += h2
+            for k in range(n_chunks):
+                cc, ch = chunk_centre_b[k], chunk_half_m[k]
+                reach = ch[0] * abs(s0) + ch[1] * abs(s1) + ch[2] * abs(s2)
+                if -height - (cc[0] * s0 + cc[1] * s1 + cc[2] * s2) + reach < floor:
                     continue
-                deepest = max(deepest, depth)
-                nb = normal_b[f]
-                n0 = rot[0, 0] * nb[0] + rot[0, 1] * nb[1] + rot[0, 2] * nb[2]
-                n1 = rot[1, 0] * nb[0] + rot[1, 1] * nb[1] + rot[1, 2] * nb[2]
-                n2 = rot[2, 0] * nb[0] + rot[2, 1] * nb[1] + rot[2, 2] * nb[2]
-                vs0 = v0 + w1 * r2 - w2 * r1
-                vs1 = v1 + w2 * r0 - w0 * r2
-                vs2 = v2 + w0 * r1 - w1 * r0
-                speed = np.sqrt(vs0 * vs0 + vs1 * vs1 + vs2 * vs2)
-                # v_static = 0 is pure RFT: full share for any motion, no static part.
-                share = min(speed / v_static_m_s, 1.0) if v_static_m_s > 0.0 else 1.0
-                e0 = e1 = e2 = 0.0
-                if speed > 0.0:
-                    e0, e1, e2 = _unit_stress(
-                        n0, n1, n2, vs0 / speed, vs1 / speed, vs2 / speed,
-                        s0, s1, s2, leading_cos_min,
-                    )
-                    e0 *= share
-                    e1 *= share
-                    e2 *= share
-                if share < 1.0:
-                    q0, q1, q2 = _unit_stress(
-                        n0, n1, n2, -s0, -s1, -s2, s0, s1, s2, leading_cos_min
-                    )
-                    e0 += (1.0 - share) * q0
-                    e1 += (1.0 - share) * q1
-                    e2 += (1.0 - share) * q2
-                k = stress_scale * min(depth, soil_depth_m) * area_m2[f]
-                g0 = k * e0
-                g1 = k * e1
-                g2 = k * e2
-                f0 += g0
-                f1 += g1
-                f2 += g2
-                m0 += r1 * g2 - r2 * g1
-                m1 += r2 * g0 - r0 * g2
-                m2 += r0 * g1 - r1 * g0
+                for f in range(k * CHUNK_FACES, (k + 1) * CHUNK_FACES):
+                    depth = -height - (fcx[f] * s0 + fcy[f] * s1 + fcz[f] * s2)
+                    deepest = max(deepest, depth)
             magnitude = np.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
             if magnitude > max_force_n:
                 scale = max_force_n / magnitude
@@ -212,20 +298,14 @@ def _foot_wrenches(
                 m0 *= scale
                 m1 *= scale
                 m2 *= scale
-        force_w[b, 0] = f0
-        force_w[b, 1] = f1
-        force_w[b, 2] = f2
-        torque_w[b, 0] = m0
-        torque_w[b, 1] = m1
-        torque_w[b, 2] = m2
+        # Back to the world frame: x_w = R x_b.
+        force_w[b, 0] = rot[0, 0] * f0 + rot[0, 1] * f1 + rot[0, 2] * f2
+        force_w[b, 1] = rot[1, 0] * f0 + rot[1, 1] * f1 + rot[1, 2] * f2
+        force_w[b, 2] = rot[2, 0] * f0 + rot[2, 1] * f1 + rot[2, 2] * f2
+        torque_w[b, 0] = rot[0, 0] * m0 + rot[0, 1] * m1 + rot[0, 2] * m2
+        torque_w[b, 1] = rot[1, 0] * m0 + rot[1, 1] * m1 + rot[1, 2] * m2
+        torque_w[b, 2] = rot[2, 0] * m0 + rot[2, 1] * m1 + rot[2, 2] * m2
         depth_m[b] = deepest
-
-
-def _as_f64(name, array, shape):
-    out = np.ascontiguousarray(array, dtype=np.float64)
-    if out.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {out.shape}")
-    return out
 
 
 def rft_foot_wrenches(
@@ -266,15 +346,39 @@ def rft_foot_wrenches(
         soil on the foot; depth_m (B,) the deepest face-centroid penetration along the soil
         normal (unclipped; 0 when nothing is below the surface).
 
-    Deterministic: each foot is summed serially in face order, so the result does not
-    depend on the number of numba threads.
+    Packs the faces on every call; a caller with a fixed mesh packs once with
+    :func:`pack_faces` and calls :func:`rft_foot_wrenches_packed`.
     """
-    centroid_b = np.ascontiguousarray(centroid_b, dtype=np.float64)
-    n_faces = centroid_b.shape[0]
-    normal_b = _as_f64("normal_b", normal_b, (n_faces, 3))
-    area_m2 = _as_f64("area_m2", area_m2, (n_faces,))
+    return rft_foot_wrenches_packed(
+        pack_faces(centroid_b, normal_b, area_m2), pos_w, rotmat_w, linvel_w, angvel_w,
+        soil_point_w, soil_normal_w, zeta_n_m3, params, force_out, torque_out, depth_out,
+    )
+
+
+def rft_foot_wrenches_packed(
+    faces: FacePack,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    zeta_n_m3,
+    params: RFTParams = RFTParams(),
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+):
+    """:func:`rft_foot_wrenches` on faces packed by :func:`pack_faces` (same returns).
+
+    Deterministic: each foot is summed by one thread in a fixed order, so the result does
+    not depend on the number of numba threads.
+    """
+    if faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m)) or faces.soa.dtype != np.float32:
+        raise ValueError("faces must come from pack_faces")
     pos_w = np.ascontiguousarray(pos_w, dtype=np.float64)
     n_feet = pos_w.shape[0]
+    pos_w = _as_f64("pos_w", pos_w, (n_feet, 3))
     rotmat_w = _as_f64("rotmat_w", rotmat_w, (n_feet, 3, 3))
     linvel_w = _as_f64("linvel_w", linvel_w, (n_feet, 3))
     angvel_w = _as_f64("angvel_w", angvel_w, (n_feet, 3))
@@ -285,9 +389,9 @@ def rft_foot_wrenches(
     torque_w = np.empty((n_feet, 3)) if torque_out is None else torque_out
     depth_m = np.empty(n_feet) if depth_out is None else depth_out
     _foot_wrenches(
-        centroid_b,
-        normal_b,
-        area_m2,
+        faces.soa,
+        faces.chunk_centre_b,
+        faces.chunk_half_m,
         pos_w,
         rotmat_w,
         linvel_w,

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from lunarexp.contact.foot_mesh import hemisphere_foot, load_foot_mesh, mesh_faces
-from lunarexp.contact.rft_kernel import RFTParams, rft_foot_wrenches
+from lunarexp.contact.rft_kernel import RFTParams, pack_faces, rft_foot_wrenches_packed
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
@@ -34,7 +34,7 @@ class RFTContact:
 
     def __init__(self, contact_cfg, foot_radius_m: float, num_envs: int, num_feet: int = 4):
         self.mesh = foot_mesh_from_config(contact_cfg, foot_radius_m)
-        self.centroid_b, self.normal_b, self.area_m2 = mesh_faces(self.mesh)
+        self.faces = pack_faces(*mesh_faces(self.mesh))
         self.params = rft_params(contact_cfg)
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
@@ -55,8 +55,8 @@ class RFTContact:
         soil_point[..., :2] = foot_pos_w[..., :2]
         soil_point[..., 2] = ground_z_m
         soil_point += self.soil_depth_m * ground_normal_w
-        rft_foot_wrenches(
-            self.centroid_b, self.normal_b, self.area_m2,
+        rft_foot_wrenches_packed(
+            self.faces,
             foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
             foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
             soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),

@@ -19,6 +19,10 @@ R = 0.03
 MESH = hemisphere_foot(R)
 FACES = mesh_faces(MESH)
 IDENTITY = [1.0, 0.0, 0.0, 0.0]
+# The kernel's face loop runs in float32 (rft_kernel module docstring). Summing ~700 face
+# forces with unit roundoff 6e-8 bounds the error at ~700 x 6e-8 = 4e-5 of the foot's force
+# (torques: times R) against a float64 reference.
+F32_REL = 5e-5
 ZERO = [0.0, 0.0, 0.0]
 
 
@@ -74,7 +78,7 @@ def test_vertical_lift_matches_sphere_cap_integral(depth_over_r, speed_m_s):
     h = _waterline_band_height_m(d)
     tol = 0.5 * (h / d) ** 2 + 0.015
     assert force[2] == pytest.approx(expected, rel=min(tol, 0.06))
-    assert abs(force[0]) < 1e-9 * force[2] + 1e-12 and abs(force[1]) < 1e-9 * force[2] + 1e-12
+    assert abs(force[0]) < F32_REL * force[2] and abs(force[1]) < F32_REL * force[2]
 
 
 @pytest.mark.parametrize("heading_deg", [0, 60, 135, 250, 315])
@@ -111,8 +115,8 @@ def test_wrench_rotates_with_the_foot_under_yaw():
         for psi in (0.7, -2.1, np.pi):
             rz = rotmat_from_quat_wxyz(_yaw_quat(psi))
             f2, t2 = wrench_on_flat_ground(MESH, rz @ pos, _quat_mul(_yaw_quat(psi), quat), rz @ v, rz @ w, 1e6)
-            np.testing.assert_allclose(f2, rz @ force, atol=1e-10 * np.linalg.norm(force))
-            np.testing.assert_allclose(t2, rz @ torque, atol=1e-10 * np.linalg.norm(force) * R)
+            np.testing.assert_allclose(f2, rz @ force, atol=F32_REL * np.linalg.norm(force))
+            np.testing.assert_allclose(t2, rz @ torque, atol=F32_REL * np.linalg.norm(force) * R)
 
 
 def _random_states(n, rng):
@@ -136,11 +140,15 @@ def test_kernel_matches_numpy_reference_on_random_states():
     got = rft_foot_wrenches(*FACES, *state, params)
     ref = rft_foot_wrenches_numpy(*FACES, *state, params)
     assert np.count_nonzero(got[2]) > 16  # most feet in contact
-    for g, r in zip(got, ref):
-        np.testing.assert_allclose(g, r, rtol=1e-10, atol=1e-10)
-    capped = rft_foot_wrenches(*FACES, *state)
-    for g, r in zip(capped, rft_foot_wrenches_numpy(*FACES, *state)):
-        np.testing.assert_allclose(g, r, rtol=1e-10, atol=1e-10)
+    _assert_wrenches_agree(got, ref)
+    _assert_wrenches_agree(rft_foot_wrenches(*FACES, *state), rft_foot_wrenches_numpy(*FACES, *state))
+
+
+def _assert_wrenches_agree(got, ref):
+    scale = np.linalg.norm(ref[0], axis=1, keepdims=True)
+    assert np.all(np.abs(got[0] - ref[0]) <= F32_REL * scale)
+    assert np.all(np.abs(got[1] - ref[1]) <= F32_REL * scale * R)
+    np.testing.assert_allclose(got[2], ref[2], atol=1e-8)  # float32 centroids: ~2e-9 m
 
 
 def test_kernel_gives_identical_results_with_one_thread():
@@ -186,3 +194,26 @@ def test_pure_rft_gives_no_support_at_rest():
     force, _ = wrench_on_flat_ground(MESH, [0, 0, R - 0.02], IDENTITY, ZERO, ZERO, 2.1e5,
                                      params=RFTParams(v_static_m_s=0.0))
     assert np.all(force == 0.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_press_along_the_soil_normal_rotates_with_soil_and_foot(seed):
+    # Motion along the soil normal: Li's plane is the one holding each face normal. Turning
+    # soil, foot and motion together by Q turns the wrench by Q and scales it by the
+    # gravity-angle factor |n_soil . e_z| (module docstring). In the foot frame the motion
+    # is then along the normal only to rounding, which must not pick a plane of its own.
+    q = rotmat_from_quat_wxyz(np.random.default_rng(seed).normal(size=4))
+    if q[2, 2] < 0.5:  # keep the slope under 60 degrees
+        q = q @ np.diag([1.0, -1.0, -1.0]) if q[2, 2] < 0 else q
+    pos_up = np.array([[0.0, 0.0, R - 0.015]])
+    one = np.ones(1)
+
+    def press(rot):
+        return rft_foot_wrenches(*FACES, pos_up @ rot.T, rot[None], np.array([[0, 0, -0.2]]) @ rot.T,
+                                 np.zeros((1, 3)), np.zeros((1, 3)), rot[None, :, 2], 1e6 * one)
+
+    f_up, t_up, _ = press(np.eye(3))
+    f_q, t_q, _ = press(q)
+    g = abs(q[2, 2])
+    np.testing.assert_allclose(f_q[0], g * q @ f_up[0], atol=F32_REL * np.linalg.norm(f_up))
+    np.testing.assert_allclose(t_q[0], g * q @ t_up[0], atol=F32_REL * np.linalg.norm(f_up) * R)
