@@ -39,29 +39,34 @@ class RFTContact:
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
         self.shape = (num_envs, num_feet)
-        self.force_w = np.zeros((b, 3))
-        self.torque_w = np.zeros((b, 3))
+        # Force and torque side by side, as MuJoCo's xfrc_applied rows want them.
+        self.wrench = np.zeros((num_envs, num_feet, 6))
         self.depth_m = np.zeros(b)
+        self.zeta_feet = np.zeros(b)
+        self._soil_point = np.zeros((num_envs, num_feet, 3))
 
     def wrenches(self, foot_pos_w, foot_rotmat_w, foot_linvel_w, foot_angvel_w,
                  ground_z_m, ground_normal_w, zeta_n_m3):
-        """Arrays shaped (N, 4, ...) in; (force (N,4,3), torque (N,4,3), sinkage (N,4)) out.
+        """Arrays shaped (N, 4, ...) in; (wrench (N,4,6), sinkage (N,4)) out.
 
         ``ground_z_m`` (N, 4) and ``ground_normal_w`` (N, 4, 3): terrain under each foot.
-        ``zeta_n_m3`` (N,): per-environment stress density.
+        ``zeta_n_m3`` (N,): per-environment stress density. The wrench is force (N) then
+        torque (N m) about the foot origin, world frame; both outputs are buffers this
+        object reuses on the next call.
         """
         n, k = self.shape
-        soil_point = np.empty((n, k, 3))
+        soil_point = self._soil_point
         soil_point[..., :2] = foot_pos_w[..., :2]
         soil_point[..., 2] = ground_z_m
         soil_point += self.soil_depth_m * ground_normal_w
+        self.zeta_feet.reshape(n, k)[:] = zeta_n_m3[:, None]
+        flat = self.wrench.reshape(-1, 6)
         rft_foot_wrenches_packed(
             self.faces,
             foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
             foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
             soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),
-            np.repeat(zeta_n_m3, k), self.params,
-            force_out=self.force_w, torque_out=self.torque_w, depth_out=self.depth_m,
+            self.zeta_feet, self.params,
+            force_out=flat[:, :3], torque_out=flat[:, 3:], depth_out=self.depth_m,
         )
-        return (self.force_w.reshape(n, k, 3), self.torque_w.reshape(n, k, 3),
-                self.depth_m.reshape(n, k))
+        return self.wrench, self.depth_m.reshape(n, k)

@@ -188,13 +188,11 @@ class QuadrupedEnv(VecEnv):
         for _ in range(self.substeps):
             pos, rot, linvel, angvel = self._foot_state()
             ground_z, ground_n = self._ground_under(pos)
-            force, torque, depth = self.rft.wrenches(pos, rot, linvel, angvel, ground_z,
-                                                     ground_n, self.zeta)
-            xfrc = self.xfrc
-            xfrc[:, bodies, :3] = force
-            xfrc[:, bodies, 3:] = torque
+            wrench, depth = self.rft.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
+                                              self.zeta)
+            self.xfrc[:, bodies] = wrench
             self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
-            fz_sum += force[..., 2]
+            fz_sum += wrench[..., 2]
             np.maximum(sink_max, depth, out=sink_max)
         # Ground reaction per foot: mean RFT vertical force over the control step plus the
         # fallback ground's normal force (touch sensor) where the foot went through the soil.

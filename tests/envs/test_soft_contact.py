@@ -111,12 +111,12 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
 
         def work_recording(pos, rot, linvel, angvel, ground_z, ground_n, zeta):
             nonlocal rft_work_j
-            force, torque, depth = kernel(pos, rot, linvel, angvel, ground_z, ground_n, zeta)
-            power = np.einsum("nki,nki->n", force, linvel) + np.einsum("nki,nki->n", torque,
-                                                                        angvel)
+            wrench, depth = kernel(pos, rot, linvel, angvel, ground_z, ground_n, zeta)
+            power = np.einsum("nki,nki->n", wrench[..., :3], linvel) + np.einsum(
+                "nki,nki->n", wrench[..., 3:], angvel)
             rft_work_j = rft_work_j + power * dt
             assert (rft_work_j <= 1e-3).all(), "the soil returned more work than it absorbed"
-            return force, torque, depth
+            return wrench, depth
 
         env.rft.wrenches = work_recording
 
