@@ -133,3 +133,38 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
     assert (energies[-1] < e0 - 1.0).all()
     if env.rft is not None:
         assert (rft_work_j < 0).all()  # the soil absorbed energy
+
+
+def test_environment_applies_the_single_foot_wrench():
+    # The env's batched path (foot gather, terrain query, soil offset, kernel, xfrc rows) must
+    # give each foot what wrench_on_flat_ground gives that foot alone on flat soil whose
+    # surface lies soil_depth_m above the fallback ground (z = 0).
+    from lunarexp.contact.rft import wrench_on_flat_ground
+
+    env = make_env(env_cfg("contact=soft", "terrain=flat"), num_envs=3, seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(6):  # walk the joints about so the feet move, tilt and sink unevenly
+        env.step(torch.as_tensor(rng.uniform(-1, 1, (3, env.num_actions)), dtype=torch.float32))
+    calls = []
+    kernel = env.rft.wrenches
+
+    def recording(pos, rot, linvel, angvel, *rest):
+        wrench, depth = kernel(pos, rot, linvel, angvel, *rest)
+        calls.append([a.copy() for a in (pos, rot, linvel, angvel, wrench)])
+        return wrench, depth
+
+    env.rft.wrenches = recording
+    env.step(torch.zeros(3, env.num_actions))
+    pos, rot, linvel, angvel, wrench = calls[-1]
+    np.testing.assert_array_equal(env.xfrc[:, env.info.foot_bodies], wrench)  # last substep's
+    assert np.count_nonzero(wrench[..., 2]) >= 6
+    quat = np.zeros(4)
+    for i in range(3):
+        for k in range(4):
+            mujoco.mju_mat2Quat(quat, rot[i, k].ravel())
+            force, torque = wrench_on_flat_ground(
+                env.rft.mesh, pos[i, k], quat, linvel[i, k], angvel[i, k], env.zeta[i],
+                soil_surface_z=SOIL_M, params=env.rft.params)
+            scale = max(np.linalg.norm(force), 1e-9)
+            np.testing.assert_allclose(wrench[i, k, :3], force, atol=5e-5 * scale)
+            np.testing.assert_allclose(wrench[i, k, 3:], torque, atol=5e-5 * scale * R)
