@@ -112,7 +112,7 @@ def test_sigkilled_run_resumes_from_its_checkpoint_and_continues_the_count(tmp_p
                             stderr=subprocess.PIPE, text=True)
     ckpt = _wait_for_checkpoint(tmp_path, 3, proc)
     proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    proc.communicate()  # reaps it and closes its pipes
     assert _q(tmp_path, "select status from runs")[0][0] == "running"  # what the kill left
     done_before = _q(tmp_path, "select max(iteration) from train_iterations")[0][0]
     assert done_before >= ckpt
