@@ -130,7 +130,11 @@ _STATIC_Z2 = _F32(A10 + B11 + BM11)
 _STATIC_X = _F32(2.0 * (D10 + CM11 - C11))
 
 
-@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+# Not cached on disk: with "reassoc" (needed to vectorise the sums) a fresh compile and
+# numba's cached object code summed in different orders (measured: 1e-5 N apart), so a run
+# recorded by the process that compiled did not replay in the next one. Compiling in every
+# process (~7 s) gives every process the same code.
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=False)
 def _foot_wrenches(
     soa,
     chunk_centre_b,

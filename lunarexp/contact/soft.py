@@ -41,6 +41,8 @@ class RFTContact:
         self.shape = (num_envs, num_feet)
         # Force and torque side by side, as MuJoCo's xfrc_applied rows want them.
         self.wrench = np.zeros((num_envs, num_feet, 6))
+        self.force_w = np.zeros((b, 3))  # contiguous kernel outputs: one compiled variant
+        self.torque_w = np.zeros((b, 3))
         self.depth_m = np.zeros(b)
         self.zeta_feet = np.zeros(b)
         self._soil_point = np.zeros((num_envs, num_feet, 3))
@@ -60,13 +62,14 @@ class RFTContact:
         soil_point[..., 2] = ground_z_m
         soil_point += self.soil_depth_m * ground_normal_w
         self.zeta_feet.reshape(n, k)[:] = zeta_n_m3[:, None]
-        flat = self.wrench.reshape(-1, 6)
         rft_foot_wrenches_packed(
             self.faces,
             foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
             foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
             soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),
             self.zeta_feet, self.params,
-            force_out=flat[:, :3], torque_out=flat[:, 3:], depth_out=self.depth_m,
+            force_out=self.force_w, torque_out=self.torque_w, depth_out=self.depth_m,
         )
+        self.wrench[..., :3] = self.force_w.reshape(n, k, 3)
+        self.wrench[..., 3:] = self.torque_w.reshape(n, k, 3)
         return self.wrench, self.depth_m.reshape(n, k)

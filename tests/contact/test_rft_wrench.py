@@ -1,6 +1,11 @@
 """RFT wrench on one foot and the batched kernel: analytic lift, symmetry, bounds, agreement
 with the numpy reference."""
 
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
 import numba
 import numpy as np
 import pytest
@@ -217,3 +222,24 @@ def test_press_along_the_soil_normal_rotates_with_soil_and_foot(seed):
     g = abs(q[2, 2])
     np.testing.assert_allclose(f_q[0], g * q @ f_up[0], atol=F32_REL * np.linalg.norm(f_up))
     np.testing.assert_allclose(t_q[0], g * q @ t_up[0], atol=F32_REL * np.linalg.norm(f_up) * R)
+
+
+def test_kernel_gives_identical_results_in_another_process():
+    # A run replays bit for bit only if every process runs the same machine code (the
+    # kernel is compiled per process; see the note at its definition).
+    code = (
+        "import numpy as np, sys\n"
+        "from lunarexp.contact.foot_mesh import mesh_faces\n"
+        "from lunarexp.contact.rft import hemisphere_foot, rft_foot_wrenches\n"
+        "state = [np.asarray(a) for a in np.load(sys.argv[1]).values()]\n"
+        "out = rft_foot_wrenches(*mesh_faces(hemisphere_foot(0.03)), *state)\n"
+        "np.save(sys.argv[2], np.concatenate([a.ravel() for a in out]))\n"
+    )
+    state = _random_states(64, np.random.default_rng(6))
+    here = np.concatenate([a.ravel() for a in rft_foot_wrenches(*FACES, *state)])
+    with tempfile.TemporaryDirectory() as tmp:
+        np.savez(Path(tmp) / "state.npz", *state)
+        subprocess.run([sys.executable, "-c", code, str(Path(tmp) / "state.npz"),
+                        str(Path(tmp) / "out.npy")], check=True, timeout=300)
+        there = np.load(Path(tmp) / "out.npy")
+    assert np.array_equal(here, there)
