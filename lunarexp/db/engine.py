@@ -28,7 +28,7 @@ from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError, Operati
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
 from lunarexp.db.moments import rollout_moments_sql
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """The schema version this code reads and writes."""
 
 Migration = Callable[[Connection], None]
@@ -63,7 +63,12 @@ def _add_rollout_moments(conn: Connection) -> None:
     ))
 
 
-MIGRATIONS: dict[int, Migration] = {1: _add_rollout_moments}
+def _add_rollout_diverged(conn: Connection) -> None:
+    """2 -> 3: column ``rollouts.diverged``; NULL (not recorded) for existing rollouts."""
+    conn.execute(text("ALTER TABLE rollouts ADD COLUMN diverged BOOLEAN"))
+
+
+MIGRATIONS: dict[int, Migration] = {1: _add_rollout_moments, 2: _add_rollout_diverged}
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
 transaction it is given. Version 1 is the first released schema."""
 

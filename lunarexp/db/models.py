@@ -209,6 +209,9 @@ class Rollout(Base):
     tracking_error: Mapped[float | None] = mapped_column(Float)
     net_tracking_error: Mapped[float | None] = mapped_column(Float)
     fell: Mapped[bool | None] = mapped_column(Boolean)
+    diverged: Mapped[bool | None] = mapped_column(Boolean)
+    """The simulation diverged (NaN, MuJoCo instability, runaway speed); the samples stop
+    at the last step before it. NULL for rollouts written before schema version 3."""
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
 
 

@@ -334,6 +334,8 @@ class QuadrupedEnv(VecEnv):
 
         extras = {
             "time_outs": torch.as_tensor(time_out),
+            # Which envs diverged this step (they are reset and flagged as time-outs).
+            "diverged": torch.as_tensor(diverged),
             "log": {f"/reward/{k}": float(v.mean()) for k, v in parts.items()},
         }
         extras["log"]["/divergence/resets"] = float(diverged.sum())

@@ -5,7 +5,8 @@ Per scenario, ``scale.eval_traversals`` traversals run side by side as environme
 batch, seeded by ``seed + eval.seed_offset`` (commands, spawn yaw, terrain). Commands are
 fixed in the base frame for the whole traversal: vx = speed, vy ~ U[-f, f] x speed,
 yaw rate ~ U[-y, y]. A traversal that falls (terminates) is recorded up to the fall and
-flagged ``fell``; the environment's automatic reset is not recorded.
+flagged ``fell``; one whose simulation diverges is recorded up to the step before and
+flagged ``diverged``; the environment's automatic reset is never recorded.
 
 Samples are at the control rate (``dt_s`` = 1 / control_hz); torques are the actuator
 forces at the end of each control step.
@@ -47,6 +48,7 @@ class Trace:
     slip_m_s: np.ndarray  # (N, T, 4)
     length: np.ndarray  # (N,) steps recorded (up to a fall)
     fell: np.ndarray  # (N,) bool
+    diverged: np.ndarray  # (N,) bool
     dt_s: float
 
 
@@ -95,7 +97,7 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
         foot_contact=np.zeros((n, steps, 4), bool),
         sinkage_m=np.zeros((n, steps, 4)) if soft else None,
         slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
-        dt_s=dt,
+        diverged=np.zeros(n, bool), dt_s=dt,
     )
     tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
     alive = np.ones(n, bool)
@@ -121,6 +123,11 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
             tr.fell[newly] = True
             tr.length[newly] = t + 1
             alive &= ~newly
+            # This step's state is not physical: keep the samples before it only.
+            broke = extras["diverged"].numpy().astype(bool) & alive
+            tr.diverged[broke] = True
+            tr.length[broke] = t
+            alive &= ~broke
             if progress is not None:
                 progress.update(1)
             if not alive.any():
@@ -135,15 +142,20 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     power = motor_power(tau, qd, motor=DT50M)
     cmd_xy = np.broadcast_to(tr.commands[i, :2], (T, 2))
     g = float(cfg.env.gravity_m_s2)
-    metrics = traversal_metrics(
-        tr.base_xy_m[i, 1 : T + 1], power["mech"], power["total"], cmd_xy, tr.v_xy_base[i, :T],
-        tr.dt_s, mass_kg=mass_kg, gravity_m_s2=g,
-    )
-    # The path starts at the spawn point, one sample before the first step's position.
-    metrics["distance_m"] = path_length_m(tr.base_xy_m[i, : T + 1])
-    metrics["mcot"] = mcot(metrics["mech_energy_j"], mass_kg, g, metrics["distance_m"])
-    metrics["net_tracking_error"] = net_tracking_error(
-        metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s))
+    if T == 0:  # diverged at its first step: nothing walked, nothing to normalise by
+        nan = float("nan")
+        metrics = {"distance_m": 0.0, "mech_energy_j": 0.0, "total_energy_j": 0.0,
+                   "mcot": nan, "tracking_error": nan, "net_tracking_error": nan}
+    else:
+        metrics = traversal_metrics(
+            tr.base_xy_m[i, 1 : T + 1], power["mech"], power["total"], cmd_xy,
+            tr.v_xy_base[i, :T], tr.dt_s, mass_kg=mass_kg, gravity_m_s2=g,
+        )
+        # The path starts at the spawn point, one sample before the first step's position.
+        metrics["distance_m"] = path_length_m(tr.base_xy_m[i, : T + 1])
+        metrics["mcot"] = mcot(metrics["mech_energy_j"], mass_kg, g, metrics["distance_m"])
+        metrics["net_tracking_error"] = net_tracking_error(
+            metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s))
     steps = np.repeat(np.arange(T), 12)
     joints = {
         "step": steps,
@@ -197,6 +209,7 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: boo
                     "cmd_vx_m_s": float(tr.commands[i, 0]), "cmd_vy_m_s": float(tr.commands[i, 1]),
                     "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
                     "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
+                    "diverged": bool(tr.diverged[i]),
                     **{key: float(v) for key, v in metrics.items()},
                 }
                 ids.append(store_rollout(engine, row, joints, feet))

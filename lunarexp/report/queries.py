@@ -281,6 +281,10 @@ def _selected(flt: Filter) -> str:
 TRAVERSAL_COLUMNS = ("distance_m", "total_energy_j", "mcot", "tracking_error", "net_tracking_error")
 """Per-traversal metric columns of ``rollouts`` that the tables summarise."""
 
+OUTCOME_FLAGS = ("fell", "diverged")
+"""Boolean columns of ``rollouts`` saying how a traversal ended early; the tables give the
+fraction of traversals with each."""
+
 
 def select_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
     """One row per selected traversal, with its run's contact and seed, ordered by
@@ -289,20 +293,23 @@ def select_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
         SELECT ro.id AS rollout_id, ro.run_id, r.contact, r.seed, ro.scenario,
                ro."index" AS traversal_index, ro.eval_seed, ro.dt_s, ro.duration_s,
                ro.distance_m, ro.mech_energy_j, ro.total_energy_j, ro.mcot,
-               ro.tracking_error, ro.net_tracking_error, ro.fell
+               ro.tracking_error, ro.net_tracking_error, ro.fell, ro.diverged
         {_selected(flt)}
         ORDER BY r.contact, ro.scenario, r.seed, ro.run_id, ro."index"
     """
     df = pd.read_sql(text(sql), conn, params=flt.params)
-    df["fell"] = df["fell"].astype("boolean")
+    for flag in OUTCOME_FLAGS:
+        df[flag] = df[flag].astype("boolean")
     return df
 
 
 def traversal_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
     """Per contact and scenario, ``<metric>_n/_s/_ss/_max`` of each per-traversal metric
-    (:data:`TRAVERSAL_COLUMNS` and ``fell`` as 0/1), plus ``traversals`` (row count)."""
+    (:data:`TRAVERSAL_COLUMNS`, and :data:`OUTCOME_FLAGS` as 0/1; NULL, not recorded, is
+    left out), plus ``traversals`` (row count)."""
     parts = [moments_sql(f"ro.{col}", col) for col in TRAVERSAL_COLUMNS]
-    parts.append(moments_sql("CASE WHEN ro.fell THEN 1 WHEN NOT ro.fell THEN 0 END", "fell"))
+    parts += [moments_sql(f"CASE WHEN ro.{f} THEN 1 WHEN NOT ro.{f} THEN 0 END", f)
+              for f in OUTCOME_FLAGS]
     sql = f"""
         SELECT r.contact, ro.scenario, CAST(COUNT(*) AS BIGINT) AS traversals, {", ".join(parts)}
         {_selected(flt)}

@@ -28,7 +28,7 @@ from lunarexp.analysis.gait import (
     contact_from_force,
     gait_summary,
 )
-from lunarexp.report.queries import SAMPLE_METRICS, TRAVERSAL_COLUMNS
+from lunarexp.report.queries import OUTCOME_FLAGS, SAMPLE_METRICS, TRAVERSAL_COLUMNS
 from lunarexp.robot.model import LEGS
 
 REFERENCE_CONTACT = "rigid"
@@ -45,6 +45,7 @@ METRIC_LABELS = {
     "tracking_error": "Tracking error (-, per traversal)",
     "net_tracking_error": "Net tracking error (-, per traversal)",
     "fell": "Fell (fraction of traversals)",
+    "diverged": "Diverged (fraction of traversals)",
 }
 """Row labels of the traversal tables: unit and what one value is (NOTES slip 6)."""
 
@@ -133,11 +134,11 @@ def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
                     power_partials: pd.DataFrame) -> pd.DataFrame:
     """Long table (contact, scenario, metric, n, mean, sd, max) of every traversal-table
     metric: sample metrics pooled over all samples of the group, traversal metrics over
-    its traversals (``fell``: mean = fraction that fell)."""
+    its traversals (outcome flags ``fell``, ``diverged``: mean = fraction of traversals)."""
     by = ["contact", "scenario"]
     samples = power_partials.merge(rollouts[["rollout_id", *by]], on="rollout_id")
     parts = [_combine(samples, m, by) for m in SAMPLE_METRICS]
-    parts += [_combine(traversal_partials, m, by) for m in (*TRAVERSAL_COLUMNS, "fell")]
+    parts += [_combine(traversal_partials, m, by) for m in (*TRAVERSAL_COLUMNS, *OUTCOME_FLAGS)]
     out = pd.concat(parts, ignore_index=True)
     rank = list(METRIC_LABELS).index
     return out.sort_values(["scenario", "contact", "metric"], key=lambda c: c.map(rank) if c.name == "metric" else c,
@@ -158,9 +159,10 @@ def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame
                 row[f"{contact} mean ± sd"], row[f"{contact} max"] = "n/a", "n/a"
                 continue
             c = cell.iloc[0]
-            if metric == "fell":
-                fell = int(round(c["mean"] * c["n"])) if c["n"] else 0
-                row[f"{contact} mean ± sd"] = f"{fmt(c['mean'])} ({fell}/{c['n']})"
+            if metric in OUTCOME_FLAGS:  # n = 0: no traversal recorded the flag (pre-v3)
+                count = int(round(c["mean"] * c["n"])) if c["n"] else 0
+                row[f"{contact} mean ± sd"] = (f"{fmt(c['mean'])} ({count}/{c['n']})" if c["n"]
+                                               else "n/a")
                 row[f"{contact} max"] = ""
             else:
                 row[f"{contact} mean ± sd"] = f"{fmt(c['mean'])} ± {fmt(c['sd'])}"

@@ -142,12 +142,14 @@ def _version_1_database(db_url):
         samples[name][rng.random(n) < 0.05] = np.nan
     with engine.begin() as conn:
         Base.metadata.create_all(conn, tables=v1_tables)
+        conn.execute(text("ALTER TABLE rollouts DROP COLUMN diverged"))  # added in version 3
         conn.execute(SchemaInfo.__table__.insert().values(version=1))
         run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
             "config_hash": "v1".ljust(64, "0"), "contact": "rigid", "seed": 0,
             "status": "completed", "config": {}}]).scalar_one()
-        ids = [conn.execute(insert(Rollout.__table__).returning(Rollout.__table__.c.id),
-                            [{"run_id": run_id, "scenario": "slow", "index": i}]).scalar_one()
+        ids = [conn.execute(text("INSERT INTO rollouts (run_id, scenario, \"index\", created_at) "
+                                 "VALUES (:r, 'slow', :i, CURRENT_TIMESTAMP) RETURNING id"),
+                            {"r": run_id, "i": i}).scalar_one()
                for i in range(2)]
         bulk_insert(conn, "joint_samples", ids[0], JOINT_SAMPLE_COLUMNS,
                     sample_matrix(samples, JOINT_SAMPLE_COLUMNS, "joint_samples"))
@@ -174,4 +176,16 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url):
     for got_column, column in zip(reflected, declared, strict=True):
         assert isinstance(got_column["type"], type(column.type)), column.name
         assert got_column["nullable"] == column.nullable, column.name
+    engine.dispose()
+
+
+def test_version_1_database_migrates_through_3_leaving_old_rollouts_diverged_unknown(db_url):
+    engine, ids, _ = _version_1_database(db_url)
+    assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
+    assert init_db(engine) == SCHEMA_VERSION == 3
+    with engine.connect() as conn:
+        flags = conn.execute(select(Rollout.__table__.c.diverged).order_by(Rollout.__table__.c.id))
+        assert flags.scalars().all() == [None, None]
+    reflected = {c["name"] for c in inspect(engine).get_columns("rollouts")}
+    assert reflected == {c.name for c in Rollout.__table__.columns}
     engine.dispose()

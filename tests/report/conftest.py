@@ -109,6 +109,10 @@ def build_hand_db(url: str):
                     "mech_energy_j": 1.0, "mcot": 0.5 * SCALE[contact],
                     "tracking_error": 0.1 * SCALE[contact], "net_tracking_error": 0.05,
                     "fell": contact == "soft" and seed == 1 and index == 1,
+                    # Rigid seed 0 slow: one of two diverged; soft_report's are pre-v3 (NULL).
+                    "diverged": (None if contact == "soft_report"
+                                 else contact == "rigid" and seed == 0 and index == 0
+                                 and scenario == "slow"),
                 }
                 store_rollout(engine, row, joint_arrays(SCALE[contact]), foot_arrays(contact))
     return engine

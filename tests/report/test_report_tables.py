@@ -78,8 +78,11 @@ def test_traversal_table_display_labels_every_row_and_orders_rigid_first(report)
     assert display.loc["Absolute joint torque (Nm, per joint)", "rigid mean ± sd"] == "2.5 ± 1.15"
     assert display.loc["Total power (W, per robot)", "soft max"] == "13"
     assert display.loc["Fell (fraction of traversals)", "soft mean ± sd"] == "0.25 (1/4)"
+    assert display.loc["Diverged (fraction of traversals)", "rigid mean ± sd"] == "0.25 (1/4)"
+    assert display.loc["Diverged (fraction of traversals)", "soft mean ± sd"] == "0 (0/4)"
+    assert display.loc["Diverged (fraction of traversals)", "soft_report mean ± sd"] == "n/a"
     assert display.loc["Traversals (n)", "soft_report mean ± sd"] == "2"
-    for label in display.index[:-2]:
+    for label in display.index[:-3]:
         assert any(k in label for k in ("per joint", "per robot", "per traversal")), label
     assert [t.name for t in report.tables] == ["traversal_slow", "traversal_fast", "gait", "seeds", "outliers"]
 
