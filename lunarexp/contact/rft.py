@@ -226,7 +226,8 @@ def rft_foot_wrenches_numpy(
 ):
     """Vectorised numpy implementation of :func:`rft_foot_wrenches` (same arguments and
     returns), written independently with explicit atan2 angles and :func:`generic_alpha`.
-    A reference for tests and the benchmark, about a thousand times slower than the kernel (benchmarks/rft_kernel.py)."""
+    A reference for tests and the benchmark, about a thousand times slower than the kernel
+    (benchmarks/rft_kernel.py)."""
     r = np.einsum("bij,fj->bfi", rotmat_w, centroid_b)
     n = np.einsum("bij,fj->bfi", rotmat_w, normal_b)
     s = np.broadcast_to(np.asarray(soil_normal_w)[:, None, :], r.shape)
