@@ -412,3 +412,16 @@ def rft_foot_wrenches_packed(
         depth_m,
     )
     return force_w, torque_w, depth_m
+
+
+def compile_kernel(notify=None) -> bool:
+    """Compile the kernel now unless this process already has (it is not cached on disk);
+    ``notify(message)`` is called first when it has to. Returns whether it compiled."""
+    if _foot_wrenches.signatures:
+        return False
+    if notify is not None:
+        notify("compiling the RFT kernel (once per process; ~7 s on 2 cores)")
+    faces = pack_faces(np.zeros((1, 3)), [[0.0, 0.0, -1.0]], [1.0])
+    one = np.ones((1, 3))
+    rft_foot_wrenches_packed(faces, one, np.eye(3)[None], one, one, np.zeros((1, 3)), one, [1.0])
+    return True

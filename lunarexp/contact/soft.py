@@ -8,10 +8,17 @@ at the foot's (x, y).
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from lunarexp.contact.foot_mesh import hemisphere_foot, load_foot_mesh, mesh_faces
-from lunarexp.contact.rft_kernel import RFTParams, pack_faces, rft_foot_wrenches_packed
+from lunarexp.contact.rft_kernel import (
+    RFTParams,
+    compile_kernel,
+    pack_faces,
+    rft_foot_wrenches_packed,
+)
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
@@ -35,6 +42,7 @@ class RFTContact:
     def __init__(self, contact_cfg, foot_radius_m: float, num_envs: int, num_feet: int = 4):
         self.mesh = foot_mesh_from_config(contact_cfg, foot_radius_m)
         self.faces = pack_faces(*mesh_faces(self.mesh))
+        compile_kernel(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr, flush=True))
         self.params = rft_params(contact_cfg)
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
