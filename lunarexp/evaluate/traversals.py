@@ -46,7 +46,7 @@ class Trace:
     foot_contact: np.ndarray  # (N, T, 4) bool
     sinkage_m: np.ndarray | None  # (N, T, 4), soft only
     slip_m_s: np.ndarray  # (N, T, 4)
-    length: np.ndarray  # (N,) steps recorded (up to a fall)
+    length: np.ndarray  # (N,) steps recorded (up to a fall or a divergence)
     fell: np.ndarray  # (N,) bool
     diverged: np.ndarray  # (N,) bool
     dt_s: float
