@@ -330,9 +330,8 @@ def rollout_power_partials(conn: Connection, flt: Filter = Filter()) -> pd.DataF
     columns = ", ".join(f"m.{name}" for name in MOMENT_COLUMNS)
     stored = pd.read_sql(text(f"""
         SELECT m.rollout_id, {columns}
-        FROM rollout_moments m JOIN rollouts ro ON ro.id = m.rollout_id
-        JOIN runs r ON r.id = ro.run_id
-        WHERE {flt.sql}
+        FROM rollout_moments m
+        WHERE m.rollout_id IN (SELECT ro.id {_selected(flt)})
         ORDER BY m.rollout_id
     """), conn, params=flt.params)
     missing = f"""
