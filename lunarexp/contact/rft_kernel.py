@@ -380,8 +380,7 @@ def rft_foot_wrenches_packed(
     """
     if faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m)) or faces.soa.dtype != np.float32:
         raise ValueError("faces must come from pack_faces")
-    pos_w = np.ascontiguousarray(pos_w, dtype=np.float64)
-    n_feet = pos_w.shape[0]
+    n_feet = np.shape(pos_w)[0]
     pos_w = _as_f64("pos_w", pos_w, (n_feet, 3))
     rotmat_w = _as_f64("rotmat_w", rotmat_w, (n_feet, 3, 3))
     linvel_w = _as_f64("linvel_w", linvel_w, (n_feet, 3))
