@@ -28,7 +28,7 @@ from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError, Operati
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
 from lunarexp.db.moments import rollout_moments_sql
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """The schema version this code reads and writes."""
 
 Migration = Callable[[Connection], None]
@@ -68,7 +68,29 @@ def _add_rollout_diverged(conn: Connection) -> None:
     conn.execute(text("ALTER TABLE rollouts ADD COLUMN diverged BOOLEAN"))
 
 
-MIGRATIONS: dict[int, Migration] = {1: _add_rollout_moments, 2: _add_rollout_diverged}
+_V4_COLUMNS = {
+    "rollouts": [("start_x_m", "FLOAT"), ("start_y_m", "FLOAT"), ("start_yaw_rad", "FLOAT"),
+                 ("friction", "FLOAT"), ("path_length_m", "FLOAT"),
+                 ("bottomed_fraction", "FLOAT"), ("power_sampling", "VARCHAR(16)")],
+    "joint_samples": [("torque_abs_mean_nm", "FLOAT"), ("torque_abs_max_nm", "FLOAT"),
+                      ("torque_sq_mean_nm2", "FLOAT"), ("power_net_w", "FLOAT")],
+    "foot_samples": [("bottomed", "BOOLEAN")],
+}
+
+
+def _add_fair_comparison_columns(conn: Connection) -> None:
+    """3 -> 4: start pose, friction, raw path length, bottomed fraction and power sampling
+    of each rollout; physics-rate torque and power means per joint sample; ``bottomed``
+    per foot sample. All NULL (not recorded) for existing rows, whose samples were read
+    at the end of each control step."""
+    for table, columns in _V4_COLUMNS.items():
+        for name, sql_type in columns:
+            conn.execute(text(f"ALTER TABLE {table} ADD COLUMN {name} {sql_type}"))
+
+
+MIGRATIONS: dict[int, Migration] = {
+    1: _add_rollout_moments, 2: _add_rollout_diverged, 3: _add_fair_comparison_columns,
+}
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
 transaction it is given. Version 1 is the first released schema."""
 

@@ -212,15 +212,38 @@ class Rollout(Base):
     diverged: Mapped[bool | None] = mapped_column(Boolean)
     """The simulation diverged (NaN, MuJoCo instability, runaway speed); the samples stop
     at the last step before it. NULL for rollouts written before schema version 3."""
+    start_x_m: Mapped[float | None] = mapped_column(Float)
+    """Base position at the start of the traversal, world frame (schema 4; NULL before)."""
+    start_y_m: Mapped[float | None] = mapped_column(Float)
+    start_yaw_rad: Mapped[float | None] = mapped_column(Float)
+    """Base heading at the start, about z up, from the world x axis."""
+    friction: Mapped[float | None] = mapped_column(Float)
+    """Sliding friction coefficient of this traversal's foot contact (rigid) or of the
+    ground under the soil (soft)."""
+    path_length_m: Mapped[float | None] = mapped_column(Float)
+    """Raw polyline length of the control-rate base path, sway included (``distance_m``
+    is the measure the tables use; see :mod:`lunarexp.analysis.metrics`)."""
+    bottomed_fraction: Mapped[float | None] = mapped_column(Float)
+    """Fraction of foot samples that touched the rigid ground under the soil (soft);
+    0 on rigid ground."""
+    power_sampling: Mapped[str | None] = mapped_column(String(16))
+    """How the joint samples' torque and power were read: ``physics`` (interval means
+    over the physics substeps of each control step) or ``step_end`` (one reading at the
+    end of each control step, the report's reading). NULL before schema 4 (step end)."""
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
 
 
 class JointSample(Base):
     """One joint at one step of a rollout.
 
-    ``power_mech_w`` = torque x joint speed (positive: the motor does work);
-    ``power_loss_w`` the electrical (Joule) loss of the drive. WITHOUT ROWID on SQLite:
-    the table is its primary-key B-tree, clustered by rollout.
+    ``torque_nm`` and ``qdot_rad_s`` are read at the end of the control step. The other
+    columns depend on the rollout's ``power_sampling``: with ``physics`` they are interval
+    means over the control step's physics substeps (``power_mech_w`` = mean of
+    max(tau qdot, 0), ``power_net_w`` = mean of tau qdot, ``torque_sq_mean_nm2`` = mean of
+    tau^2, ``torque_abs_max_nm`` the peak |tau|); with ``step_end`` they are the step-end
+    values. ``power_loss_w`` is the drive's loss model evaluated on those means (it is
+    linear in tau^2 and in P_mech). WITHOUT ROWID on SQLite: the table is its
+    primary-key B-tree, clustered by rollout.
     """
 
     __tablename__ = "joint_samples"
@@ -242,12 +265,18 @@ class JointSample(Base):
     qdot_rad_s: Mapped[float | None] = mapped_column(Float)
     power_mech_w: Mapped[float | None] = mapped_column(Float)
     power_loss_w: Mapped[float | None] = mapped_column(Float)
+    torque_abs_mean_nm: Mapped[float | None] = mapped_column(Float)
+    torque_abs_max_nm: Mapped[float | None] = mapped_column(Float)
+    torque_sq_mean_nm2: Mapped[float | None] = mapped_column(Float)
+    power_net_w: Mapped[float | None] = mapped_column(Float)
 
 
 class FootSample(Base):
     """One foot at one step of a rollout; positions in the world frame, z up.
 
-    ``sinkage_m`` is NULL on rigid ground (only the soft-soil contact model defines it).
+    ``sinkage_m`` is NULL on rigid ground (only the soft-soil contact model defines it);
+    ``bottomed`` says the foot touched the rigid ground under the soil layer during the
+    step (always false on rigid ground; NULL before schema 4).
     """
 
     __tablename__ = "foot_samples"
@@ -265,6 +294,7 @@ class FootSample(Base):
     foot_x_m: Mapped[float | None] = mapped_column(Float)
     foot_y_m: Mapped[float | None] = mapped_column(Float)
     foot_z_m: Mapped[float | None] = mapped_column(Float)
+    bottomed: Mapped[bool | None] = mapped_column(Boolean)
 
 
 class RolloutMoments(Base):

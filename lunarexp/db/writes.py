@@ -36,6 +36,10 @@ JOINT_SAMPLE_COLUMNS: tuple[tuple[str, str, bool], ...] = (
     ("qdot_rad_s", "float", True),
     ("power_mech_w", "float", True),
     ("power_loss_w", "float", True),
+    ("torque_abs_mean_nm", "float", True),
+    ("torque_abs_max_nm", "float", True),
+    ("torque_sq_mean_nm2", "float", True),
+    ("power_net_w", "float", True),
 )
 FOOT_SAMPLE_COLUMNS: tuple[tuple[str, str, bool], ...] = (
     ("step", "int", False),
@@ -47,10 +51,11 @@ FOOT_SAMPLE_COLUMNS: tuple[tuple[str, str, bool], ...] = (
     ("foot_x_m", "float", True),
     ("foot_y_m", "float", True),
     ("foot_z_m", "float", True),
+    ("bottomed", "bool", True),
 )
 
 ROWS_PER_STATEMENT = 128
-"""Rows per multi-row INSERT on SQLite (x 8 parameters, far below SQLite's 32766)."""
+"""Rows per multi-row INSERT on SQLite (x at most 12 parameters, far below SQLite's 32766)."""
 
 _PG_TYPES = {"int": "int4", "str": "varchar", "bool": "bool", "float": "float8"}
 

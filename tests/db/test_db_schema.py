@@ -17,6 +17,7 @@ from lunarexp.db import (
     make_engine,
     open_db,
 )
+from lunarexp.db.engine import _V4_COLUMNS
 from lunarexp.db.models import LUNAREXP_TABLES, Base
 from lunarexp.db.moments import MOMENT_COLUMNS, sample_moments
 from lunarexp.db.writes import JOINT_SAMPLE_COLUMNS, bulk_insert, sample_matrix
@@ -143,6 +144,9 @@ def _version_1_database(db_url):
     with engine.begin() as conn:
         Base.metadata.create_all(conn, tables=v1_tables)
         conn.execute(text("ALTER TABLE rollouts DROP COLUMN diverged"))  # added in version 3
+        for table, columns in _V4_COLUMNS.items():  # added in version 4
+            for name, _ in columns:
+                conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {name}"))
         conn.execute(SchemaInfo.__table__.insert().values(version=1))
         run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
             "config_hash": "v1".ljust(64, "0"), "contact": "rigid", "seed": 0,
@@ -151,8 +155,10 @@ def _version_1_database(db_url):
                                  "VALUES (:r, 'slow', :i, CURRENT_TIMESTAMP) RETURNING id"),
                             {"r": run_id, "i": i}).scalar_one()
                for i in range(2)]
-        bulk_insert(conn, "joint_samples", ids[0], JOINT_SAMPLE_COLUMNS,
-                    sample_matrix(samples, JOINT_SAMPLE_COLUMNS, "joint_samples"))
+        v1_columns = tuple(c for c in JOINT_SAMPLE_COLUMNS
+                           if c[0] not in dict(_V4_COLUMNS["joint_samples"]))
+        bulk_insert(conn, "joint_samples", ids[0], v1_columns,
+                    sample_matrix(samples, v1_columns, "joint_samples"))
     return engine, ids, samples
 
 
@@ -179,13 +185,19 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url):
     engine.dispose()
 
 
-def test_version_1_database_migrates_through_3_leaving_old_rollouts_diverged_unknown(db_url):
+def test_version_1_database_migrates_through_4_leaving_unrecorded_columns_null(db_url):
     engine, ids, _ = _version_1_database(db_url)
     assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
-    assert init_db(engine) == SCHEMA_VERSION == 3
+    assert "start_x_m" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
+    assert init_db(engine) == SCHEMA_VERSION == 4
+    rollouts = Rollout.__table__.c
     with engine.connect() as conn:
-        flags = conn.execute(select(Rollout.__table__.c.diverged).order_by(Rollout.__table__.c.id))
-        assert flags.scalars().all() == [None, None]
-    reflected = {c["name"] for c in inspect(engine).get_columns("rollouts")}
-    assert reflected == {c.name for c in Rollout.__table__.columns}
+        rows = conn.execute(select(rollouts.diverged, rollouts.start_x_m, rollouts.friction,
+                                   rollouts.power_sampling).order_by(rollouts.id)).all()
+        assert [tuple(r) for r in rows] == [(None, None, None, None)] * 2
+        samples = conn.execute(text("SELECT COUNT(*), COUNT(torque_abs_max_nm) FROM joint_samples"))
+        assert tuple(samples.one()) == (480, 0)
+    for table in ("rollouts", "joint_samples", "foot_samples"):
+        reflected = {c["name"] for c in inspect(engine).get_columns(table)}
+        assert reflected == {c.name for c in Base.metadata.tables[table].columns}, table
     engine.dispose()
