@@ -73,8 +73,9 @@ class RobotConfig:
     """Tube radius, for inertia and collision of the link capsules."""
     motor_mass_kg: float = 0.7
     """Maxon DT50M actuator mass placed at each joint's body. The report gives no datasheet
-    figure; 0.6 kg is our estimate for a 50 mm frameless BLDC with an 18:1 gear stage, and it
-    makes the default robot total 13.5 kg together with feet (test_robot checks)."""
+    figure; 0.7 kg is what closes the report's 13.5 kg total: 4.5 kg base + 12 x 0.7 kg
+    motors + 0.416 kg links (0.2 kg/m x 2.08 m) + 4 x 0.046 kg feet = 13.5 kg
+    (tests/robot checks the built model)."""
     motor_radius_m: float = 0.03
     """Radius of the motor cylinder (inertia of the motor mass, solid cylinder)."""
     rotor_inertia_kg_m2: float = 1.0e-5
