@@ -136,8 +136,10 @@ def action_rate(s: StepSnapshot, p: TermParams) -> np.ndarray:
 
 @term("total_power")
 def total_power(s: StepSnapshot, p: TermParams) -> np.ndarray:
-    """(tau^T qdot)^2, W^2: the report's power penalty (signed sum, then squared)."""
-    return np.sum(s.torque_nm * s.qdot, axis=1) ** 2
+    """(sum_j max(tau_j qdot_j, 0))^2, W^2: the report's power penalty with no power
+    recovery. A braking joint (tau qdot < 0) counts as 0 W rather than cancelling another
+    joint's positive work, since the motors do not regenerate."""
+    return np.sum(np.maximum(s.torque_nm * s.qdot, 0.0), axis=1) ** 2
 
 
 @term("lin_vel_progress")

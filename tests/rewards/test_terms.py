@@ -99,12 +99,21 @@ def test_action_rate_is_squared_change_of_action():
     check("action_rate", snapshot(action=a, last_action=last), [12 * 0.25, 0.0])
 
 
-def test_total_power_squares_the_signed_sum_of_joint_powers():
+def test_total_power_squares_the_positive_joint_powers_with_no_recovery():
     tau = np.full((N, 12), 2.0)
     qdot = np.full((N, 12), 0.5)
-    qdot[1, 6:] = -0.5  # half the joints brake: the signed powers cancel
-    # env 0: (12 x 2 x 0.5)^2 = 144 W^2; env 1: (6 x 1 - 6 x 1)^2 = 0.
-    check("total_power", snapshot(torque_nm=tau, qdot=qdot), [144.0, 0.0])
+    qdot[1, 6:] = -0.5  # half the joints brake (-1 W each): no power comes back
+    # env 0: (12 x 2 x 0.5)^2 = 144 W^2; env 1: (6 x 1 W + 6 x 0 W)^2 = 36 W^2
+    # (a signed sum would cancel to 0 and leave the braking unpenalised).
+    check("total_power", snapshot(torque_nm=tau, qdot=qdot), [144.0, 36.0])
+
+
+def test_total_power_is_zero_when_every_joint_brakes():
+    tau = np.full((N, 12), 1.5)
+    qdot = np.full((N, 12), -2.0)
+    tau[1, :4] = -1.5  # env 1: four joints push (+3 W each), eight brake
+    # env 0: all max(-3 W, 0) = 0; env 1: (4 x 3 W)^2 = 144 W^2.
+    check("total_power", snapshot(torque_nm=tau, qdot=qdot), [0.0, 144.0])
 
 
 def test_lin_vel_progress_is_speed_along_the_command_over_command_speed_clipped():
