@@ -11,6 +11,7 @@ actions (the Gaussian's mean; joint targets are ``env.action_scale x a + q_defau
 
 from __future__ import annotations
 
+import inspect
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -92,7 +93,7 @@ def export_actor(actor, path: str | Path, fmt: str) -> Path:
         module = torch.jit.script(actor.as_jit().to("cpu").eval())
         module.save(str(path))
         return path
-    module = actor.as_onnx(verbose=False).to("cpu").eval()
+    module = _onnx_module(actor).to("cpu").eval()
     # The TorchScript-based exporter (deprecated since torch 2.9, present in the pinned
     # torch < 2.15): for this MLP it gives the same graph as the dynamo exporter in 0.3 s
     # instead of 6 s, without the dynamo exporter's console noise. Both measured to agree
@@ -105,6 +106,14 @@ def export_actor(actor, path: str | Path, fmt: str) -> Path:
             dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}},
         )
     return path
+
+
+def _onnx_module(actor) -> torch.nn.Module:
+    """``actor.as_onnx()`` across rsl-rl-lib 5.x: 5.5.1 requires a ``verbose`` argument,
+    5.5.2 takes none."""
+    if "verbose" in inspect.signature(actor.as_onnx).parameters:
+        return actor.as_onnx(verbose=False)
+    return actor.as_onnx()
 
 
 def default_export_path(run: StoredRun, fmt: str) -> Path:

@@ -78,3 +78,29 @@ def test_export_of_a_missing_run_exits_4(trained, capsys):
     url, *_ = trained
     assert main(["--db", url, "--run", "999", "--format", "onnx"]) == 4
     assert "no run 999" in capsys.readouterr().err
+
+
+class _ActorWithVerbose(torch.nn.Module):
+    """rsl-rl-lib 5.5.1's signature: ``as_onnx(self, verbose)``, no default."""
+
+    def as_onnx(self, verbose):
+        assert verbose is False
+        return torch.nn.Linear(66, 12)
+
+
+class _ActorWithoutVerbose(torch.nn.Module):
+    """rsl-rl-lib 5.5.2's signature: ``as_onnx(self)``."""
+
+    def as_onnx(self):
+        return torch.nn.Linear(66, 12)
+
+
+@pytest.mark.parametrize("actor_cls", [_ActorWithVerbose, _ActorWithoutVerbose])
+def test_onnx_export_works_with_either_rsl_rl_as_onnx_signature(actor_cls, tmp_path):
+    onnxruntime = pytest.importorskip("onnxruntime")
+    from lunarexp.export import export_actor
+
+    path = export_actor(actor_cls(), tmp_path / "a.onnx", "onnx")
+    session = onnxruntime.InferenceSession(str(path))
+    (out,) = session.run(None, {"obs": np.zeros((3, 66), np.float32)})
+    assert out.shape == (3, 12)
