@@ -3,8 +3,9 @@
 The database is the record. A completed config hash is served from it ("cached"); a run
 another live process is working on is waited for; a failed or interrupted one resumes
 from its last checkpoint. A soft run starts from its rigid twin's checkpoint at the
-transfer iteration; the twin is the same config with the rigid contact preset, and is a
-run of its own (reused when completed, waited for when running elsewhere, else trained).
+transfer iteration and counts on from there or from 0 (``curriculum.soft_count``); the
+twin is the same config with the rigid contact preset, and is a run of its own (reused
+when completed, waited for when running elsewhere, else trained).
 """
 
 from __future__ import annotations
@@ -115,19 +116,21 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
     init_ckpt, init_it = None, 0
     if is_soft(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0:
         twin = _run(twin_config(cfg), engine, registry)
-        init_it = schedule.transfer_iteration
-        init_ckpt = checkpoint_path(twin.artifact_dir, init_it)
+        transfer_it = schedule.transfer_iteration
+        init_ckpt = checkpoint_path(twin.artifact_dir, transfer_it)
         if not init_ckpt.is_file():
             raise FileNotFoundError(
-                f"rigid twin run {twin.id} has no checkpoint at iteration {init_it} ({init_ckpt})")
+                f"rigid twin run {twin.id} has no checkpoint at iteration {transfer_it} ({init_ckpt})")
+        init_it = schedule.start_iteration
         with begin_write(engine) as conn:
             conn.execute(update(Run).where(Run.id == run.id).values(parent_run_id=twin.id))
         own = latest_checkpoint(run.artifact_dir)
         if own is None:
-            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {init_it}")
+            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {transfer_it}, "
+                 f"counting on from iteration {init_it}")
         else:
             _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
-                 f"(transferred from rigid twin run {twin.id} at iteration {init_it})")
+                 f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})")
 
     trainer = Trainer(cfg, engine, run.id, run.artifact_dir,
                       on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),

@@ -8,3 +8,7 @@ terrain_start_soft: 1100
 terrain_update_every: 50
 terrain_difficulty_per_iteration: 0.75e-3
 transfer_iteration: 800
+# Soft run after the transfer: continue_twin = iterations 800..2000 (same PPO budget as
+# rigid); from_zero = the report's "start training from 0 episodes" (2000 more, curricula
+# restarted). See SoftIterationCount in lunarexp/config/schema.py.
+soft_count: continue_twin

@@ -43,6 +43,23 @@ class FrictionMapping(str, Enum):
     mean = "mean"
 
 
+class SoftIterationCount(str, Enum):
+    """How a soft run that starts from its rigid twin's checkpoint counts its iterations.
+
+    ``continue_twin``: the soft run takes over the twin's count at the transfer iteration
+    and trains up to ``scale.iterations`` (report scale: 1200 soft iterations, 800..2000),
+    so both models get the same number of PPO iterations in all and one schedule (terrain
+    from iteration 1100 = the 300th soft iteration). ``from_zero``: the report's wording
+    ("start training from 0 episodes", "2000 episodes of training"): the soft run counts
+    from 0, trains ``scale.iterations`` of its own (2000 after the twin's 800) and every
+    curriculum runs on that count (smoothing off again for its first 200, terrain from
+    soft iteration 1100).
+    """
+
+    continue_twin = "continue_twin"
+    from_zero = "from_zero"
+
+
 @dataclass
 class RobotConfig:
     """Arachnid (hip-yaw) quadruped analogous to Magnecko, as in the report.
@@ -225,6 +242,10 @@ class CurriculumConfig:
     """Difficulty rise per (report-scale) iteration after the start."""
     transfer_iteration: int = 800
     """A soft run starts from its rigid twin's checkpoint at this iteration."""
+    soft_count: SoftIterationCount = SoftIterationCount.continue_twin
+    """Where the transferred soft run's own count starts (see SoftIterationCount):
+    continue_twin (default: same PPO iteration budget for both models) or from_zero (the
+    report's reading)."""
 
 
 @dataclass

@@ -5,6 +5,10 @@ The config writes counts at the report's scale (``curriculum.reference_iteration
 difficulty rate by its inverse, so every preset goes through the same phases in the same
 proportions (and paper reproduces the report's numbers exactly). Iteration k means "k
 iterations completed"; the factors apply to the iteration about to run.
+
+A soft run transferred from its rigid twin counts its iterations by
+``curriculum.soft_count``: from the transfer iteration on (``continue_twin``) or from 0
+(``from_zero``); every curriculum reads that count.
 """
 
 from __future__ import annotations
@@ -26,6 +30,9 @@ class Schedule:
     """Difficulty rise per iteration of this run."""
     transfer_iteration: int
     """Soft runs start from the rigid twin's checkpoint taken after this many iterations."""
+    start_iteration: int
+    """Iteration this run's count starts at: for a soft run transferred from its twin,
+    transfer_iteration (continue_twin) or 0 (from_zero); 0 for every other run."""
 
 
 def _scaled(n: int, factor: float) -> int:
@@ -42,6 +49,8 @@ def schedule_from_config(cfg) -> Schedule:
     transfer = cfg.scale.transfer_iteration
     if transfer is None:
         transfer = _scaled(cur.transfer_iteration, factor)
+    transfer = min(int(transfer), total)
+    continues = getattr(cur.soft_count, "value", cur.soft_count) == "continue_twin"
     return Schedule(
         total_iterations=total,
         smoothing_off=_scaled(cur.smoothing_off_iterations, factor),
@@ -49,7 +58,8 @@ def schedule_from_config(cfg) -> Schedule:
         terrain_start=_scaled(start, factor) if perlin else None,
         terrain_update_every=max(_scaled(cur.terrain_update_every, factor), 1),
         terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor) if factor > 0 else 0.0,
-        transfer_iteration=min(int(transfer), total),
+        transfer_iteration=transfer,
+        start_iteration=transfer if soft and continues and total > 0 else 0,
     )
 
 

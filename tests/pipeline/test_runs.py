@@ -168,6 +168,19 @@ def test_soft_run_trains_its_rigid_twin_and_transfers_from_it(tmp_path):
     assert "cached" in _run(tmp_path, "contact=rigid", "scale.iterations=4").stdout
 
 
+def test_from_zero_soft_run_trains_all_its_iterations_after_the_transfer(tmp_path):
+    out = _run(tmp_path, "contact=soft", "scale.iterations=4",
+               "curriculum.soft_count=from_zero").stdout
+    (soft_id, parent), = _q(tmp_path, "select id, parent_run_id from runs where contact = 'soft'")
+    assert parent is not None
+    # transfer from the twin's iteration 2 (800/2000 x 4 = 1.6), then 4 soft iterations of
+    # its own counted from 0, as the report's "start training from 0 episodes" reads
+    assert "at iteration 2, counting on from iteration 0" in out
+    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations where run_id = :r "
+                                           "order by iteration", r=soft_id)]
+    assert soft_its == [1, 2, 3, 4]
+
+
 def test_two_parallel_soft_jobs_share_one_rigid_twin(tmp_path):
     procs = [subprocess.Popen(_args(tmp_path, f"contact={c}", "scale.iterations=4"),
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
