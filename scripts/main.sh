@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Sets up, then runs the main job on the embedded default: a rigid and a soft run at the
 # smoke scale (SQLite under results/), then the rigid-vs-soft comparison report.
-# Pass another scale or overrides as arguments, e.g. `bash scripts/main.sh scale=quick`.
+# Pass another scale or overrides as arguments, e.g. `bash scripts/main.sh scale=quick`;
+# a first argument --latest sets up the newest versions the ranges allow (not the lock).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+setup_args=()
+if [ "${1:-}" = --latest ]; then setup_args=(--latest); shift; fi
+bash scripts/setup.sh "${setup_args[@]}"
 .venv/bin/lunarexp -m contact=rigid,soft "$@"
 .venv/bin/lunarexp-report --db sqlite:///results/lunarexp.db --out results/report

@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests, and runs
 # the whole test suite. This is the README's test command and what .ci/run calls.
+#   bash scripts/test.sh [--latest] [pytest arguments]
+# --latest sets up the newest versions pyproject.toml allows instead of requirements.lock.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+setup_args=()
+if [ "${1:-}" = --latest ]; then setup_args=(--latest); shift; fi
+bash scripts/setup.sh "${setup_args[@]}"
 if pg_env=$(bash .ci/postgres.sh); then
   eval "$pg_env"
 else
