@@ -243,3 +243,25 @@ def test_kernel_gives_identical_results_in_another_process():
                         str(Path(tmp) / "out.npy")], check=True, timeout=300)
         there = np.load(Path(tmp) / "out.npy")
     assert np.array_equal(here, there)
+
+
+@pytest.mark.parametrize("omega_y", [2.0, -2.0])
+def test_face_velocity_is_omega_cross_r(omega_y):
+    """One horizontal face (normal down, area A) at r = (L, 0, 0) from the foot origin, the
+    origin at rest, spinning about +y at omega_y: rigid-body kinematics gives the face
+    v = omega x r = (0, 0, -omega_y L), so omega_y > 0 drives it straight down (gamma =
+    pi/2, lift zeta x alpha_z(0, pi/2) x d x A = zeta d A) and omega_y < 0 pulls it
+    straight up, away from its normal: a trailing face, no stress. The transposed product
+    r x omega would swap the two. Torque about the origin: r x F."""
+    length_m, area_m2, depth_m, zeta = 0.05, 1e-4, 0.01, 2.0e5
+    assert abs(omega_y) * length_m > RFTParams().v_static_m_s  # fully dynamic RFT
+    force, torque, _ = rft_foot_wrenches(
+        np.array([[length_m, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), np.array([area_m2]),
+        np.array([[0.0, 0.0, -depth_m]]), np.eye(3)[None], np.zeros((1, 3)),
+        np.array([[0.0, omega_y, 0.0]]), np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]),
+        np.array([zeta]),
+    )
+    lift_n = zeta * depth_m * area_m2 if omega_y > 0 else 0.0
+    np.testing.assert_allclose(force[0], [0.0, 0.0, lift_n], rtol=F32_REL, atol=1e-12)
+    np.testing.assert_allclose(torque[0], [0.0, -length_m * lift_n, 0.0], rtol=F32_REL,
+                               atol=1e-12)
