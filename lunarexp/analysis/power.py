@@ -91,7 +91,7 @@ DT50M = MotorParams(
 draws its electronics power whether or not the joint moves, so a 12-joint robot pays
 12 x 0.748 = 8.98 W just to keep its drives powered.
 
-The report's result tables use the same per-joint/per-robot split (NOTES slip 6:
+The report's result tables use the same per-joint/per-robot split (docs/conventions.md, "Power-table semantics":
 "Power Loss" is per joint, "Mechanical"/"Total Power" per robot, 2.27 + 12 x 0.474 =
 7.96 W) but they cannot contain this constant draw: every loss term is non-negative, so
 a per-joint mean loss is at least P_elec = 0.748 W > 0.474 W. The tables are reproduced
@@ -139,9 +139,28 @@ def motor_power(
         ) from err
     tau = np.broadcast_to(tau, shape)
     qdot = np.broadcast_to(qdot, shape)
+    return motor_power_from_means(np.maximum(tau * qdot, 0.0), tau * tau, motor=motor)
 
-    mech = np.maximum(tau * qdot, 0.0)
-    current_sq = (tau * motor.current_per_torque_a_per_nm) ** 2
+
+def motor_power_from_means(
+    power_mech_w: np.ndarray, torque_sq_nm2: np.ndarray, motor: MotorParams = DT50M
+) -> dict[str, np.ndarray]:
+    """Per-joint power terms from the loss model's two inputs, W.
+
+    Every term is linear in ``P_mech = max(tau qdot, 0)`` and in ``tau^2``, so evaluated
+    on their means over an interval it gives the mean of each term over that interval
+    (the physics-rate reading of :class:`JointIntervalMeans`).
+
+    Args:
+        power_mech_w: mechanical power max(tau qdot, 0) per joint (or its mean), W.
+        torque_sq_nm2: squared joint torque (or its mean), (N m)^2, same shape.
+        motor: drive parameters, the same for every joint.
+
+    Returns:
+        As :func:`motor_power`.
+    """
+    mech = np.asarray(power_mech_w, dtype=float)
+    current_sq = np.asarray(torque_sq_nm2, dtype=float) * motor.current_per_torque_a_per_nm**2
     gear = (1.0 - motor.eta_gear) * mech
     motor_loss = (1.0 - motor.eta_motor) * mech
     winding = 3.0 * motor.r_s_ohm * current_sq
@@ -174,3 +193,54 @@ def robot_power(terms: dict[str, np.ndarray], joint_axis: int = -1) -> dict[str,
         J times.
     """
     return {name: np.sum(value, axis=joint_axis) for name, value in terms.items()}
+
+
+JOINT_MEAN_COLUMNS = ("power_mech_w", "power_net_w", "torque_abs_mean_nm",
+                      "torque_sq_mean_nm2", "torque_abs_max_nm")
+"""Keys of :meth:`JointIntervalMeans.means`, named as the ``joint_samples`` columns."""
+
+
+class JointIntervalMeans:
+    """Running means over one interval (a control step) of each joint's torque and power.
+
+    :meth:`add` takes one reading per physics substep: the torque applied during the
+    substep (MuJoCo's ``actuator_force`` after ``mj_step``, computed at the substep's
+    start) and the joint velocity after it, the one that advances the joint angle over
+    the substep (semi-implicit Euler), so ``mean(tau qdot) x interval`` is the work
+    ``sum tau dq`` the joint did. Arrays of any fixed shape, e.g. (N envs, 12 joints).
+    """
+
+    def __init__(self, shape: tuple[int, ...]):
+        self._mech = np.zeros(shape)
+        self._net = np.zeros(shape)
+        self._abs = np.zeros(shape)
+        self._sq = np.zeros(shape)
+        self._max = np.zeros(shape)
+        self._count = 0
+
+    def reset(self) -> None:
+        """Start a new interval."""
+        for buf in (self._mech, self._net, self._abs, self._sq, self._max):
+            buf.fill(0.0)
+        self._count = 0
+
+    def add(self, torque_nm: np.ndarray, qdot_rad_s: np.ndarray) -> None:
+        """One reading: joint torque, N m, and joint velocity, rad/s."""
+        net = torque_nm * qdot_rad_s
+        self._net += net
+        self._mech += np.maximum(net, 0.0)
+        magnitude = np.abs(torque_nm)
+        self._abs += magnitude
+        self._sq += magnitude * magnitude
+        np.maximum(self._max, magnitude, out=self._max)
+        self._count += 1
+
+    def means(self) -> dict[str, np.ndarray]:
+        """New arrays keyed by :data:`JOINT_MEAN_COLUMNS`: means of max(tau qdot, 0) and
+        tau qdot (W), of |tau| (N m) and tau^2 ((N m)^2), and the peak |tau| (N m)."""
+        if self._count == 0:
+            raise ValueError("no reading added since the last reset")
+        k = float(self._count)
+        return {"power_mech_w": self._mech / k, "power_net_w": self._net / k,
+                "torque_abs_mean_nm": self._abs / k, "torque_sq_mean_nm2": self._sq / k,
+                "torque_abs_max_nm": self._max.copy()}

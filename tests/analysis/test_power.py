@@ -8,9 +8,12 @@ import pytest
 from lunarexp.analysis.power import (
     DT50M,
     DT50M_AS_TABULATED,
+    JOINT_MEAN_COLUMNS,
     POWER_TERMS,
+    JointIntervalMeans,
     MotorParams,
     motor_power,
+    motor_power_from_means,
     robot_power,
 )
 
@@ -90,7 +93,7 @@ def test_invalid_motor_params_raise(bad):
 
 
 def test_notes_slip6_per_joint_loss_and_per_robot_total():
-    # NOTES slip 6: robot mechanical 2.27 W + 12 joints x 0.474 W per-joint loss = 7.96 W.
+    # docs/conventions.md, "Power-table semantics": robot mechanical 2.27 W + 12 joints x 0.474 W per-joint loss = 7.96 W.
     # Build 12 joints each with P_mech = 2.27/12 W whose loss is 0.474 W, pick tau to match.
     motor = DT50M_AS_TABULATED
     mech_joint = 2.27 / 12
@@ -129,3 +132,30 @@ def test_report_tables_match_loss_model_without_p_elec(
     assert tabulated["loss"].mean() == pytest.approx(loss_joint_w, abs=0.005)
     physical = motor_power(tau, qdot, DT50M)
     assert physical["loss"].mean() == pytest.approx(expected + 0.748)
+
+
+def test_loss_model_on_interval_means_is_the_mean_loss():
+    # Every term is linear in P_mech and tau^2, so the model on the means of a series
+    # equals the mean of the model over it (here a braking and a driving sample).
+    tau, qdot = np.array([2.0, -1.0, 3.0]), np.array([1.5, 2.0, 0.5])
+    per_sample = motor_power(tau, qdot)
+    on_means = motor_power_from_means(np.maximum(tau * qdot, 0.0).mean(), (tau**2).mean())
+    for term in POWER_TERMS:
+        assert on_means[term] == pytest.approx(per_sample[term].mean()), term
+
+
+def test_interval_means_of_an_alternating_torque_by_hand():
+    # Substeps: tau = 1, -3, 1, -3 N m at qdot = 2 rad/s: tau qdot = 2, -6, 2, -6 W.
+    acc = JointIntervalMeans((1,))
+    for tau in (1.0, -3.0, 1.0, -3.0):
+        acc.add(np.array([tau]), np.array([2.0]))
+    means = acc.means()
+    assert set(means) == set(JOINT_MEAN_COLUMNS)
+    assert means["power_mech_w"][0] == pytest.approx(1.0)  # (2 + 0 + 2 + 0) / 4
+    assert means["power_net_w"][0] == pytest.approx(-2.0)  # (2 - 6 + 2 - 6) / 4
+    assert means["torque_abs_mean_nm"][0] == pytest.approx(2.0)
+    assert means["torque_sq_mean_nm2"][0] == pytest.approx(5.0)  # (1 + 9) / 2
+    assert means["torque_abs_max_nm"][0] == pytest.approx(3.0)
+    acc.reset()
+    acc.add(np.array([0.5]), np.array([-1.0]))
+    assert acc.means()["torque_abs_max_nm"][0] == pytest.approx(0.5)  # a new interval
