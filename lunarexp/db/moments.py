@@ -5,6 +5,13 @@ squares and maximum of its non-NULL values (see :class:`RolloutMoments`). A NaN 
 is NULL here as in the database (``writes`` stores NaN as NULL). The numpy form runs
 when a rollout is written, the SQL form migrates older databases and covers a rollout
 whose row is missing; tests pin that they agree.
+
+``abs_torque`` describes |tau| over the physics substeps where the samples carry the
+interval means (``power_sampling = physics``): its sum adds ``torque_abs_mean_nm``, its sum
+of squares ``torque_sq_mean_nm2`` and its max takes ``torque_abs_max_nm``, so the mean, the
+sd (from E[tau^2] - E[|tau|]^2) and the peak are those of the substep series, each control
+step standing for its substeps. A row without them (step-end rows written before schema
+4) falls back to its step-end |torque_nm|.
 """
 
 from __future__ import annotations
@@ -37,6 +44,9 @@ def rollout_moments_sql(rollout_ids: str) -> str:
     neither backend needs to sort; per-joint moments pass through the step level as
     partial sums.
     """
+    abs_mean = "COALESCE(js.torque_abs_mean_nm, ABS(js.torque_nm))"
+    sq_mean = "COALESCE(js.torque_sq_mean_nm2, js.torque_nm * js.torque_nm)"
+    abs_max = "COALESCE(js.torque_abs_max_nm, ABS(js.torque_nm))"
     return f"""
         SELECT rollout_id,
                CAST(SUM(tau_n) AS BIGINT) AS abs_torque_n, SUM(tau_s) AS abs_torque_s,
@@ -49,8 +59,8 @@ def rollout_moments_sql(rollout_ids: str) -> str:
             SELECT js.rollout_id, js.step,
                    SUM(js.power_mech_w) AS mech_w,
                    SUM(js.power_mech_w + js.power_loss_w) AS total_w,
-                   COUNT(js.torque_nm) AS tau_n, SUM(ABS(js.torque_nm)) AS tau_s,
-                   SUM(js.torque_nm * js.torque_nm) AS tau_ss, MAX(ABS(js.torque_nm)) AS tau_max,
+                   COUNT({abs_mean}) AS tau_n, SUM({abs_mean}) AS tau_s,
+                   SUM({sq_mean}) AS tau_ss, MAX({abs_max}) AS tau_max,
                    COUNT(js.power_loss_w) AS loss_n, SUM(js.power_loss_w) AS loss_s,
                    SUM(js.power_loss_w * js.power_loss_w) AS loss_ss,
                    MAX(js.power_loss_w) AS loss_max
@@ -79,6 +89,9 @@ def sample_moments(joint_samples: Mapping[str, np.ndarray]) -> dict[str, int | f
         return np.asarray(values, dtype=np.float64)
 
     torque, mech, loss = column("torque_nm"), column("power_mech_w"), column("power_loss_w")
+    abs_mean = _coalesce(column("torque_abs_mean_nm"), np.abs(torque))
+    sq_mean = _coalesce(column("torque_sq_mean_nm2"), torque * torque)
+    abs_max = _coalesce(column("torque_abs_max_nm"), np.abs(torque))
     steps, step_of_row = np.unique(step, return_inverse=True)
 
     def per_step_sum(values: np.ndarray) -> np.ndarray:
@@ -89,22 +102,33 @@ def sample_moments(joint_samples: Mapping[str, np.ndarray]) -> dict[str, int | f
         return np.where(counts > 0, sums, np.nan)
 
     return {
-        **_moments(np.abs(torque), "abs_torque"),
+        **_moments(abs_mean, "abs_torque", squares=sq_mean, peaks=abs_max),
         **_moments(per_step_sum(mech), "mech_power"),
         **_moments(loss, "power_loss"),
         **_moments(per_step_sum(mech + loss), "total_power"),
     }
 
 
-def _moments(values: np.ndarray, prefix: str) -> dict[str, int | float | None]:
+def _coalesce(values: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    """SQL COALESCE: ``values`` where not NULL (NaN), else ``fallback``."""
+    return np.where(np.isnan(values), fallback, values)
+
+
+def _moments(values: np.ndarray, prefix: str, squares: np.ndarray | None = None,
+             peaks: np.ndarray | None = None) -> dict[str, int | float | None]:
+    """Count, sum, sum of squares and max of the non-NULL ``values``, as SQL's COUNT, SUM
+    and MAX; ``squares`` and ``peaks``, when given, stand for the squares and for the
+    values in the last two (their own NULLs skipped, as SQL does)."""
     valid = values[~np.isnan(values)]
     if valid.size == 0:
         return {f"{prefix}_n": 0, f"{prefix}_s": None, f"{prefix}_ss": None, f"{prefix}_max": None}
+    # Not np.dot: BLAS threads spinning after the call slow the sample INSERT that
+    # follows by ~10 % on a busy machine.
+    squares = np.square(valid) if squares is None else squares[~np.isnan(squares)]
+    peaks = valid if peaks is None else peaks[~np.isnan(peaks)]
     return {
         f"{prefix}_n": int(valid.size),
         f"{prefix}_s": float(valid.sum()),
-        # Not np.dot: BLAS threads spinning after the call slow the sample INSERT that
-        # follows by ~10 % on a busy machine.
-        f"{prefix}_ss": float(np.square(valid).sum()),
-        f"{prefix}_max": float(valid.max()),
+        f"{prefix}_ss": float(squares.sum()) if squares.size else None,
+        f"{prefix}_max": float(peaks.max()) if peaks.size else None,
     }
