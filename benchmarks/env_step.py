@@ -130,7 +130,7 @@ def main() -> None:
     for name, rate, per in rows:
         print(f"{name:38s} {rate:>22s} {per:>18s}")
     summary = {
-        "bare_substeps_per_s": n / bare_flat,  # env-substeps (N per Batch substep), as NOTES
+        "bare_substeps_per_s": n / bare_flat,  # env-substeps (N per Batch substep), as the README
         "rigid_env_steps_per_s": 1 / rigid_step,
         "soft_env_steps_per_s": 1 / soft_step,
         "rigid_overhead": rigid_sub / bare_flat,

@@ -1,6 +1,6 @@
 # Granular regolith by RFT (Li, Zhang & Goldman 2013) on the 688-face hemisphere, 800 Hz.
 #
-# zeta, unit-consistent derivation (NOTES slip 1):
+# zeta, unit-consistent derivation (docs/conventions.md, "Zeta units"):
 #   Li's supplementary scaling for closely packed poppy seeds: 0.488 (N/cm^3 per unit of
 #   the generic fit, whose vertical-intrusion value alpha_z(0, pi/2) = 1).
 #   N/cm^3 -> N/m^3: x 1e6 (stress [Pa] = alpha [N/cm^3] x 1e6 x depth [m]).

@@ -1,5 +1,5 @@
-# Report's reward table. Tracking kernels exp(-|e|^2 / 0.25) (NOTES slip 8 reads the
-# table's "exp{-(e^2)}/0.25" so). Terms: lunarexp/rewards/terms.py.
+# Report's reward table. Tracking kernels exp(-|e|^2 / 0.25) (the table's "exp{-(e^2)}/0.25"
+# read so: docs/conventions.md, "Tracking width"). Terms: lunarexp/rewards/terms.py.
 name: report
 weights:
   track_lin_vel: 1.0

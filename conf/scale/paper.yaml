@@ -1,6 +1,7 @@
 # @package _global_
 # The report's scale: 1000 envs x 2000 iterations, 100 traversals per scenario.
-# ~2e9 control steps (~1e12 substeps for soft); a cluster job (see README, "Scale-out").
+# An iteration is one PPO rollout of 24 control steps per env (docs/conventions.md, "What
+# an episode is"): 4.8e7 control steps per run; a cluster job (see README, "Scale-out").
 scale:
   name: paper
   num_envs: 1000

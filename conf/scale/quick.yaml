@@ -1,13 +1,13 @@
 # @package _global_
 # One machine, 2 cores, 10-15 minutes per rigid run: enough to learn a visible improvement
 # (tracking error on the slow traversal clearly below the untrained policy's).
-# Departures from the report, each because it is what learns in this budget (measured in
-# a scratch experiment, shared/reference/API-FACTS.md "Learning on this machine"):
+# Departures from the report, each because it is what learns in this budget (measured
+# reasons and numbers: docs/quick-preset.md):
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
 #  - tracking width sigma^2 = 0.1 instead of 0.25, and a progress term (lin_vel_progress,
-#    weight 0.5: speed along the command / command speed, clipped to [-1, 1]). NOTES slip 8:
-#    with 0.25 standing still under a 0.2 m/s command earns 85 % of the reward. Measured
+#    weight 0.5: speed along the command / command speed, clipped to [-1, 1]). docs/conventions.md
+#    "Tracking width": with 0.25 standing still under a 0.2 m/s command earns 85 % of the reward. Measured
 #    here, 600 iterations each: sigma^2 0.1 alone walked the fast traversal (tracking error
 #    0.53) but stood still on the slow one (1.00); sigma^2 0.04 alone learned less (0.84 /
 #    0.99). The policy's first gait is a fast one, and any Gaussian width pays standing

@@ -4,31 +4,31 @@ Each face of a foot mesh below the soil surface that *leads* (moves into the med
 a stress sigma = zeta x alpha(beta, gamma) x depth, alpha from Li's generic first-order
 Fourier fit; force and torque are summed over the faces. World frame, z up, SI units,
 quaternions w, x, y, z. Decisions taken where the report's Algorithm 1 is loose
-(/work/shared/reference/NOTES.md, "Known slips"):
+(docs/conventions.md, one section each):
 
-**Units of zeta (slip 1).** Li's fit gives alpha in N/cm^3 for depth in cm, so stress [Pa]
+**Units of zeta ("Zeta units").** Li's fit gives alpha in N/cm^3 for depth in cm, so stress [Pa]
 = alpha [N/cm^3] x 1e6 x depth [m]. The generic coefficients sum to alpha_z(0, pi/2) =
 1.000, so they are also the fit normalised by the vertical-intrusion coefficient. Here
 sigma_Pa = zeta_n_m3 x alpha_generic(beta, gamma) x depth_m, i.e. zeta_n_m3 *is* the
 medium's alpha_z(0, pi/2) in N/m^3 (poppy seeds: 0.488 N/cm^3 = 4.88e5 N/m^3). The
 report's 2.15e7 multiplied by 1e8 instead of 1e6; see ``ZETA_PRESETS_N_M3``.
 
-**Segment velocity (slip 2).** v_s = v_f + omega x r, r from the foot origin to the face
+**Segment velocity.** v_s = v_f + omega x r, r from the foot origin to the face
 centroid (rigid-body kinematics; the report wrote r x omega).
 
-**Depth sign and slopes (slip 3).** depth = (p_soil - c_s) . n_soil, positive *below* the
+**Depth sign and slopes ("Depth sign").** depth = (p_soil - c_s) . n_soil, positive *below* the
 surface, measured along the soil normal of the local plane; faces with depth <= 0 are
 skipped. As in the report, the stress uses the gravity-scaled depth depth x |n_soil . e_z|
 (hydrostatic-like stress grows with vertical overburden).
 
-**Segment frame and angles (slips 4, 5).** Orthonormal: z = soil normal; x = unit
+**Segment frame and angles.** Orthonormal: z = soil normal; x = unit
 tangential (in-soil-plane) part of the segment's direction of motion, falling back to the
 tangential part of the face normal (motion along the normal), then to any tangent (both
 along the normal: alpha_x = 0 then, so the choice is immaterial); y = z x x. With
 (n_x, n_z) and (v_x, v_z) the face normal and the velocity in that frame,
 beta = atan2(n_x, -n_z) (0 = horizontal face pressing down, +pi/4 = face looking forward-
-down) and gamma = atan2(-v_z, v_x) (+pi/2 = straight down), which reproduce NOTES.md's
-table. Since v_x >= 0 by the choice of x, gamma stays in [-pi/2, pi/2]; the kernel uses
+down) and gamma = atan2(-v_z, v_x) (+pi/2 = straight down), which reproduce the hand-checked
+values of the generic fit (tests/contact/test_rft_alpha.py). Since v_x >= 0 by the choice of x, gamma stays in [-pi/2, pi/2]; the kernel uses
 cos/sin of 2 beta and of gamma from the vectors. The stress is alpha_z along +z (lift)
 and alpha_x along -x (drag opposes the motion).
 

@@ -47,7 +47,7 @@ METRIC_LABELS = {
     "fell": "Fell (fraction of traversals)",
     "diverged": "Diverged (fraction of traversals)",
 }
-"""Row labels of the traversal tables: unit and what one value is (NOTES slip 6)."""
+"""Row labels of the traversal tables: unit and what one value is (docs/conventions.md, "Power-table semantics")."""
 
 SEED_METRICS = {
     "distance_m": "Distance (m, per traversal)",

@@ -146,7 +146,7 @@ def total_power(s: StepSnapshot, p: TermParams) -> np.ndarray:
 def lin_vel_progress(s: StepSnapshot, p: TermParams) -> np.ndarray:
     """Planar velocity along the command direction over the command speed, clipped to
     [-1, 1]; 0 for commands slower than 0.05 m/s. Not in the report: a Gaussian tracking
-    kernel pays a robot that stands still under a slow command (NOTES slip 8), this term
+    kernel pays a robot that stands still under a slow command (docs/conventions.md, "Tracking width"), this term
     pays nothing for standing and full marks for moving at least as fast as asked."""
     cmd = s.cmd[:, :2]
     speed = np.linalg.norm(cmd, axis=1)

@@ -1,4 +1,4 @@
-"""Li, Zhang & Goldman 2013 generic coefficients: NOTES.md's hand-checked table, symmetries."""
+"""Li, Zhang & Goldman 2013 generic coefficients: hand-checked values of the generic fit, symmetries."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from lunarexp.contact.rft import generic_alpha
 
 PI = np.pi
 
-# NOTES.md "Hand-checkable values of the generic fit (zeta = 1)", worked by hand from
+# Hand-checkable values of the generic fit (zeta = 1), worked by hand from
 # alpha_z = A00 + A10 cos2b + B01 sin g + B11 sin(2b+g) + B-11 sin(g-2b) and
 # alpha_x = C01 cos g + C11 cos(2b+g) + C-11 cos(g-2b) + D10 sin 2b, e.g.
 # (0, pi/2): 0.206 + 0.169 + 0.358 + 0.212 + 0.055 = 1.000.
@@ -30,7 +30,7 @@ def test_generic_alpha_reproduces_notes_table(beta, gamma, alpha_z, alpha_x):
 
 
 def test_vertical_intrusion_coefficient_is_0564_plus_0436_cos2beta():
-    # NOTES.md: alpha_z(beta, pi/2) = (A00 + B01) + (A10 + B11 + B-11) cos 2 beta.
+    # alpha_z(beta, pi/2) = (A00 + B01) + (A10 + B11 + B-11) cos 2 beta.
     beta = np.linspace(-PI / 2, PI / 2, 41)
     _, alpha_z = generic_alpha(beta, PI / 2)
     np.testing.assert_allclose(alpha_z, 0.564 + 0.436 * np.cos(2 * beta), atol=1e-12)

@@ -82,10 +82,10 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
 @pytest.mark.parametrize(
     "zeta, notes_depth_m, tol",
     [
-        # NOTES.md: ~20 mm for the corrected zeta; the mesh resolves it well (bands of
+        # docs/conventions.md, "Zeta units": ~20 mm for the corrected zeta; the mesh resolves it well (bands of
         # ~2-6 mm at that waterline), so 10 %.
         (2.1e5, 0.020, 0.10),
-        # NOTES.md: ~1.7 mm for the report's zeta. That is within the first two latitude
+        # docs/conventions.md, "Zeta units": ~1.7 mm for the report's zeta. That is within the first two latitude
         # bands (band height h ~ d): the centroid quadrature's lift error ~(h/d)^2/4 ~ 25 %
         # and d ~ sqrt(F) makes the depth error about half of that, hence 15 %.
         (2.15e7, 0.0017, 0.15),
