@@ -17,11 +17,12 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
-from lunarexp.config import compose, config_hash, to_container, validate
-from lunarexp.db import Heartbeat, RunRegistry, begin_write, open_db
+from lunarexp.config import compose, config_hash, to_container
+from lunarexp.db import Heartbeat, RunRegistry, begin_write
 from lunarexp.db.writes import delete_rollouts
 from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
+from lunarexp.preflight import preflight
 from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
 from lunarexp.train.curriculum import schedule_from_config
 from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
@@ -38,6 +39,12 @@ def twin_config(cfg: DictConfig) -> DictConfig:
     return twin
 
 
+def _needs_twin(cfg) -> bool:
+    """A soft run that trains starts from its rigid twin's checkpoint."""
+    schedule = schedule_from_config(cfg)
+    return is_soft(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0
+
+
 def artifact_root(cfg) -> Path:
     return Path(str(cfg.results_dir)) / "runs"
 
@@ -51,8 +58,8 @@ def run_experiment(cfg: DictConfig, *, engine=None, study_name: str | None = Non
     :class:`lunarexp.train.trainer.StopTraining` from it ends the run as failed, with the
     exception's message as the error.
     """
-    validate(cfg)
-    engine = engine or open_db(str(cfg.db.url))
+    twin = twin_config(cfg) if _needs_twin(cfg) else None
+    engine = preflight(cfg, twin, engine)
     registry = RunRegistry(engine)
     return _run(cfg, engine, registry, study_name, trial_number, on_iteration)
 
@@ -114,7 +121,7 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
 
     schedule = schedule_from_config(cfg)
     init_ckpt, init_it = None, 0
-    if is_soft(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0:
+    if _needs_twin(cfg):
         twin = _run(twin_config(cfg), engine, registry)
         transfer_it = schedule.transfer_iteration
         init_ckpt = checkpoint_path(twin.artifact_dir, transfer_it)

@@ -2,10 +2,17 @@
 
 Hydra's own flags apply: ``--help``, ``--cfg job``, ``-m`` for multirun,
 ``hydra/launcher=joblib`` for parallel jobs on one machine.
+
+Exit status: 0 done (or served from the database), 2 an expected error found before any
+work (a bad config value, a missing or broken file, an unreachable database, a cached
+twin missing its checkpoint: one line naming the key or file; ``HYDRA_FULL_ERROR=1`` or
+``LUNAREXP_TRACEBACK=1`` adds the traceback), 130 interrupted (resume by running the same
+command again). Any other error keeps its traceback and marks the run failed.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 
 import hydra
@@ -24,11 +31,18 @@ def _app(cfg: DictConfig) -> None:
     try:
         cfg = finalize(cfg)
         run_experiment(cfg)
-    except ConfigError as exc:
+    except ConfigError as exc:  # InputError (lunarexp.preflight) included
+        if _want_traceback():
+            raise
         print(f"lunarexp: {exc}", file=sys.stderr)
         sys.exit(2)
     except RunInterrupted:
         sys.exit(_EXIT_INTERRUPTED)
+
+
+def _want_traceback() -> bool:
+    return any(os.environ.get(k, "") not in ("", "0") for k in ("HYDRA_FULL_ERROR",
+                                                                  "LUNAREXP_TRACEBACK"))
 
 
 def main() -> None:

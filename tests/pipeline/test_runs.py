@@ -73,15 +73,24 @@ def test_completed_config_is_served_from_the_database(tmp_path):
     assert _q(tmp_path, "select count(*), min(status) from runs")[0] == (1, "completed")
 
 
-def test_failed_run_is_recorded_with_its_error(tmp_path):
-    bad = tmp_path / "broken_foot.obj"
-    bad.write_text("this is not a mesh\n")
-    proc = _run(tmp_path, "contact=soft", f"contact.foot_mesh={bad}", "scale.iterations=0",
-                check=False)
-    assert proc.returncode != 0
+def test_failed_run_is_recorded_with_its_error(tmp_path, monkeypatch):
+    # An unexpected error while training (a broken file is refused before any run row is
+    # written: tests/pipeline/test_preflight.py).
+    from lunarexp.config import compose
+    from lunarexp.pipeline import run_experiment
+    from lunarexp.train.trainer import Trainer
+
+    def broken_train(self, *args, **kwargs):
+        raise RuntimeError("the simulator fell over at iteration 1")
+
+    monkeypatch.setattr(Trainer, "train", broken_train)
+    cfg = compose([f"db.url=sqlite:///{tmp_path}/runs.db", f"results_dir={tmp_path}/results",
+                   *TINY, "scale.iterations=1"])
+    with pytest.raises(RuntimeError, match="fell over"):
+        run_experiment(cfg)
     (status, error), = _q(tmp_path, "select status, error from runs")
     assert status == "failed"
-    assert "broken_foot.obj" in error
+    assert "RuntimeError: the simulator fell over" in error and "Traceback" in error
 
 
 def test_bad_config_value_is_refused_before_any_work(tmp_path):

@@ -1,0 +1,109 @@
+"""Checks that run before any work: everything a run (and every run it will trigger, such
+as a soft run's rigid twin) needs from outside its config is there and usable.
+
+Config values are checked by :func:`lunarexp.config.validate`; this module checks what the
+values point to: the foot mesh file is read and validated, the database is reached and
+its schema accepted, the results folder is writable, and a completed twin still has the
+checkpoint the transfer starts from. A problem raises :class:`InputError` naming the key,
+file or URL, so a soft run with a broken mesh fails in seconds instead of after training
+its twin for hours.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from sqlalchemy.engine import Engine
+from sqlalchemy.exc import SQLAlchemyError
+
+from lunarexp.config import ConfigError, config_hash, validate
+
+
+class InputError(ConfigError):
+    """A file, folder or database a run needs is missing or unusable (an expected error:
+    the CLI prints its one-line message and exits with status 2)."""
+
+
+def open_database(url: str) -> Engine:
+    """``db.open_db(url)``, with an unreachable server, a bad URL or a foreign schema
+    reported as :class:`InputError` naming ``db.url``."""
+    from lunarexp.db import open_db
+    from lunarexp.db.engine import SchemaError
+
+    try:
+        return open_db(url)
+    except (SQLAlchemyError, SchemaError, ValueError, OSError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"db.url={_redacted(url)}: cannot open the database: {first}") from exc
+
+
+def _redacted(url: str) -> str:
+    from sqlalchemy.engine import make_url
+
+    try:
+        return make_url(url).render_as_string(hide_password=True)
+    except Exception:  # an unparsable URL has no password to hide worth a second error
+        return url
+
+
+def check_results_dir(results_dir: str | Path) -> None:
+    """``results_dir`` exists (created if need be) and a file can be written in it."""
+    root = Path(str(results_dir))
+    try:
+        (root / "runs").mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=root / "runs", prefix=".write-check-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"results_dir={root}: not writable ({exc.strerror or exc})") from exc
+
+
+def check_foot_mesh(cfg) -> None:
+    """The configured foot mesh of a granular contact model loads and passes validation."""
+    from lunarexp.contact.foot_mesh import FootMeshError
+    from lunarexp.contact.soft import foot_mesh_from_config
+
+    if not _is_granular(cfg) or not cfg.contact.foot_mesh:
+        return
+    try:
+        foot_mesh_from_config(cfg.contact, float(cfg.robot.foot_radius_m))
+    except (FootMeshError, OSError) as exc:
+        raise InputError(f"contact.foot_mesh: {exc}") from exc
+
+
+def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
+    """A completed twin (served from the database) still has the checkpoint that the soft
+    run transfers from; a twin still to be trained is not checked here."""
+    from lunarexp.db import RunRegistry
+    from lunarexp.train.checkpoints import checkpoint_path
+    from lunarexp.train.curriculum import schedule_from_config
+
+    schedule = schedule_from_config(cfg)
+    twin = RunRegistry(engine).find(config_hash(twin_cfg))
+    if twin is None or twin.status != "completed" or bool(twin_cfg.force):
+        return
+    path = checkpoint_path(twin.artifact_dir, schedule.transfer_iteration)
+    if not path.is_file():
+        raise InputError(
+            f"rigid twin run {twin.id} is completed but its checkpoint at iteration "
+            f"{schedule.transfer_iteration} is missing ({path}); restore {twin.artifact_dir} "
+            "or retrain the twin (the same overrides with contact=rigid force=true)")
+
+
+def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:
+    """Check ``cfg`` and its twin ``twin_cfg`` (None for a run with no twin) before any
+    work; returns the opened database engine (``engine`` if one was given)."""
+    validate(cfg)
+    check_foot_mesh(cfg)
+    check_results_dir(cfg.results_dir)
+    if twin_cfg is not None:
+        validate(twin_cfg)
+        check_results_dir(twin_cfg.results_dir)
+    engine = engine or open_database(str(cfg.db.url))
+    if twin_cfg is not None:
+        check_twin_checkpoint(cfg, twin_cfg, engine)
+    return engine
+
+
+def _is_granular(cfg) -> bool:
+    return getattr(cfg.contact.kind, "value", cfg.contact.kind) != "rigid"
