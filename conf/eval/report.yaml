@@ -7,3 +7,6 @@ scenarios:
 side_fraction_max: 0.5
 yaw_rate_max_rad_s: 0.05
 terrain_difficulty: 0.3
+# Joint torque and power per control step: means over its physics substeps (physics) or
+# one reading at its end (step_end, the report's; misses ~40 % of a 1.5 Hz gait's power).
+power_sampling: physics

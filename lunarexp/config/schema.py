@@ -60,6 +60,20 @@ class SoftIterationCount(str, Enum):
     from_zero = "from_zero"
 
 
+class PowerSampling(str, Enum):
+    """How evaluation reads joint torque and power for each control step.
+
+    ``physics``: interval means over the control step's physics substeps of
+    max(tau qdot, 0), tau qdot, |tau| and tau^2, and the peak |tau| (400 / 800 Hz, the same
+    reading for both contact models). ``step_end``: one reading at the end of each control
+    step, as the report did; it misses what happens between readings (impact peaks, the
+    power of a fast swing).
+    """
+
+    physics = "physics"
+    step_end = "step_end"
+
+
 @dataclass
 class RobotConfig:
     """Arachnid (hip-yaw) quadruped analogous to Magnecko, as in the report.
@@ -330,6 +344,10 @@ class DBConfig:
     name: str = "sqlite"
     url: str = "sqlite:///results/lunarexp.db"
     """SQLAlchemy URL. A relative SQLite path is taken from the directory lunarexp starts in."""
+    power_sampling: PowerSampling = PowerSampling.physics
+    """physics (default): joint torque and power as means over the physics substeps of each
+    control step; step_end: one reading at each control step's end (the report's). Stored
+    per rollout in rollouts.power_sampling. See PowerSampling."""
 
 
 @dataclass

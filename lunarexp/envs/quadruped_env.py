@@ -4,7 +4,9 @@ One control step (``env.control_hz``, 50 Hz) holds the PD targets
 q* = action_scale x a + q_default for ``physics_hz / control_hz`` physics substeps.
 Rigid contact: the substeps run in one Batch call, in C. RFT contact: each substep first
 computes the granular wrench on every foot from the current state and writes it to
-``xfrc_applied``, then advances one substep.
+``xfrc_applied``, then advances one substep. With ``measure_physics_rate`` (evaluation)
+both step substep by substep and read joint torque and velocity after each
+(``joint_interval``); rewards always see the step-end values.
 
 Observations (report's table): ``policy`` (66) = 7 past base angular velocities (oldest
 first, 21), base angular velocity (3), projected gravity (3), 0.5 x command (3), q (12),
@@ -35,6 +37,7 @@ from lunarexp.terrain import Terrain
 
 HISTORY = 7
 TERRAIN_TILES = 4
+from lunarexp.analysis.power import JointIntervalMeans
 """Perlin terrain is a TERRAIN_TILES x TERRAIN_TILES grid; tile rows scale the amplitude."""
 NUM_ACTIONS = 12
 #: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
@@ -119,6 +122,10 @@ class QuadrupedEnv(VecEnv):
     # ------------------------------------------------------------------ physics plumbing
     def _make_batch(self, state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         threads = int(self.cfg.runtime.sim_threads)
+        self.start_xy_m: np.ndarray | None = None  # set_start_poses: fixed reset poses
+        self.start_yaw_rad: np.ndarray | None = None
+        ug = self.info.undesired_geoms
+        self.undesired_probes = surface_probes(self.model.geom_type[ug], self.model.geom_size[ug])
         self.batch = mujoco.batch.Batch(self.model, self.num_envs, threads, persistent=True)
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
@@ -179,7 +186,12 @@ class QuadrupedEnv(VecEnv):
 
     def _physics_step(self) -> None:
         if not self.soft:
-            self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            if measure:
+                for _ in range(self.substeps):
+                    self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+                    self._sample_substep()
+            else:
+                self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
             self.foot_normal_force_n = self.sensordata[:, self.info.sensor_foot_touch].copy()
             return
         fz_sum = np.zeros((self.num_envs, 4))
@@ -213,13 +225,26 @@ class QuadrupedEnv(VecEnv):
         self.q = qpos[:, self.info.qpos_joints].copy()
         self.qdot = qvel[:, self.info.qvel_joints].copy()
 
+    def _sample_substep(self) -> None:
+        """Add the substep just taken to ``joint_interval`` (torque applied during it,
+        joint velocity after it)."""
+        self.joint_interval.add(self.actuator_force, self.qvel[:, self.info.qvel_joints])
+
     def _observations(self) -> TensorDict:
+        """One control step of physics. With ``measure_physics_rate`` the joint readings
+        are taken after every substep; the trajectory is the same either way (a loop of
+        single substeps and one call of many give bit-identical states)."""
+        measure = self.measure_physics_rate
+        if measure:
+            self.joint_interval.reset()
         cmd = 0.5 * self.commands
         shared = [self.base_angvel_b, self.projected_gravity_b, cmd, self.q, self.qdot,
                   self.actions]
         policy = np.concatenate([self.angvel_hist.reshape(self.num_envs, -1)] + shared, axis=1)
         critic = np.concatenate([self.base_linvel_b] + shared, axis=1)
         return TensorDict(
+        bottomed = self.foot_bottomed
+        bottomed.fill(False)
             {"policy": torch.as_tensor(policy, dtype=torch.float32),
              "critic": torch.as_tensor(critic, dtype=torch.float32)},
             batch_size=[self.num_envs],
@@ -228,8 +253,12 @@ class QuadrupedEnv(VecEnv):
     def get_observations(self) -> TensorDict:
         return self._observations()
 
+            if measure:
+                self._sample_substep()
     # ------------------------------------------------------------------ episodes
     def resample_commands(self, env_ids: np.ndarray) -> None:
+            # The foot went through the soil layer onto the rigid ground under it.
+            bottomed |= self.sensordata[:, self.info.sensor_foot_touch] > 0.0
         if self.command_fixed or len(env_ids) == 0:
             return
         self.commands[env_ids] = sample_commands(self.cfg.env, len(env_ids), self.rng)

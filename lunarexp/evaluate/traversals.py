@@ -8,8 +8,15 @@ yaw rate ~ U[-y, y]. A traversal that falls (terminates) is recorded up to the f
 flagged ``fell``; one whose simulation diverges is recorded up to the step before and
 flagged ``diverged``; the environment's automatic reset is never recorded.
 
-Samples are at the control rate (``dt_s`` = 1 / control_hz); torques are the actuator
-forces at the end of each control step.
+Samples are at the control rate (``dt_s`` = 1 / control_hz). ``torque_nm`` and
+``qdot_rad_s`` are read at the end of each control step; the torque and power columns
+(``power_mech_w``, ``power_net_w``, ``torque_abs_mean_nm``, ``torque_sq_mean_nm2``,
+``torque_abs_max_nm``) are, with ``eval.power_sampling = physics`` (default), interval means
+(and the peak) over the step's physics substeps, read the same way for both contact models;
+with ``step_end`` they are the step-end reading. Energies and MCOT integrate those means,
+and ``power_loss_w`` is the loss model on them (it is linear in P_mech and tau^2). Each foot
+sample says whether the foot touched the rigid ground under the soil during the step
+(``bottomed``; never on rigid ground).
 """
 
 from __future__ import annotations
@@ -27,7 +34,12 @@ from lunarexp.analysis.metrics import (
     path_length_m,
     traversal_metrics,
 )
-from lunarexp.analysis.power import DT50M, motor_power
+from lunarexp.analysis.power import (
+    DT50M,
+    JOINT_MEAN_COLUMNS,
+    JointIntervalMeans,
+    motor_power_from_means,
+)
 from lunarexp.db import store_rollout
 from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
 
@@ -37,14 +49,17 @@ class Trace:
     """One scenario's recorded arrays, (N, T, ...) over N traversals and T steps."""
 
     commands: np.ndarray  # (N, 3)
-    torque_nm: np.ndarray  # (N, T, 12)
-    qdot_rad_s: np.ndarray  # (N, T, 12)
+    torque_nm: np.ndarray  # (N, T, 12), at each step's end
+    qdot_rad_s: np.ndarray  # (N, T, 12), at each step's end
+    joint_means: dict[str, np.ndarray]  # JOINT_MEAN_COLUMNS -> (N, T, 12)
+    power_sampling: str  # "physics" or "step_end": how joint_means were read
     base_xy_m: np.ndarray  # (N, T + 1, 2), including the start
     v_xy_base: np.ndarray  # (N, T, 2)
     foot_pos_m: np.ndarray  # (N, T, 4, 3)
     foot_force_n: np.ndarray  # (N, T, 4)
     foot_contact: np.ndarray  # (N, T, 4) bool
     sinkage_m: np.ndarray | None  # (N, T, 4), soft only
+    bottomed: np.ndarray  # (N, T, 4) bool: touched the ground under the soil (soft)
     slip_m_s: np.ndarray  # (N, T, 4)
     length: np.ndarray  # (N,) steps recorded (up to a fall or a divergence)
     fell: np.ndarray  # (N,) bool
@@ -87,15 +102,21 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     obs, _ = env.reset()
     env.set_commands(commands)
     obs = env.get_observations()
+    sampling = getattr(cfg.eval.power_sampling, "value", cfg.eval.power_sampling)
+    env.measure_physics_rate = sampling == "physics"
+    step_end = JointIntervalMeans((n, 12))
 
     soft = env.soft
     tr = Trace(
         commands=commands,
         torque_nm=np.zeros((n, steps, 12)), qdot_rad_s=np.zeros((n, steps, 12)),
+        joint_means={k: np.zeros((n, steps, 12)) for k in JOINT_MEAN_COLUMNS},
+        power_sampling=sampling,
         base_xy_m=np.zeros((n, steps + 1, 2)), v_xy_base=np.zeros((n, steps, 2)),
         foot_pos_m=np.zeros((n, steps, 4, 3)), foot_force_n=np.zeros((n, steps, 4)),
         foot_contact=np.zeros((n, steps, 4), bool),
         sinkage_m=np.zeros((n, steps, 4)) if soft else None,
+        bottomed=np.zeros((n, steps, 4), bool),
         slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
         diverged=np.zeros(n, bool), dt_s=dt,
     )
@@ -110,6 +131,15 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
             snap = env.last_snapshot
             tr.torque_nm[:, t] = snap.torque_nm
             tr.qdot_rad_s[:, t] = snap.qdot
+            if env.measure_physics_rate:
+                means = env.joint_interval.means()
+            else:  # the step-end reading as an interval of one sample
+                step_end.reset()
+                step_end.add(snap.torque_nm, snap.qdot)
+                means = step_end.means()
+            for key, value in means.items():
+                tr.joint_means[key][:, t] = value
+            tr.bottomed[:, t] = env.foot_bottomed
             tr.v_xy_base[:, t] = snap.base_linvel_b[:, :2]
             tr.foot_pos_m[:, t] = env.pre_reset_foot_pos_w
             tr.base_xy_m[:, t + 1] = env.pre_reset_base_pos_w[:, :2]
@@ -139,7 +169,8 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     """The rollouts row and sample columns of traversal i."""
     T = int(tr.length[i])
     tau, qd = tr.torque_nm[i, :T], tr.qdot_rad_s[i, :T]
-    power = motor_power(tau, qd, motor=DT50M)
+    means = {k: v[i, :T] for k, v in tr.joint_means.items()}
+    power = motor_power_from_means(means["power_mech_w"], means["torque_sq_mean_nm2"], motor=DT50M)
     cmd_xy = np.broadcast_to(tr.commands[i, :2], (T, 2))
     g = float(cfg.env.gravity_m_s2)
     if T == 0:  # diverged at its first step: nothing walked, nothing to normalise by
@@ -165,7 +196,9 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
         "qdot_rad_s": qd.ravel(),
         "power_mech_w": power["mech"].ravel(),
         "power_loss_w": power["loss"].ravel(),
+        **{k: means[k].ravel() for k in JOINT_MEAN_COLUMNS if k != "power_mech_w"},
     }
+    metrics["bottomed_fraction"] = float(tr.bottomed[i, :T].mean()) if T else float("nan")
     feet = None
     if cfg.eval.store_foot_samples:
         feet = {
@@ -176,6 +209,7 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
             "sinkage_m": (tr.sinkage_m[i, :T].ravel() if tr.sinkage_m is not None
                           else np.full(T * 4, np.nan)),
             "slip_speed_m_s": tr.slip_m_s[i, :T].ravel(),
+            "bottomed": tr.bottomed[i, :T].ravel(),
             "foot_x_m": tr.foot_pos_m[i, :T, :, 0].ravel(),
             "foot_y_m": tr.foot_pos_m[i, :T, :, 1].ravel(),
             "foot_z_m": tr.foot_pos_m[i, :T, :, 2].ravel(),
@@ -209,7 +243,7 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: boo
                     "cmd_vx_m_s": float(tr.commands[i, 0]), "cmd_vy_m_s": float(tr.commands[i, 1]),
                     "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
                     "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
-                    "diverged": bool(tr.diverged[i]),
+                    "diverged": bool(tr.diverged[i]), "power_sampling": tr.power_sampling,
                     **{key: float(v) for key, v in metrics.items()},
                 }
                 ids.append(store_rollout(engine, row, joints, feet))

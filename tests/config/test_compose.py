@@ -69,3 +69,10 @@ def test_config_hash_is_stable_and_ignores_run_irrelevant_keys():
 
 def test_config_hash_changes_with_the_seed():
     assert config_hash(compose(["seed=1"])) != config_hash(compose(["seed=0"]))
+
+
+def test_power_sampling_defaults_to_physics_and_refuses_other_readings():
+    assert compose([]).eval.power_sampling.value == "physics"
+    assert compose(["eval.power_sampling=step_end"]).eval.power_sampling.value == "step_end"
+    with pytest.raises((HydraException, OmegaConfBaseException), match="power_sampling"):
+        compose(["eval.power_sampling=hourly"])

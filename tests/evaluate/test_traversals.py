@@ -1,8 +1,10 @@
-"""Evaluation traversals: what a diverged simulation leaves in the record."""
+"""Evaluation traversals: what a diverged simulation leaves in the record, and how joint
+torque and power are read (physics-rate interval means or the step-end reading)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from lunarexp.config import compose
@@ -51,3 +53,29 @@ def test_a_traversal_diverged_at_its_first_step_stores_no_samples(monkeypatch):
     assert steps == 0 and len(joints["torque_nm"]) == 0
     assert metrics["distance_m"] == 0.0
     assert np.isnan(metrics["mcot"])  # no distance: cost of transport undefined
+
+
+def test_physics_rate_columns_feed_the_energy_and_step_end_stays_an_option():
+    policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
+    traces, cfgs = {}, {}
+    for sampling in ("physics", "step_end"):
+        cfgs[sampling] = cfg = compose(["runtime.sim_threads=1", "scale.eval_duration_scale=0.01",
+                                        f"eval.power_sampling={sampling}"])
+        traces[sampling] = run_scenario(cfg, policy, cfg.eval.scenarios[0], n=2, seed=5)
+    phys, end = traces["physics"], traces["step_end"]
+    np.testing.assert_array_equal(phys.torque_nm, end.torque_nm)  # one trajectory, two readings
+    assert (phys.power_sampling, end.power_sampling) == ("physics", "step_end")
+    # step_end: the interval of one reading, at the step's end.
+    np.testing.assert_allclose(end.joint_means["torque_abs_max_nm"], np.abs(end.torque_nm))
+    np.testing.assert_allclose(end.joint_means["power_net_w"], end.torque_nm * end.qdot_rad_s)
+    # Each substep's |tau| is at most the peak and its mean square at least the squared mean.
+    assert (phys.joint_means["torque_abs_max_nm"] >= phys.joint_means["torque_abs_mean_nm"]).all()
+    assert (phys.joint_means["torque_sq_mean_nm2"]
+            >= phys.joint_means["torque_abs_mean_nm"] ** 2 * (1 - 1e-12)).all()
+    metrics, joints, feet, steps = _rollout_rows(cfgs["physics"], phys, 0, mass_kg=13.5)
+    # E_mech = sum over steps and joints of the interval-mean P_mech x dt (rectangle rule).
+    assert metrics["mech_energy_j"] == pytest.approx(
+        phys.joint_means["power_mech_w"][0, :steps].sum() * phys.dt_s)
+    np.testing.assert_array_equal(joints["torque_abs_max_nm"],
+                                  phys.joint_means["torque_abs_max_nm"][0, :steps].ravel())
+    assert not feet["bottomed"].any() and metrics["bottomed_fraction"] == 0.0  # rigid ground
