@@ -335,6 +335,10 @@ class EvalConfig:
     seed_offset: int = 1000
     """Evaluation RNG seed = run seed + this (commands and terrain)."""
     store_foot_samples: bool = True
+    power_sampling: PowerSampling = PowerSampling.physics
+    """physics (default): joint torque and power as means over the physics substeps of each
+    control step; step_end: one reading at each control step's end (the report's). Stored
+    per rollout in rollouts.power_sampling. See PowerSampling."""
 
 
 @dataclass
@@ -344,10 +348,6 @@ class DBConfig:
     name: str = "sqlite"
     url: str = "sqlite:///results/lunarexp.db"
     """SQLAlchemy URL. A relative SQLite path is taken from the directory lunarexp starts in."""
-    power_sampling: PowerSampling = PowerSampling.physics
-    """physics (default): joint torque and power as means over the physics substeps of each
-    control step; step_end: one reading at each control step's end (the report's). Stored
-    per rollout in rollouts.power_sampling. See PowerSampling."""
 
 
 @dataclass

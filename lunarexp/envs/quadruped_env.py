@@ -29,6 +29,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from lunarexp.analysis.power import JointIntervalMeans
 from lunarexp.contact.rigid import friction_per_env
 from lunarexp.envs.commands import sample_commands
 from lunarexp.rewards import RewardManager, StepSnapshot
@@ -37,7 +38,6 @@ from lunarexp.terrain import Terrain
 
 HISTORY = 7
 TERRAIN_TILES = 4
-from lunarexp.analysis.power import JointIntervalMeans
 """Perlin terrain is a TERRAIN_TILES x TERRAIN_TILES grid; tile rows scale the amplitude."""
 NUM_ACTIONS = 12
 #: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
@@ -115,6 +115,14 @@ class QuadrupedEnv(VecEnv):
         self.zeta = np.full(n, float(cfg.contact.zeta))
         self.divergence_resets = 0
         self._step_divergences = 0
+        # Evaluation sets measure_physics_rate: joint torque and power are then accumulated
+        # at every physics substep into joint_interval, for both contact models alike.
+        # Training leaves it off: rigid steps in one C call, and the power reward reads
+        # the step-end torque (control rate).
+        self.measure_physics_rate = False
+        self.joint_interval = JointIntervalMeans((n, NUM_ACTIONS))
+        # Per foot: touched the rigid ground under the soil during the last step (soft).
+        self.foot_bottomed = np.zeros((n, 4), bool)
         self._make_batch()
         self.reset_idx(np.arange(n))
         self._compute_state()
@@ -122,10 +130,6 @@ class QuadrupedEnv(VecEnv):
     # ------------------------------------------------------------------ physics plumbing
     def _make_batch(self, state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None):
         threads = int(self.cfg.runtime.sim_threads)
-        self.start_xy_m: np.ndarray | None = None  # set_start_poses: fixed reset poses
-        self.start_yaw_rad: np.ndarray | None = None
-        ug = self.info.undesired_geoms
-        self.undesired_probes = surface_probes(self.model.geom_type[ug], self.model.geom_size[ug])
         self.batch = mujoco.batch.Batch(self.model, self.num_envs, threads, persistent=True)
         self.qpos = self.batch.bind("qpos")
         self.qvel = self.batch.bind("qvel")
@@ -184,7 +188,18 @@ class QuadrupedEnv(VecEnv):
         z, normal = self.terrain.height_and_normal(xy[..., 0], xy[..., 1], self.difficulty)
         return z, normal
 
+    def _sample_substep(self) -> None:
+        """Add the substep just taken to ``joint_interval`` (torque applied during it,
+        joint velocity after it)."""
+        self.joint_interval.add(self.actuator_force, self.qvel[:, self.info.qvel_joints])
+
     def _physics_step(self) -> None:
+        """One control step of physics. With ``measure_physics_rate`` the joint readings
+        are taken after every substep; the trajectory is the same either way (a loop of
+        single substeps and one call of many give bit-identical states)."""
+        measure = self.measure_physics_rate
+        if measure:
+            self.joint_interval.reset()
         if not self.soft:
             if measure:
                 for _ in range(self.substeps):
@@ -196,6 +211,8 @@ class QuadrupedEnv(VecEnv):
             return
         fz_sum = np.zeros((self.num_envs, 4))
         sink_max = np.zeros((self.num_envs, 4))
+        bottomed = self.foot_bottomed
+        bottomed.fill(False)
         bodies = self.info.foot_bodies
         for _ in range(self.substeps):
             pos, rot, linvel, angvel = self._foot_state()
@@ -204,8 +221,12 @@ class QuadrupedEnv(VecEnv):
                                               self.zeta)
             self.xfrc[:, bodies] = wrench
             self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+            if measure:
+                self._sample_substep()
             fz_sum += wrench[..., 2]
             np.maximum(sink_max, depth, out=sink_max)
+            # The foot went through the soil layer onto the rigid ground under it.
+            bottomed |= self.sensordata[:, self.info.sensor_foot_touch] > 0.0
         # Ground reaction per foot: mean RFT vertical force over the control step plus the
         # fallback ground's normal force (touch sensor) where the foot went through the soil.
         self.foot_normal_force_n = fz_sum / self.substeps + \
@@ -225,26 +246,13 @@ class QuadrupedEnv(VecEnv):
         self.q = qpos[:, self.info.qpos_joints].copy()
         self.qdot = qvel[:, self.info.qvel_joints].copy()
 
-    def _sample_substep(self) -> None:
-        """Add the substep just taken to ``joint_interval`` (torque applied during it,
-        joint velocity after it)."""
-        self.joint_interval.add(self.actuator_force, self.qvel[:, self.info.qvel_joints])
-
     def _observations(self) -> TensorDict:
-        """One control step of physics. With ``measure_physics_rate`` the joint readings
-        are taken after every substep; the trajectory is the same either way (a loop of
-        single substeps and one call of many give bit-identical states)."""
-        measure = self.measure_physics_rate
-        if measure:
-            self.joint_interval.reset()
         cmd = 0.5 * self.commands
         shared = [self.base_angvel_b, self.projected_gravity_b, cmd, self.q, self.qdot,
                   self.actions]
         policy = np.concatenate([self.angvel_hist.reshape(self.num_envs, -1)] + shared, axis=1)
         critic = np.concatenate([self.base_linvel_b] + shared, axis=1)
         return TensorDict(
-        bottomed = self.foot_bottomed
-        bottomed.fill(False)
             {"policy": torch.as_tensor(policy, dtype=torch.float32),
              "critic": torch.as_tensor(critic, dtype=torch.float32)},
             batch_size=[self.num_envs],
@@ -253,12 +261,8 @@ class QuadrupedEnv(VecEnv):
     def get_observations(self) -> TensorDict:
         return self._observations()
 
-            if measure:
-                self._sample_substep()
     # ------------------------------------------------------------------ episodes
     def resample_commands(self, env_ids: np.ndarray) -> None:
-            # The foot went through the soil layer onto the rigid ground under it.
-            bottomed |= self.sensordata[:, self.info.sensor_foot_touch] > 0.0
         if self.command_fixed or len(env_ids) == 0:
             return
         self.commands[env_ids] = sample_commands(self.cfg.env, len(env_ids), self.rng)
