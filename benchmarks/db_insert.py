@@ -23,6 +23,8 @@ import numpy as np
 from lunarexp.db import RunRegistry, open_db, store_rollout
 from lunarexp.robot.model import JOINT_NAMES
 
+from timing import median_iqr  # benchmarks/timing.py, beside this script
+
 JOINTS = list(JOINT_NAMES)
 
 
@@ -65,14 +67,19 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
             remaining -= steps * len(JOINTS)
 
         rows = 0
+        per_rollout = []  # rows/s of each rollout's transaction: its median is the steady rate
         start = time.perf_counter()
         for index, arrays in enumerate(batches):
+            t0 = time.perf_counter()
             store_rollout(engine, {"run_id": run.id, "scenario": "bench", "index": index}, arrays)
+            per_rollout.append(len(arrays["step"]) / (time.perf_counter() - t0))
             rows += len(arrays["step"])
         seconds = time.perf_counter() - start
         engine.dispose()
 
-    result = {"rows": rows, "seconds": round(seconds, 3), "rows_per_s": round(rows / seconds)}
+    median, iqr = median_iqr(per_rollout)
+    result = {"rows": rows, "seconds": round(seconds, 3), "rows_per_s": round(rows / seconds),
+              "rollout_rows_per_s": round(median), "rollout_rows_per_s_iqr": round(iqr)}
     print(f"{engine.url.get_backend_name()}: {rows} joint_samples rows in {seconds:.2f} s "
           f"= {rows / seconds:,.0f} rows/s ({len(batches)} rollouts)")
     print(json.dumps(result))

@@ -6,9 +6,12 @@ Times, at N envs on T threads (MuJoCo Batch and numba alike):
   (b) ``QuadrupedEnv.step`` with zero actions, rigid contact, flat ground;
   (c) the same with RFT (soft) contact;
   (d) inside (c), the RFT kernel calls alone (``env.rft.wrenches`` wrapped with a timer).
-Prints a table, then as the last line a JSON object with the summary ratios.
+The cases run interleaved (bare, rigid, soft, bare, rigid, soft, ...) for ``--rounds``
+rounds after a warm-up round; each ratio is taken within a round and reported as the
+median over rounds with its interquartile range (``*_iqr``). Prints a table, then as the
+last line a JSON object with the summary ratios.
 
-    python benchmarks/env_step.py [--num-envs 256] [--threads 2] [--steps 30] [--soft-steps 8]
+    python benchmarks/env_step.py [--num-envs 256] [--threads 2] [--steps 20] [--rounds 9]
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ import torch
 
 from lunarexp.config import compose
 from lunarexp.envs import make_env
+
+from timing import interleaved, summary  # benchmarks/timing.py, beside this script
 
 
 def loadavg() -> str:
@@ -62,14 +67,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--num-envs", type=int, default=256)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--steps", type=int, default=30, help="control steps timed per case")
-    ap.add_argument("--rounds", type=int, default=3, help="interleaved repeats (best kept)")
-    ap.add_argument("--soft-steps", type=int, default=8, help="soft control steps timed")
+    ap.add_argument("--steps", type=int, default=20, help="control steps timed per case and round")
+    ap.add_argument("--rounds", type=int, default=9, help="interleaved rounds after a warm-up")
+    ap.add_argument("--soft-steps", type=int, default=6, help="soft control steps per round")
     ap.add_argument("--settle-steps", type=int, default=100,
                     help="soft control steps run before timing, to come to rest")
     args = ap.parse_args()
     n, threads = args.num_envs, args.threads
-    soft_steps = args.soft_steps
     numba.set_num_threads(threads)
     torch.set_num_threads(1)
     load_start = loadavg()
@@ -80,64 +84,68 @@ def main() -> None:
                         seed=0, terrain_difficulty=0.5)
     for e in (rigid, rigid_hf):  # settle onto the ground so contacts are realistic
         env_s_per_step(e, 10, warmup=0)
-    # The machine is shared: bare and env runs are interleaved and the best of each kept, so
-    # that a burst of someone else's load does not land on one side of a ratio only.
-    bare_flat = bare_hf = rigid_step = float("inf")
-    for _ in range(args.rounds):
-        bare_flat = min(bare_flat, bare_batch_s_per_substep(rigid, threads, args.steps))
-        bare_hf = min(bare_hf, bare_batch_s_per_substep(rigid_hf, threads, args.steps))
-        rigid_step = min(rigid_step, env_s_per_step(rigid, args.steps))
-    del rigid_hf
-    rigid_sub = rigid_step / rigid.substeps
-
     soft = make_env(compose(common + ["contact=soft", "terrain=flat"]), num_envs=n, seed=0)
     # Settle to rest in the soil (2 s of simulated time): the drop overshoots to ~37 mm and
     # takes ~1.5 s to come back to the standing depth, which sets how many faces are wet.
     env_s_per_step(soft, args.settle_steps, warmup=0)
     depth_mm = 1e3 * float(soft.foot_sinkage_m.mean())
     kernel_s = [0.0]
-    kernel_calls = [0]
     wrenches = soft.rft.wrenches
 
     def timed(*a):
         t = time.perf_counter()
         out = wrenches(*a)
         kernel_s[0] += time.perf_counter() - t
-        kernel_calls[0] += 1
         return out
 
     soft.rft.wrenches = timed
-    soft_step = env_s_per_step(soft, soft_steps, warmup=0)
-    soft_sub = soft_step / soft.substeps
-    rft_per_call = kernel_s[0] / kernel_calls[0]
-    rft_share = kernel_s[0] / (soft_step * soft_steps)
+    kernel_per_round: list[float] = []
+
+    def soft_case() -> float:
+        kernel_s[0] = 0.0
+        step_s = env_s_per_step(soft, args.soft_steps, warmup=0)
+        kernel_per_round.append(kernel_s[0] / (args.soft_steps * soft.substeps))
+        return step_s
+
+    # Bare, rigid and soft in turn, every round: a ratio is taken within one round.
+    t = interleaved({
+        "bare_flat": lambda: bare_batch_s_per_substep(rigid, threads, args.steps),
+        "bare_hf": lambda: bare_batch_s_per_substep(rigid_hf, threads, args.steps),
+        "rigid_step": lambda: env_s_per_step(rigid, args.steps, warmup=0),
+        "soft_step": soft_case,
+    }, rounds=args.rounds, warmup_rounds=1)
+    rft_sub = np.asarray(kernel_per_round[1:])  # the warm-up round dropped, as interleaved does
+    rigid_sub = t["rigid_step"] / rigid.substeps
+    soft_sub = t["soft_step"] / soft.substeps
+    med = {k: float(np.median(v)) for k, v in t.items()}
 
     rows = [
-        ("bare Batch, plane", f"{n / bare_flat:,.0f} env-substeps/s", f"{bare_flat * 1e3:.3f} ms"),
-        ("bare Batch, heightfield", f"{n / bare_hf:,.0f} env-substeps/s",
-         f"{bare_hf * 1e3:.3f} ms"),
-        (f"rigid env step ({rigid.substeps} substeps)", f"{1 / rigid_step:,.1f} steps/s",
-         f"{rigid_sub * 1e3:.3f} ms"),
-        (f"soft env step ({soft.substeps} substeps)", f"{1 / soft_step:,.1f} steps/s",
-         f"{soft_sub * 1e3:.3f} ms"),
-        (f"RFT kernel call ({4 * n} feet)", f"{1 / rft_per_call:,.0f} calls/s",
-         f"{rft_per_call * 1e3:.3f} ms"),
+        ("bare Batch, plane", f"{n / med['bare_flat']:,.0f} env-substeps/s",
+         f"{med['bare_flat'] * 1e3:.3f} ms"),
+        ("bare Batch, heightfield", f"{n / med['bare_hf']:,.0f} env-substeps/s",
+         f"{med['bare_hf'] * 1e3:.3f} ms"),
+        (f"rigid env step ({rigid.substeps} substeps)", f"{1 / med['rigid_step']:,.1f} steps/s",
+         f"{np.median(rigid_sub) * 1e3:.3f} ms"),
+        (f"soft env step ({soft.substeps} substeps)", f"{1 / med['soft_step']:,.1f} steps/s",
+         f"{np.median(soft_sub) * 1e3:.3f} ms"),
+        (f"RFT kernel call ({4 * n} feet)", f"{1 / np.median(rft_sub):,.0f} calls/s",
+         f"{np.median(rft_sub) * 1e3:.3f} ms"),
     ]
     print(f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
-          f"load average: start {load_start}, end {loadavg()}")
-    print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm")
+          f"rounds={args.rounds} load average: start {load_start}, end {loadavg()}")
+    print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm; medians over rounds")
     print(f"{'case':38s} {'rate':>22s} {'time per substep':>18s}")
     for name, rate, per in rows:
         print(f"{name:38s} {rate:>22s} {per:>18s}")
-    summary = {
-        "bare_substeps_per_s": n / bare_flat,  # env-substeps (N per Batch substep), as the README
-        "rigid_env_steps_per_s": 1 / rigid_step,
-        "soft_env_steps_per_s": 1 / soft_step,
-        "rigid_overhead": rigid_sub / bare_flat,
-        "soft_substep_over_rigid": soft_sub / rigid_sub,
-        "rft_share": rft_share,
-    }
-    print(json.dumps({k: round(v, 4) for k, v in summary.items()}))
+    out: dict[str, float] = {}
+    # env-substeps (N per Batch substep), as the README quotes them
+    out.update(summary("bare_substeps_per_s", n / t["bare_flat"], 1))
+    out.update(summary("rigid_env_steps_per_s", 1 / t["rigid_step"], 2))
+    out.update(summary("soft_env_steps_per_s", 1 / t["soft_step"], 2))
+    out.update(summary("rigid_overhead", rigid_sub / t["bare_flat"]))
+    out.update(summary("soft_substep_over_rigid", soft_sub / rigid_sub))
+    out.update(summary("rft_share", rft_sub / soft_sub))
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

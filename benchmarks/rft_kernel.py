@@ -2,9 +2,11 @@
 
 N envs x 4 feet x 688-face hemisphere (R = 3 cm), every foot at the depth where ~15 % of
 its face centroids are below the soil (a standing foot), with small random velocities,
-slopes up to 20 degrees and the report's zeta. Prints a table and a final JSON line.
+slopes up to 20 degrees and the report's zeta. Kernel and reference run interleaved for
+several rounds after a warm-up; times and the speed-up are medians over the rounds, with
+interquartile ranges (``*_iqr``). Prints a table and a final JSON line.
 
-    python benchmarks/rft_kernel.py [--envs 64 256] [--repeats 20]
+    python benchmarks/rft_kernel.py [--envs 64 256] [--rounds 9]
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from lunarexp.contact.rft import (
     rft_foot_wrenches_numpy,
     rotmat_from_quat_wxyz,
 )
+
+from timing import interleaved, median_iqr  # benchmarks/timing.py, beside this script
 
 RADIUS_M = 0.03
 SUBMERGED_SHARE = 0.15
@@ -46,20 +50,11 @@ def standing_state(n_feet: int, centroid_b, rng):
     return (pos, rot, linvel, angvel, point, normal, zeta), depth_m
 
 
-def best_ms(fn, repeats: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * min(times)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", type=int, nargs="+", default=[64, 256])
-    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--rounds", type=int, default=9,
+                        help="interleaved rounds (kernel, numpy reference) after a warm-up")
     args = parser.parse_args()
     faces = mesh_faces(hemisphere_foot(RADIUS_M))
     rng = np.random.default_rng(0)
@@ -67,11 +62,22 @@ def main() -> None:
     for n_envs in args.envs:
         state, depth_m = standing_state(4 * n_envs, faces[0], rng)
         outs = (np.empty((4 * n_envs, 3)), np.empty((4 * n_envs, 3)), np.empty(4 * n_envs))
-        kernel_ms = best_ms(
-            lambda: rft_foot_wrenches(*faces, *state, force_out=outs[0], torque_out=outs[1], depth_out=outs[2]),
-            args.repeats,
-        )
-        numpy_ms = best_ms(lambda: rft_foot_wrenches_numpy(*faces, *state), max(3, args.repeats // 5))
+        kernel_calls = 10
+
+        def kernel():
+            t0 = time.perf_counter()
+            for _ in range(kernel_calls):
+                rft_foot_wrenches(*faces, *state, force_out=outs[0], torque_out=outs[1],
+                                  depth_out=outs[2])
+            return (time.perf_counter() - t0) / kernel_calls
+
+        def reference() -> None:
+            rft_foot_wrenches_numpy(*faces, *state)
+
+        t = interleaved({"kernel": kernel, "numpy": reference}, rounds=args.rounds)
+        kernel_ms, kernel_iqr = median_iqr(1e3 * t["kernel"])
+        numpy_ms, _ = median_iqr(1e3 * t["numpy"])
+        speedup, speedup_iqr = median_iqr(t["numpy"] / t["kernel"])
         got = rft_foot_wrenches(*faces, *state)
         ref = rft_foot_wrenches_numpy(*faces, *state)
         err = max(float(np.max(np.abs(g - r))) for g, r in zip(got, ref))
@@ -82,12 +88,14 @@ def main() -> None:
                 "faces": len(faces[2]),
                 "depth_mm": round(1e3 * depth_m, 2),
                 "kernel_ms": round(kernel_ms, 3),
+                "kernel_ms_iqr": round(kernel_iqr, 3),
                 "numpy_ms": round(numpy_ms, 2),
-                "speedup": round(numpy_ms / kernel_ms, 1),
+                "speedup": round(speedup, 1),
+                "speedup_iqr": round(speedup_iqr, 1),
                 "max_abs_diff": err,
             }
         )
-    print(f"numba threads: {numba.get_num_threads()}  (best of {args.repeats})")
+    print(f"numba threads: {numba.get_num_threads()}  (medians of {args.rounds} interleaved rounds)")
     print(f"{'envs':>5} {'feet':>5} {'depth mm':>8} {'kernel ms':>10} {'numpy ms':>9} {'speedup':>8} {'max |diff|':>11}")
     for r in rows:
         print(f"{r['envs']:>5} {r['feet']:>5} {r['depth_mm']:>8} {r['kernel_ms']:>10} {r['numpy_ms']:>9} "
