@@ -211,6 +211,10 @@ class TerrainConfig:
     """Terrain noise seed (offset by the run seed)."""
     difficulty: float = 0.0
     """Initial difficulty in [0, 1]; the curriculum raises it during training."""
+    uniform_amplitude: bool = False
+    """False (training): tile row r (from -y) scales the relief by (r + 1) / rows, so one
+    terrain holds several difficulties. True (evaluation sets it): one amplitude everywhere,
+    difficulty d giving d x max_height_m peak to peak on the whole field."""
 
 
 @dataclass

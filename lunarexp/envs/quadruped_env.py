@@ -13,6 +13,14 @@ first, 21), base angular velocity (3), projected gravity (3), 0.5 x command (3),
 qdot (12), last action (12); ``critic`` (48) = base linear velocity (3) followed by every
 shared term except the angular-velocity history. Velocities are in the base frame.
 
+Termination: a base, thigh or shank geom touching the surface the robot stands on (the
+terrain, or the soil surface ``soil_offset_m`` above it in soft), or a fall (tilt beyond
+``env.fall_tilt_rad``, base centre below ``env.fall_height_m`` above that surface): one rule
+for both contact models (lunarexp.envs.termination).
+
+Resets place each robot at its tile centre with a random heading, or, after
+``set_start_poses``, at the pose given there (evaluation).
+
 Divergence: a NaN/inf state, a MuJoCo warning/error, or a base or joint speed above
 ``env.max_*_speed`` resets that environment (not a termination the policy is blamed for:
 it is logged under ``/divergence/resets`` and flagged as a time-out for bootstrapping).
@@ -32,6 +40,7 @@ from tensordict import TensorDict
 from lunarexp.analysis.power import JointIntervalMeans
 from lunarexp.contact.rigid import friction_per_env
 from lunarexp.envs.commands import sample_commands
+from lunarexp.envs.termination import surface_gaps_m, surface_probes
 from lunarexp.rewards import RewardManager, StepSnapshot
 from lunarexp.robot.model import LEGS, build_model
 from lunarexp.terrain import Terrain
@@ -113,6 +122,10 @@ class QuadrupedEnv(VecEnv):
         self.foot_normal_force_n = np.zeros((n, 4))
         self.foot_sinkage_m = np.zeros((n, 4))
         self.zeta = np.full(n, float(cfg.contact.zeta))
+        self.start_xy_m: np.ndarray | None = None  # set_start_poses: fixed reset poses
+        self.start_yaw_rad: np.ndarray | None = None
+        ug = self.info.undesired_geoms
+        self.undesired_probes = surface_probes(self.model.geom_type[ug], self.model.geom_size[ug])
         self.divergence_resets = 0
         self._step_divergences = 0
         # Evaluation sets measure_physics_rate: joint torque and power are then accumulated
@@ -138,25 +151,44 @@ class QuadrupedEnv(VecEnv):
         self.sensordata = self.batch.bind("sensordata")
         self.site_xpos = self.batch.bind("site_xpos")
         self.site_xmat = self.batch.bind("site_xmat")
+        self.geom_xpos = self.batch.bind("geom_xpos")
+        self.geom_xmat = self.batch.bind("geom_xmat")
         self.actuator_force = self.batch.bind("actuator_force")
         self._warnings_seen = self._instability_warnings()
-        if not self.soft:
-            fr = self.batch.expand("geom_friction")
-            if not hasattr(self, "friction"):
-                self.friction = friction_per_env(self.cfg.contact.friction, self.num_envs, self.rng)
-            fr[:, self.info.foot_geoms, 0] = self.friction[:, None]
-            fr[:, self.info.ground_geom, 0] = 0.0  # contact friction = max(geom pair): the foot's
-        else:
-            self.friction = np.full(self.num_envs, float(self.cfg.contact.friction.soft_fallback))
-            fr = self.batch.expand("geom_friction")
-            fr[:, self.info.ground_geom, 0] = self.friction
-            fr[:, self.info.foot_geoms, 0] = 0.0  # else the pair's max is the foot's default 1
+        if not hasattr(self, "friction"):
+            self.friction = (
+                np.full(self.num_envs, float(self.cfg.contact.friction.soft_fallback)) if self.soft
+                else friction_per_env(self.cfg.contact.friction, self.num_envs, self.rng))
+        self._apply_friction()
         if state is not None:
             qpos, qvel, ctrl = state
             self.qpos[:] = qpos
             self.qvel[:] = qvel
             self.ctrl[:] = ctrl
             self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def _apply_friction(self) -> None:
+        # MuJoCo takes the larger coefficient of a geom pair: the one that carries the value
+        # (feet in rigid, the ground under the soil in soft) gets it, the other side 0.
+        fr = self.batch.expand("geom_friction")
+        carrier, other = self.info.foot_geoms, self.info.ground_geoms
+        if self.soft:
+            carrier, other = other, carrier
+        fr[:, carrier, 0] = self.friction[:, None]
+        fr[:, other, 0] = 0.0
+
+    def set_friction(self, friction) -> None:
+        """Give the environments the sliding friction ``friction`` (scalar or (N,)): of the
+        feet on rigid ground, of the ground under the soil in soft. Kept across rebuilds."""
+        self.friction = np.broadcast_to(np.asarray(friction, dtype=float), (self.num_envs,)).copy()
+        self._apply_friction()
+
+    def set_start_poses(self, xy_m: np.ndarray, yaw_rad: np.ndarray) -> None:
+        """Fix every environment's reset pose from now on: base at world (x, y) ``xy_m``
+        (N, 2), m, heading ``yaw_rad`` (N,) about world z (0 = base x along world x), standing
+        on the surface there. Takes effect at the next reset (call ``reset()``)."""
+        self.start_xy_m = np.array(xy_m, dtype=float).reshape(self.num_envs, 2)
+        self.start_yaw_rad = np.array(yaw_rad, dtype=float).reshape(self.num_envs)
 
     def set_terrain_difficulty(self, difficulty: float) -> None:
         """Regenerate the heightfield at a new difficulty (keeps every env's state).
@@ -273,11 +305,18 @@ class QuadrupedEnv(VecEnv):
         self.command_fixed = True
 
     def spawn_pose(self, env_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Base positions (n, 3) and yaw angles (n,) for resets."""
-        xy = self.terrain.spawn_xy(env_ids)
+        """Base positions (n, 3) and yaw angles (n,) for resets: the start poses if set
+        (``set_start_poses``), else tile centres with headings drawn uniformly."""
+        if self.start_xy_m is not None:
+            xy = self.start_xy_m[env_ids]
+        else:
+            xy = self.terrain.spawn_xy(env_ids)
         z, _ = self._ground_under(xy)
         pos = np.column_stack([xy, z + self.info.stand_height_m + self.soil_offset_m + 0.005])
-        yaw = self.rng.uniform(-math.pi, math.pi, len(env_ids))
+        if self.start_yaw_rad is not None:
+            yaw = self.start_yaw_rad[env_ids]
+        else:
+            yaw = self.rng.uniform(-math.pi, math.pi, len(env_ids))
         return pos, yaw
 
     def reset_idx(self, env_ids: np.ndarray) -> None:
@@ -329,7 +368,7 @@ class QuadrupedEnv(VecEnv):
         diverged = self._diverged()
         foot_contact = self.foot_normal_force_n > float(self.cfg.contact.contact_force_threshold_n)
         touchdown = foot_contact & ~self.prev_foot_contact
-        undesired = (self.sensordata[:, self.info.sensor_undesired_touch] > 0.0).sum(axis=1)
+        undesired = (self.undesired_gaps_m() <= 0.0).sum(axis=1)
         snap = StepSnapshot(
             cmd=self.commands.copy(),
             base_linvel_b=self.base_linvel_b,
@@ -403,8 +442,16 @@ class QuadrupedEnv(VecEnv):
         upright_cos = -self.projected_gravity_b[:, 2]
         tilted = upright_cos < math.cos(float(self.cfg.env.fall_tilt_rad))
         ground_z, _ = self._ground_under(self.base_pos_w[:, :2])
-        low = self.base_pos_w[:, 2] - ground_z < float(self.cfg.env.fall_height_m)
+        surface_z = ground_z + self.soil_offset_m
+        low = self.base_pos_w[:, 2] - surface_z < float(self.cfg.env.fall_height_m)
         return tilted | low
+
+    def undesired_gaps_m(self) -> np.ndarray:
+        """(N, len(UNDESIRED_CONTACT_BODIES)) distance (m) of the base, thigh and shank geoms
+        to the surface the robot stands on (terrain, or soil surface in soft); <= 0: touch."""
+        ug = self.info.undesired_geoms
+        return surface_gaps_m(self.undesired_probes, self.geom_xpos[:, ug], self.geom_xmat[:, ug],
+                              self._ground_under, self.soil_offset_m)
 
     # ------------------------------------------------------------------ helpers for analysis
     def foot_positions_w(self) -> np.ndarray:

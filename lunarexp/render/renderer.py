@@ -110,9 +110,10 @@ def check_rendering() -> str:
 
 @dataclass(frozen=True)
 class SceneIds:
-    """Geoms the decoration needs: the terrain, and per foot every geom drawn for it."""
+    """Geoms the decoration needs: the ground (terrain and its edge ring), and per foot every
+    geom drawn for it."""
 
-    ground_geom: int
+    ground_geoms: tuple[int, ...]
     foot_geoms: tuple[tuple[int, ...], ...]  # 4 feet x (collision sphere[, RFT mesh])
 
 
@@ -129,7 +130,8 @@ def scene_ids(model) -> SceneIds:
         if visual >= 0:
             ids.append(visual)
         feet.append(tuple(ids))
-    return SceneIds(ground_geom=model.geom("terrain").id, foot_geoms=tuple(feet))
+    ground = tuple(int(g) for g in np.flatnonzero(model.geom_bodyid == 0))
+    return SceneIds(ground_geoms=ground, foot_geoms=tuple(feet))
 
 
 class FrameRenderer:
@@ -201,11 +203,11 @@ class FrameRenderer:
                 g.rgba[:] = colour[g.objid]
 
     def _add_soil(self, scene) -> None:
-        """Draw the terrain geom at the soil surface (the rigid fallback ground lies
+        """Draw the ground geoms at the soil surface (the rigid fallback ground lies
         ``soil_offset_m`` below it) in the regolith colour."""
         geom_obj = self._mj.mjtObj.mjOBJ_GEOM
         for i in range(scene.ngeom):
             g = scene.geoms[i]
-            if g.objtype == geom_obj and g.objid == self.ids.ground_geom:
+            if g.objtype == geom_obj and g.objid in self.ids.ground_geoms:
                 g.pos[2] += self.soil_offset_m
                 g.rgba[:] = SOIL_RGBA

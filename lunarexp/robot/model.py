@@ -57,13 +57,17 @@ class RobotInfo:
     foot_bodies: np.ndarray  # (4,) body ids
     foot_sites: np.ndarray  # (4,) site ids (foot centres)
     foot_geoms: np.ndarray  # (4,) collision sphere geom ids
-    ground_geom: int
+    ground_geom: int  # the terrain geom (heightfield or plane)
+    ground_geoms: np.ndarray  # every ground geom: the terrain and its edge ring
     qpos_joints: np.ndarray  # (12,) qpos addresses of the leg joints
     qvel_joints: np.ndarray  # (12,) qvel addresses
     sensor_foot_linvel: np.ndarray  # (4, 3) sensordata indices (world frame)
     sensor_foot_angvel: np.ndarray  # (4, 3)
     sensor_foot_touch: np.ndarray  # (4,)
-    sensor_undesired_touch: np.ndarray  # (len(UNDESIRED_CONTACT_BODIES),)
+    sensor_undesired_touch: np.ndarray  # (len(UNDESIRED_CONTACT_BODIES),) MuJoCo touch
+    # The collision geom of each UNDESIRED_CONTACT_BODIES body (base box, thigh and shank
+    # capsules): what the environment tests against the surface for undesired contact.
+    undesired_geoms: np.ndarray
     default_q: np.ndarray  # (12,)
     q_min: np.ndarray  # (12,)
     q_max: np.ndarray  # (12,)
@@ -143,7 +147,9 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     """MjSpec of the ground and the robot.
 
     ``add_ground(spec) -> geom``: adds the ground geom named "terrain" (e.g.
-    ``lambda spec: terrain.add_to_spec(spec, difficulty)``); None = a flat plane at z = 0.
+    ``lambda spec: terrain.add_to_spec(spec, difficulty)``), and possibly more ground geoms
+    (a heightfield's edge ring); None = a flat plane at z = 0. Every geom of the worldbody is
+    ground and gets the ground's collision flags.
 
     ``foot_visual_mesh``: optional (vertices (V,3), faces (F,3)) of the RFT foot, added as a
     visual-only mesh on each foot body (the collision sphere stays: it meets the rigid
@@ -161,13 +167,14 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
 
     world = spec.worldbody
     if add_ground is not None:
-        ground = add_ground(spec)
+        add_ground(spec)
     else:
-        ground = world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                                size=[50, 50, 0.1], rgba=[0.55, 0.52, 0.48, 1])
-    ground.contype = 0
-    ground.conaffinity = 1
-    ground.condim = 3
+        world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE,
+                       size=[50, 50, 0.1], rgba=[0.55, 0.52, 0.48, 1])
+    for geom in world.geoms:
+        geom.contype = 0
+        geom.conaffinity = 1
+        geom.condim = 3
     world.add_light(pos=[0, 0, 4], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
 
     base = world.add_body(name="base", pos=[0, 0, stand_height_m(rc)])
@@ -258,6 +265,12 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     return spec
 
 
+def _collision_geom(body: str) -> str:
+    """Name of the collision geom of an UNDESIRED_CONTACT_BODIES body (the shank's visual
+    capsule reaches the foot; its collision capsule stops short of it)."""
+    return f"{body}_collision" if body.endswith("_shank") else body
+
+
 def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
     """Look up the ids the environment needs in a compiled model."""
 
@@ -275,6 +288,7 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
         foot_sites=np.array([model.site(n).id for n in FOOT_NAMES]),
         foot_geoms=np.array([model.geom(n).id for n in FOOT_NAMES]),
         ground_geom=model.geom("terrain").id,
+        ground_geoms=np.flatnonzero(model.geom_bodyid == 0),
         qpos_joints=np.array([model.jnt_qposadr[j.id] for j in joints]),
         qvel_joints=np.array([model.jnt_dofadr[j.id] for j in joints]),
         sensor_foot_linvel=np.stack([sensor_slice(f"{leg}_foot_linvel") for leg in LEGS]),
@@ -282,6 +296,7 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
         sensor_foot_touch=np.array([sensor_slice(f"{leg}_foot_touch")[0] for leg in LEGS]),
         sensor_undesired_touch=np.array(
             [sensor_slice(f"{b}_touch")[0] for b in UNDESIRED_CONTACT_BODIES]),
+        undesired_geoms=np.array([model.geom(_collision_geom(b)).id for b in UNDESIRED_CONTACT_BODIES]),
         default_q=np.tile(np.asarray(robot_cfg.default_q, float), len(LEGS)),
         q_min=np.tile(np.asarray(robot_cfg.q_min, float), len(LEGS)),
         q_max=np.tile(np.asarray(robot_cfg.q_max, float), len(LEGS)),

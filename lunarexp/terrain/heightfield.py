@@ -13,6 +13,13 @@ Frames and conventions (world frame, z up, metres):
   the field is exactly 0 (what MuJoCo's heightfield base needs) and the mean ground level rises
   with difficulty, by about ``d * max_height_m / 2``: spawn heights must come from
   ``height_and_normal`` at ``spawn_xy``, not from 0.
+* Edge: the relief fades out towards the field's border, so that the border is exactly flat
+  at height 0 and the ground goes on past it at that height for both contact models.
+  ``unit`` is multiplied by ``w(x) w(y)``, where ``w`` is 0 within ``edge_flat_m`` of the
+  border and rises to 1 over the next ``edge_fade_m`` along a quintic smoothstep (C2, no
+  step). Past the border MuJoCo collides with a flat ring of boxes whose top is z = 0
+  (``EDGE_RING_M`` wide), and the height query, which clamps to the border, returns 0 with
+  a vertical normal: the rigid ground, and the soil layer on top of it, continue flat.
 * Tiles: the field is split into ``rows x cols`` tiles, row ``r`` along y (from -y), column
   ``c`` along x (from -x). Environment ``i`` uses tile ``k = i % (rows * cols)``,
   ``r = k // cols``, ``c = k % cols``; its amplitude factor is ``(r + 1) / rows``. The amplitude
@@ -47,6 +54,9 @@ from lunarexp.terrain.perlin import quintic_fade, perlin_heightmap
 Z_TOP_EPS_M: float = 1e-6
 #: Depth of the heightfield's solid base below z = 0 (MuJoCo hfield size[3]).
 BASE_M: float = 0.1
+#: Width of the flat ground ring around a Perlin field, m: wider than any training episode
+#: can take a robot past the border (20 s at up to sqrt(2) m/s from a spawn 3 m inside).
+EDGE_RING_M: float = 50.0
 #: Half side of the flat terrain's plane geom (MuJoCo planes collide as infinite planes;
 #: the size only sets how much is drawn).
 FLAT_PLANE_HALF_M: float = 100.0
@@ -67,7 +77,8 @@ class Terrain:
     environments and all difficulties.
     """
 
-    __slots__ = ("kind", "size_m", "rows", "cols", "nx", "ny", "dx_m", "dy_m", "_unit_m")
+    __slots__ = ("kind", "size_m", "rows", "cols", "nx", "ny", "dx_m", "dy_m", "_unit_m",
+                 "interior_half_m")
 
     def __init__(
         self,
@@ -76,6 +87,7 @@ class Terrain:
         rows: int,
         cols: int,
         unit_heights_m: Optional[np.ndarray],
+        interior_half_m: Optional[float] = None,
     ) -> None:
         if kind not in ("flat", "perlin"):
             raise ValueError(f"kind must be 'flat' or 'perlin', got {kind!r}")
@@ -88,6 +100,9 @@ class Terrain:
         set_(self, "size_m", float(size_m))
         set_(self, "rows", int(rows))
         set_(self, "cols", int(cols))
+        # Half side of the central square that the edge fade leaves untouched.
+        set_(self, "interior_half_m",
+             0.5 * self.size_m if interior_half_m is None else float(interior_half_m))
         if kind == "perlin":
             unit = np.array(unit_heights_m, dtype=float)
             if unit.ndim != 2 or min(unit.shape) < 2:
@@ -119,6 +134,8 @@ class Terrain:
         rows: int = 1,
         cols: int = 1,
         blend_m: Optional[float] = None,
+        edge_flat_m: Optional[float] = None,
+        edge_fade_m: Optional[float] = None,
     ) -> "Terrain":
         """Terrain from a ``TerrainConfig`` (kind flat or perlin).
 
@@ -126,7 +143,11 @@ class Terrain:
         the terrain seed). The grid has ``round(size_m / resolution_m) + 1`` vertices per side,
         so the cell size is ``resolution_m`` whenever it divides ``size_m``. ``blend_m`` is the
         width of the amplitude transition across row borders (default: a quarter of a tile
-        row's depth along y).
+        row's depth along y). ``edge_flat_m`` and ``edge_fade_m`` set the edge band (module
+        docstring; defaults a twelfth and a third of the smaller tile side, 0.5 m and 2 m on
+        6 m tiles, so every tile centre lies in the untouched field). With
+        ``terrain_cfg.uniform_amplitude`` the amplitude factor is 1 everywhere instead of the
+        rows' (r + 1) / rows.
         """
         kind = getattr(terrain_cfg.kind, "value", terrain_cfg.kind)
         size_m = float(terrain_cfg.size_m)
@@ -145,10 +166,18 @@ class Terrain:
             n, n, spacing_m, float(terrain_cfg.wavelength_m), int(terrain_cfg.octaves), rng
         )
         y_m = -0.5 * size_m + np.arange(n) * spacing_m
-        amplitude = row_amplitude_map(y_m, size_m, int(rows), blend_m)
+        if getattr(terrain_cfg, "uniform_amplitude", False):
+            amplitude = np.ones(n)
+        else:
+            amplitude = row_amplitude_map(y_m, size_m, int(rows), blend_m)
         scaled = amplitude[:, None] * noise
-        unit_m = float(terrain_cfg.max_height_m) * (scaled - scaled.min())
-        return cls("perlin", size_m, rows, cols, unit_m)
+        tile_m = size_m / max(int(rows), int(cols))
+        flat_m = tile_m / 12.0 if edge_flat_m is None else float(edge_flat_m)
+        fade_m = tile_m / 3.0 if edge_fade_m is None else float(edge_fade_m)
+        w = edge_weight(y_m, size_m, flat_m, fade_m)  # the grid is square: same along x
+        unit_m = float(terrain_cfg.max_height_m) * (scaled - scaled.min()) * w[:, None] * w[None, :]
+        return cls("perlin", size_m, rows, cols, unit_m,
+                   interior_half_m=0.5 * size_m - flat_m - fade_m)
 
     # ------------------------------------------------------------------ tiles
     def _tile_rc(self, env_ids) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +192,8 @@ class Terrain:
         return np.stack([x_m, y_m], axis=-1).astype(float)
 
     def tile_difficulty_factor(self, env_ids) -> np.ndarray:
-        """Amplitude factor (r + 1) / rows of each environment's tile (shape of env_ids)."""
+        """Amplitude factor (r + 1) / rows of each environment's tile (shape of env_ids);
+        not meaningful for a terrain built with ``uniform_amplitude`` (factor 1 everywhere)."""
         r, _ = self._tile_rc(env_ids)
         return (r + 1.0) / self.rows
 
@@ -189,7 +219,10 @@ class Terrain:
 
         Perlin: an hfield asset ``name`` (nrow = ny, ncol = nx, size
         ``[size_m/2, size_m/2, z_top_m, BASE_M]``, userdata ``heights / z_top_m``) and an hfield
-        geom ``name`` at the world origin. Flat: a plane geom ``name`` at z = 0.
+        geom ``name`` at the world origin, then four box geoms ``name_edge_*`` (top at z = 0,
+        ``BASE_M`` thick) ringing it out to ``EDGE_RING_M`` past its border. Flat: a plane
+        geom ``name`` at z = 0. Every geom added is ground; the caller sets their collision
+        flags.
         """
         difficulty = _check_difficulty(difficulty)
         if self.kind == "flat":
@@ -207,9 +240,23 @@ class Terrain:
             size=[0.5 * self.size_m, 0.5 * self.size_m, z_top, BASE_M],
             userdata=(heights / z_top).ravel().tolist(),
         )
-        return spec.worldbody.add_geom(
+        field = spec.worldbody.add_geom(
             name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name, pos=[0.0, 0.0, 0.0]
         )
+        half, ring = 0.5 * self.size_m, EDGE_RING_M
+        # x sides span the corners; y sides fit between them. Tops at z = 0, no overlap
+        # with the field's top surface.
+        for side, pos, size in (
+            ("x_minus", [-(half + 0.5 * ring), 0.0], [0.5 * ring, half + ring]),
+            ("x_plus", [half + 0.5 * ring, 0.0], [0.5 * ring, half + ring]),
+            ("y_minus", [0.0, -(half + 0.5 * ring)], [half, 0.5 * ring]),
+            ("y_plus", [0.0, half + 0.5 * ring], [half, 0.5 * ring]),
+        ):
+            spec.worldbody.add_geom(
+                name=f"{name}_edge_{side}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[*pos, -0.5 * BASE_M], size=[*size, 0.5 * BASE_M],
+            )
+        return field
 
     def update_model(self, model: mujoco.MjModel, difficulty: float, name: str = "terrain") -> None:
         """Rewrite hfield ``name`` of a compiled ``model`` in place for a new difficulty.
@@ -249,9 +296,10 @@ class Terrain:
         shape S + (3,), world frame, z up, ``normal[..., 2] > 0``. The surface is MuJoCo's
         triangulated heightfield (module docstring): linear on each of the two triangles of a
         cell, the normal being that triangle's. On a shared edge both triangles give the same
-        height and the normal is one of theirs (the ``s >= t`` half's on a diagonal). Points outside the field are clamped to its
-        border in x and y (height and normal of the nearest border point), although MuJoCo has
-        no ground there. Flat terrain: z = 0, normal (0, 0, 1).
+        height and the normal is one of theirs (the ``s >= t`` half's on a diagonal). Points
+        outside the field are clamped to its border in x and y (height and normal of the
+        nearest border point): for a field from ``from_config`` that is z = 0 and a vertical
+        normal, the top of MuJoCo's edge ring there. Flat terrain: z = 0, normal (0, 0, 1).
         """
         difficulty = _check_difficulty(difficulty)
         x_m = np.asarray(x_m, dtype=float)
@@ -285,6 +333,20 @@ def row_amplitude_map(y_m: np.ndarray, size_m: float, rows: int, blend_m: Option
         t = np.clip((y_m - y_border_m) / blend_m + 0.5, 0.0, 1.0)
         amplitude += quintic_fade(t) / rows
     return amplitude
+
+
+def edge_weight(coord_m: np.ndarray, size_m: float, flat_m: float, fade_m: float) -> np.ndarray:
+    """Edge fade factor w at world coordinates ``coord_m`` (m) of a field centred at 0.
+
+    0 within ``flat_m`` of the border (|coord| >= size_m / 2 - flat_m), 1 farther in than
+    ``flat_m + fade_m``, a quintic smoothstep between (so w is C2 and its slope is at most
+    15 / (8 fade_m)).
+    """
+    if not (flat_m >= 0.0 and fade_m > 0.0 and flat_m + fade_m < 0.5 * size_m):
+        raise ValueError(f"edge band must have flat_m >= 0, fade_m > 0 and flat_m + fade_m < "
+                         f"size_m / 2 = {0.5 * size_m}, got {flat_m}, {fade_m}")
+    inside_m = 0.5 * size_m - np.abs(np.asarray(coord_m, dtype=float))
+    return quintic_fade(np.clip((inside_m - flat_m) / fade_m, 0.0, 1.0))
 
 
 def _query_triangulated(unit_m, size_m, dx_m, dy_m, x_m, y_m, difficulty):

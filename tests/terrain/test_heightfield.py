@@ -11,6 +11,16 @@ CFG = TerrainConfig(
     kind=TerrainKind.perlin, size_m=12.0, resolution_m=0.1, max_height_m=0.3, wavelength_m=3.0
 )
 ROWS, COLS = 4, 3
+# Edge band of this 12 m field: tiles of 3 x 4 m, the smaller side 3 m: flat 3 / 12 = 0.25 m,
+# fade 3 / 3 = 1 m, so the untouched interior is |x|, |y| <= 6 - 1.25 = 4.75 m.
+EDGE_FLAT_M, EDGE_FADE_M = 0.25, 1.0
+INTERIOR = slice(13, 108)  # grid indices with |-6 + 0.1 i| <= 4.75 (4.7 m)
+
+
+def edge_factor(coord_m):
+    """w of the module's convention: 0 in the flat band, quintic smoothstep over the fade."""
+    t = np.clip((6.0 - np.abs(coord_m) - EDGE_FLAT_M) / EDGE_FADE_M, 0.0, 1.0)
+    return 10 * t**3 - 15 * t**4 + 6 * t**5
 
 
 @pytest.fixture(scope="module")
@@ -39,14 +49,45 @@ def test_field_minimum_is_zero_and_range_within_max_height(terrain):
 
 
 def test_heights_are_one_noise_field_times_the_row_amplitude(terrain):
-    # Derived from the convention: h = d * max_h * (a(y) * n - min(a * n)), with n the unit
-    # Perlin map of the same seed (cfg.seed + run seed). So h / (d * max_h) - a * n is one
-    # constant over the whole field: no per-tile offsets, no cliffs.
+    # Derived from the convention: h = d * max_h * w(x) w(y) (a(y) * n - min(a * n)), with n
+    # the unit Perlin map of the same seed (cfg.seed + run seed) and w the edge fade. So inside
+    # the interior h / (d * max_h) - a * n is one constant: no per-tile offsets, no cliffs.
     n = perlin_heightmap(121, 121, 0.1, 3.0, CFG.octaves, np.random.default_rng(CFG.seed + 5))
     y = -6.0 + 0.1 * np.arange(121)
     a = row_amplitude_map(y, 12.0, ROWS)
-    rest = terrain.heights_m(0.8) / (0.8 * 0.3) - a[:, None] * n
-    assert np.ptp(rest) < 1e-12
+    h = terrain.heights_m(0.8) / (0.8 * 0.3)
+    rest = h - a[:, None] * n
+    assert np.ptp(rest[INTERIOR, INTERIOR]) < 1e-12
+    scaled = a[:, None] * n
+    w = edge_factor(y)
+    np.testing.assert_allclose(h, w[:, None] * w[None, :] * (scaled - scaled.min()), atol=1e-12)
+
+
+def test_edge_band_is_flat_at_zero_and_the_query_continues_it_past_the_border(terrain):
+    h = terrain.heights_m(1.0)
+    band = np.abs(-6.0 + 0.1 * np.arange(121)) >= 6.0 - EDGE_FLAT_M - 1e-9  # 3 vertices a side
+    assert band.sum() == 6
+    assert (h[band, :] == 0.0).all() and (h[:, band] == 0.0).all()
+    # Past the border: the flat ground at z = 0 with a vertical normal (MuJoCo's edge ring).
+    x = np.array([6.0, 6.01, 9.0, -40.0, 2.0, -3.0])
+    y = np.array([0.0, 1.0, 7.5, -40.0, 6.5, -20.0])
+    z, normal = terrain.height_and_normal(x, y, 1.0)
+    np.testing.assert_array_equal(z, 0.0)
+    np.testing.assert_array_equal(normal, [[0.0, 0.0, 1.0]] * len(x))
+    assert terrain.interior_half_m == pytest.approx(4.75)
+
+
+def test_uniform_amplitude_gives_every_row_the_same_relief():
+    uniform = Terrain.from_config(
+        TerrainConfig(kind=TerrainKind.perlin, size_m=12.0, resolution_m=0.1, max_height_m=0.3,
+                      wavelength_m=3.0, uniform_amplitude=True), seed=5, rows=ROWS, cols=COLS)
+    n = perlin_heightmap(121, 121, 0.1, 3.0, CFG.octaves, np.random.default_rng(CFG.seed + 5))
+    h = uniform.heights_m(1.0)
+    # h = d * max_h * (n - min n) in the interior: relief ratio d * max_h = 0.3 in every row.
+    rows = [slice(max(r * 30 + 8, INTERIOR.start), min(r * 30 + 23, INTERIOR.stop))
+            for r in range(ROWS)]
+    ratios = [h[mid, INTERIOR].std() / n[mid, INTERIOR].std() for mid in rows]
+    np.testing.assert_allclose(ratios, 0.3, rtol=1e-9)
 
 
 def test_tile_amplitude_grows_with_row_as_r_plus_one_over_rows(terrain):
@@ -57,7 +98,8 @@ def test_tile_amplitude_grows_with_row_as_r_plus_one_over_rows(terrain):
     ratios = []
     for r in range(ROWS):
         mid = slice(r * 30 + 8, r * 30 + 23)  # central half of the 3 m (30-cell) row
-        ratios.append(h[mid].std() / n[mid].std())
+        inner = slice(max(mid.start, INTERIOR.start), min(mid.stop, INTERIOR.stop))
+        ratios.append(h[inner, INTERIOR].std() / n[inner, INTERIOR].std())
     np.testing.assert_allclose(ratios, 0.3 * (np.arange(ROWS) + 1) / ROWS, rtol=1e-9)
 
 
