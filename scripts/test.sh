@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests, and runs
-# the whole test suite. This is the README's test command and what .ci/run calls.
+# Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests, installs
+# Chromium for the report's browser test, and runs the whole test suite. This is the
+# README's test command and what .ci/run calls.
 #   bash scripts/test.sh [--latest] [pytest arguments]
 # --latest sets up the newest versions pyproject.toml allows instead of requirements.lock.
 set -euo pipefail
@@ -12,5 +13,8 @@ if pg_env=$(bash .ci/postgres.sh); then
   eval "$pg_env"
 else
   echo "test: PostgreSQL could not start; its database tests will be skipped" >&2
+fi
+if ! bash .ci/chromium.sh; then
+  echo "test: chromium could not be installed; the report's browser test will be skipped" >&2
 fi
 exec .venv/bin/python -m pytest "$@"
