@@ -335,9 +335,16 @@ class EvalConfig:
     yaw_rate_max_rad_s: float = 0.05
     """Yaw-rate command uniform in [-max, max]."""
     terrain_difficulty: float = 0.3
-    """'Gently sloped': difficulty of the perlin terrain during evaluation (0 = flat)."""
+    """'Gently sloped': difficulty of the perlin terrain during evaluation (0 = flat), the
+    same everywhere on it (terrain.uniform_amplitude): every traversal meets one roughness."""
     seed_offset: int = 1000
-    """Evaluation RNG seed = run seed + this (commands and terrain)."""
+    """Evaluation RNG seed = run seed + this (commands, start poses and terrain: traversal i
+    of a rigid run and of its soft twin get the same ones)."""
+    friction: Optional[float] = 0.3
+    """Sliding friction of the feet on rigid ground in every rigid traversal (the report
+    compares the models at 0.3; under the soil, soft keeps contact.friction.soft_fallback,
+    also 0.3). null: training's randomisation (contact.friction), drawn from the evaluation
+    seed. Stored per rollout in rollouts.friction."""
     store_foot_samples: bool = True
     power_sampling: PowerSampling = PowerSampling.physics
     """physics (default): joint torque and power as means over the physics substeps of each

@@ -177,6 +177,9 @@ def validate(cfg: DictConfig) -> None:
         c.positive(f"eval.scenarios.{i}.speed_m_s", f"eval.scenarios.{i}.duration_s")
     c.nonneg("eval.side_fraction_max", "eval.yaw_rate_max_rad_s")
     c.check("eval.terrain_difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
+    if c.get("eval.friction") is not None:
+        c.check("eval.friction", lambda v: _finite(v) and v > 0,
+                "null (training's randomisation) or a sliding friction > 0, finite")
 
     # env
     c.positive("env.control_hz", "env.episode_s", "env.action_scale", "env.command_resample_s",

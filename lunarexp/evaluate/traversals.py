@@ -2,9 +2,16 @@
 gently sloped terrain; every control step of every joint and foot goes to the database.
 
 Per scenario, ``scale.eval_traversals`` traversals run side by side as environments of one
-batch, seeded by ``seed + eval.seed_offset`` (commands, spawn yaw, terrain). Commands are
-fixed in the base frame for the whole traversal: vx = speed, vy ~ U[-f, f] x speed,
-yaw rate ~ U[-y, y]. A traversal that falls (terminates) is recorded up to the fall and
+batch, seeded by ``seed + eval.seed_offset`` (commands, start poses, terrain; the same for
+both contact models, so traversal i of a rigid run and of its soft twin are a pair). Commands
+are fixed in the base frame for the whole traversal: vx = speed, vy ~ U[-f, f] x speed,
+yaw rate ~ U[-y, y]. The terrain has one amplitude everywhere (``eval.terrain_difficulty``),
+and each start pose is drawn so that the commanded path, tracked perfectly, stays at least
+``start_poses.EDGE_MARGIN_M`` inside the part of it that the edge fade leaves untouched
+(:mod:`lunarexp.evaluate.start_poses`); ``rollouts.start_x_m``, ``start_y_m``,
+``start_yaw_rad`` hold it. Rigid feet slide with ``eval.friction`` (0.3; null: training's
+randomisation), recorded in ``rollouts.friction`` (soft: the ground under the soil's).
+A traversal that falls (terminates) is recorded up to the fall and
 flagged ``fell``; one whose simulation diverges is recorded up to the step before and
 flagged ``diverged``; the environment's automatic reset is never recorded.
 
@@ -41,6 +48,7 @@ from lunarexp.analysis.power import (
     motor_power_from_means,
 )
 from lunarexp.db import store_rollout
+from lunarexp.evaluate.start_poses import EDGE_MARGIN_M, draw_start_poses
 from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
 
 
@@ -65,11 +73,14 @@ class Trace:
     fell: np.ndarray  # (N,) bool
     diverged: np.ndarray  # (N,) bool
     dt_s: float
+    start_xy_m: np.ndarray  # (N, 2) world x, y of the base at the start
+    start_yaw_rad: np.ndarray  # (N,) heading at the start
+    friction: np.ndarray  # (N,) sliding friction (rigid: feet; soft: ground under the soil)
 
 
 def eval_config(cfg):
     """The run's config with the evaluation terrain (gently sloped Perlin at
-    eval.terrain_difficulty; flat when that is 0)."""
+    eval.terrain_difficulty with one amplitude everywhere; flat when that is 0)."""
     ecfg = OmegaConf.merge(cfg, {})
     if float(cfg.eval.terrain_difficulty) > 0:
         if getattr(ecfg.terrain.kind, "value", ecfg.terrain.kind) != "perlin":
@@ -77,6 +88,7 @@ def eval_config(cfg):
 
             ecfg.terrain = compose(["terrain=perlin_gentle"], validate_config=False).terrain
         ecfg.terrain.difficulty = float(cfg.eval.terrain_difficulty)
+        ecfg.terrain.uniform_amplitude = True
     return ecfg
 
 
@@ -86,22 +98,48 @@ def scenario_commands(eval_cfg, speed_m_s: float, n: int, rng: np.random.Generat
     return np.column_stack([np.full(n, speed_m_s), vy, yaw])
 
 
-def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Trace:
-    """Roll out ``n`` traversals of one scenario with a deterministic ``policy``."""
+def scenario_steps(cfg, scenario) -> int:
+    """Control steps of one traversal of ``scenario`` (its duration at this scale)."""
+    return max(1, int(round(float(scenario.duration_s) * float(cfg.scale.eval_duration_scale)
+                            * float(cfg.env.control_hz))))
+
+
+def scenario_draws(cfg, scenario, n: int, seed: int, interior_half_m: float):
+    """Commands (n, 3), start positions (n, 2) and headings (n,) of one scenario's traversals,
+    drawn from ``seed`` alone (so rigid and soft runs get the same), the paths kept
+    ``EDGE_MARGIN_M`` inside the square |x|, |y| <= ``interior_half_m``."""
+    rng = np.random.default_rng(seed)
+    commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
+    duration_s = scenario_steps(cfg, scenario) / float(cfg.env.control_hz)
+    start_xy, start_yaw = draw_start_poses(commands, duration_s, interior_half_m - EDGE_MARGIN_M, rng)
+    return commands, start_xy, start_yaw
+
+
+def scenario_env(cfg, scenario, n: int, seed: int):
+    """The environment of one scenario, reset at its traversals' start poses with their
+    commands and the evaluation friction; returns (env, commands, steps, observations).
+    run_scenario and a replay both start from it."""
     from lunarexp.envs import make_env
 
     ecfg = eval_config(cfg)
     env = make_env(ecfg, num_envs=n, seed=seed, terrain_difficulty=float(ecfg.terrain.difficulty))
-    rng = np.random.default_rng(seed)
-    dt = env.control_dt
-    steps = max(1, int(round(float(scenario.duration_s) * float(cfg.scale.eval_duration_scale) / dt)))
+    steps = scenario_steps(cfg, scenario)
     env.max_episode_length = steps + 1  # no time-out inside a traversal
     env.rewards.curriculum_factor = 1.0
-    commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
+    commands, start_xy, start_yaw = scenario_draws(cfg, scenario, n, seed,
+                                                   env.terrain.interior_half_m)
+    env.set_start_poses(start_xy, start_yaw)
+    if not env.soft and cfg.eval.friction is not None:
+        env.set_friction(float(cfg.eval.friction))
     env.set_commands(commands)
-    obs, _ = env.reset()
-    env.set_commands(commands)
-    obs = env.get_observations()
+    env.reset()
+    return env, commands, steps, env.get_observations()
+
+
+def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Trace:
+    """Roll out ``n`` traversals of one scenario with a deterministic ``policy``."""
+    env, commands, steps, obs = scenario_env(cfg, scenario, n, seed)
+    dt = env.control_dt
     sampling = getattr(cfg.eval.power_sampling, "value", cfg.eval.power_sampling)
     env.measure_physics_rate = sampling == "physics"
     step_end = JointIntervalMeans((n, 12))
@@ -119,6 +157,8 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
         bottomed=np.zeros((n, steps, 4), bool),
         slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
         diverged=np.zeros(n, bool), dt_s=dt,
+        start_xy_m=env.start_xy_m.copy(), start_yaw_rad=env.start_yaw_rad.copy(),
+        friction=env.friction.copy(),
     )
     tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
     alive = np.ones(n, bool)
@@ -244,6 +284,8 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: boo
                     "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
                     "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
                     "diverged": bool(tr.diverged[i]), "power_sampling": tr.power_sampling,
+                    "start_x_m": float(tr.start_xy_m[i, 0]), "start_y_m": float(tr.start_xy_m[i, 1]),
+                    "start_yaw_rad": float(tr.start_yaw_rad[i]), "friction": float(tr.friction[i]),
                     **{key: float(v) for key, v in metrics.items()},
                 }
                 ids.append(store_rollout(engine, row, joints, feet))

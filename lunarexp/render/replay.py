@@ -146,8 +146,7 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     by more than ``atol`` or the command differs.
     """
     from lunarexp.analysis.power import DT50M, motor_power
-    from lunarexp.envs import make_env
-    from lunarexp.evaluate.traversals import eval_config, scenario_commands
+    from lunarexp.evaluate.traversals import scenario_env
     from lunarexp.train.trainer import set_threads
 
     run = load_run(engine, run_id)
@@ -165,17 +164,8 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     actor, _ = load_actor(run)
 
     # The set-up of run_scenario, draw for draw.
-    ecfg = eval_config(cfg)
-    env = make_env(ecfg, num_envs=n, seed=seed, terrain_difficulty=float(ecfg.terrain.difficulty))
-    rng = np.random.default_rng(seed)
+    env, commands, _, obs = scenario_env(cfg, scenarios[scenario], n, seed)
     steps = stored.steps if max_steps is None else min(stored.steps, int(max_steps))
-    env.max_episode_length = stored.steps + 1
-    env.rewards.curriculum_factor = 1.0
-    commands = scenario_commands(cfg.eval, float(scenarios[scenario].speed_m_s), n, rng)
-    env.set_commands(commands)
-    obs, _ = env.reset()
-    env.set_commands(commands)
-    obs = env.get_observations()
     if check and not np.array_equal(commands[index], stored.command):
         raise ReplayMismatch(
             f"run {run_id} {scenario}/{index}: the seed {seed} gives command "

@@ -47,11 +47,18 @@ def test_soft_report_preset_keeps_the_published_zeta():
         ("contact.physics_hz=410", "contact.physics_hz"),  # 410 / 50 = 8.2 substeps
         ("+reward.weights.bogus=1", "reward.weights.bogus"),
         ("contact.foot_mesh=/nonexistent/foot.stl", "contact.foot_mesh"),
+        ("eval.friction=0", "eval.friction"),
+        ("eval.friction=-0.3", "eval.friction"),
     ],
 )
 def test_invalid_value_is_refused_naming_its_key(override, key):
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         compose([override])
+
+
+def test_evaluation_friction_defaults_to_the_reports_0_3_and_may_be_randomised():
+    assert compose([]).eval.friction == 0.3
+    assert compose(["eval.friction=null"]).eval.friction is None
 
 
 def test_unknown_key_is_refused_by_hydra():
