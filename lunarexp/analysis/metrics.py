@@ -9,7 +9,10 @@ Conventions
   use the rectangle rule ``E = sum_t P_t dt``: each sample stands for the control step
   that follows it, which matches a zero-order-hold controller and integrates a constant
   exactly and a sinusoid over whole periods exactly.
-- Positions are world frame, metres, z up; only x and y are used. Velocities in
+- Positions are world frame, metres, z up; only x and y are used. The distance of a
+  traversal is the length of its low-passed base path (:func:`distance_m`): the body sways
+  sideways and back and forth at the gait frequency, and the raw polyline
+  (:func:`path_length_m`) counts that sway as distance. Velocities in
   :func:`tracking_error` may be in any frame as long as command and measurement share it
   (the report's commands are in the base's yaw-aligned frame).
 - Power inputs are **per joint** ``(..., T, J)``, W (see :mod:`lunarexp.analysis.power`);
@@ -23,6 +26,16 @@ import numpy as np
 MIN_COMMAND_SPEED_M_S = 1e-3
 """Commands slower than this are treated as "stand still" and left out of the
 relative tracking error (whose denominator is the commanded speed)."""
+
+DISTANCE_WINDOW_S = 1.0
+"""Width of the moving average that low-passes the base path for :func:`distance_m`, s.
+
+Sway of amplitude A at frequency f adds about (2 pi f A)^2 / (4 v^2) to the length of a
+path walked at speed v (1 cm at 1.5 Hz, 0.2 m/s: +5.5 %). A centred moving average of
+width W scales the sway by |sinc(f W)| = |sin(pi f W) / (pi f W)|, so what is left,
+(2 pi f A sinc(f W))^2 / (4 v^2) <= A^2 / (v W)^2, is bounded whatever the gait frequency:
+with W = 1 s, 1 cm of sway at 0.2 m/s adds at most 0.25 %. The path itself curves slowly
+(yaw rate <= 0.05 rad/s: radius >= 4 m) and a 1 s average shortens it by well under 0.1 %."""
 
 
 def path_length_m(base_xy: np.ndarray) -> np.ndarray:
@@ -39,6 +52,58 @@ def path_length_m(base_xy: np.ndarray) -> np.ndarray:
     if xy.shape[-1] != 2:
         raise ValueError(f"base_xy must end in 2 (x, y), got shape {xy.shape}")
     return np.linalg.norm(np.diff(xy, axis=-2), axis=-1).sum(axis=-1)
+
+
+def low_passed_path(base_xy: np.ndarray, dt_s: float,
+                    window_s: float = DISTANCE_WINDOW_S) -> np.ndarray:
+    """Centred moving average of the base path over ``window_s``, with its end points kept.
+
+    The window spans the odd number of samples nearest ``window_s / dt_s`` (at least 1).
+    Near the ends the path is extended by its point reflection through the end point
+    (x[-k] = 2 x[0] - x[k]), so the average keeps the start and end points exactly and a
+    path walked straight at constant speed is left unchanged.
+
+    Args:
+        base_xy: (..., T, 2) base position, world frame, m.
+        dt_s: sample period, s.
+        window_s: averaging width, s (0: the path as it is).
+
+    Returns:
+        (..., T, 2) low-passed path, m.
+    """
+    xy = _as_float(base_xy, "base_xy", min_ndim=2)
+    _check_dt(dt_s)
+    if not window_s >= 0:
+        raise ValueError(f"window_s must be >= 0, got {window_s}")
+    n_t = xy.shape[-2]
+    half = min(int(round(window_s / dt_s / 2)), n_t - 1)
+    if half <= 0:
+        return xy.copy()
+    start, end = xy[..., :1, :], xy[..., -1:, :]
+    head = 2 * start - xy[..., half:0:-1, :]
+    tail = 2 * end - xy[..., -2 : -half - 2 : -1, :]
+    padded = np.concatenate([head, xy, tail], axis=-2)
+    cumsum = np.cumsum(padded, axis=-2)
+    cumsum = np.concatenate([np.zeros_like(cumsum[..., :1, :]), cumsum], axis=-2)
+    width = 2 * half + 1
+    return (cumsum[..., width:, :] - cumsum[..., :-width, :]) / width
+
+
+def distance_m(base_xy: np.ndarray, dt_s: float, window_s: float = DISTANCE_WINDOW_S) -> np.ndarray:
+    """Distance travelled, m: length of the low-passed base path (:func:`low_passed_path`).
+
+    This, not the raw :func:`path_length_m`, is the distance of MCOT and of the net
+    tracking error: sway at the gait frequency does not move the robot anywhere.
+
+    Args:
+        base_xy: (..., T, 2) base position, world frame, m.
+        dt_s: sample period, s.
+        window_s: averaging width, s (:data:`DISTANCE_WINDOW_S`).
+
+    Returns:
+        (...) distance, m.
+    """
+    return path_length_m(low_passed_path(base_xy, dt_s, window_s))
 
 
 def mech_energy_j(power_mech_w: np.ndarray, dt_s: float) -> np.ndarray:
@@ -151,6 +216,7 @@ def traversal_metrics(
     mass_kg: float = 13.5,
     gravity_m_s2: float = 1.62,
     commanded_distance: np.ndarray | float | None = None,
+    distance_window_s: float = DISTANCE_WINDOW_S,
 ) -> dict[str, np.ndarray]:
     """All per-traversal metrics of one rollout (or a batch along a leading axis).
 
@@ -165,11 +231,13 @@ def traversal_metrics(
         gravity_m_s2: gravity, m/s^2.
         commanded_distance: distance the traversal asks for, m; default the length of the
             commanded path (:func:`commanded_distance_m`).
+        distance_window_s: low-pass width of :func:`distance_m`, s.
 
     Returns:
-        Dict with ``distance_m`` (path length), ``mech_energy_j`` and ``total_energy_j``
-        (per robot), ``mcot``, ``tracking_error``, ``net_tracking_error``; each an array of
-        the leading shape (0-d for one rollout).
+        Dict with ``distance_m`` (low-passed path length, :func:`distance_m`),
+        ``path_length_m`` (raw polyline), ``mech_energy_j`` and ``total_energy_j`` (per
+        robot), ``mcot``, ``tracking_error``, ``net_tracking_error``; each an array of the
+        leading shape (0-d for one rollout).
     """
     arrays = {
         "base_xy": base_xy, "power_mech_w": power_mech_w, "power_total_w": power_total_w,
@@ -178,7 +246,7 @@ def traversal_metrics(
     lengths = {_as_float(a, name, min_ndim=2).shape[-2] for name, a in arrays.items()}
     if len(lengths) != 1:
         raise ValueError(f"inputs disagree on the number of samples T: {sorted(lengths)}")
-    distance = path_length_m(base_xy)
+    distance = distance_m(base_xy, dt_s, distance_window_s)
     e_mech = mech_energy_j(power_mech_w, dt_s)
     e_total = total_energy_j(power_total_w, dt_s)
     if commanded_distance is None:
@@ -188,6 +256,7 @@ def traversal_metrics(
         raise ValueError(f"inputs disagree on the batch shape: {lead_shapes}")
     return {
         "distance_m": distance,
+        "path_length_m": path_length_m(base_xy),
         "mech_energy_j": e_mech,
         "total_energy_j": e_total,
         "mcot": mcot(e_mech, mass_kg, gravity_m_s2, distance),

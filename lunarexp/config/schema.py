@@ -325,6 +325,22 @@ class ScenarioConfig:
 
 
 @dataclass
+class StanceConfig:
+    """Stance detection for the gait measures, one rule for both contact models, on the
+    vertical ground force of each foot recorded per control step (lunarexp.analysis.gait:
+    StanceRule). Defaults: 20 % / 10 % of the static foot load 13.5 x 1.62 / 4 = 5.47 N."""
+
+    touchdown_n: float = 1.1
+    """A foot touches down when its force rises above this, N."""
+    liftoff_n: float = 0.55
+    """A foot in stance lifts off when its force falls below this, N (<= touchdown_n)."""
+    min_stance_s: float = 0.06
+    """A shorter stance is a graze and counts as swing, s (3 control steps at 50 Hz)."""
+    min_swing_s: float = 0.06
+    """A shorter swing is contact flicker and counts as stance, s."""
+
+
+@dataclass
 class EvalConfig:
     """Evaluation traversals (report: 100 x slow and fast over gently sloped terrain)."""
 
@@ -350,6 +366,12 @@ class EvalConfig:
     """physics (default): joint torque and power as means over the physics substeps of each
     control step; step_end: one reading at each control step's end (the report's). Stored
     per rollout in rollouts.power_sampling. See PowerSampling."""
+    stance: StanceConfig = field(default_factory=StanceConfig)
+    """Stance rule of foot_samples.contact and the gait table."""
+    distance_window_s: float = 1.0
+    """Width of the moving average that low-passes the base path before its length is
+    taken as the traversal's distance_m, s (lunarexp.analysis.metrics.DISTANCE_WINDOW_S;
+    0 = the raw path, which rollouts.path_length_m keeps)."""
 
 
 @dataclass

@@ -177,6 +177,11 @@ def validate(cfg: DictConfig) -> None:
         c.positive(f"eval.scenarios.{i}.speed_m_s", f"eval.scenarios.{i}.duration_s")
     c.nonneg("eval.side_fraction_max", "eval.yaw_rate_max_rad_s")
     c.check("eval.terrain_difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
+    c.nonneg("eval.stance.liftoff_n", "eval.stance.min_stance_s", "eval.stance.min_swing_s",
+             "eval.distance_window_s")
+    c.check("eval.stance.touchdown_n",
+            lambda v: _finite(v) and v >= c.get("eval.stance.liftoff_n"),
+            ">= eval.stance.liftoff_n and finite (hysteresis: touch down above, lift off below)")
     if c.get("eval.friction") is not None:
         c.check("eval.friction", lambda v: _finite(v) and v > 0,
                 "null (training's randomisation) or a sliding friction > 0, finite")

@@ -24,6 +24,12 @@ with ``step_end`` they are the step-end reading. Energies and MCOT integrate tho
 and ``power_loss_w`` is the loss model on them (it is linear in P_mech and tau^2). Each foot
 sample says whether the foot touched the rigid ground under the soil during the step
 (``bottomed``; never on rigid ground).
+
+Stance (``foot_samples.contact``) is one rule for both contact models, applied to the
+recorded vertical foot force of the whole traversal (``eval.stance``;
+:func:`lunarexp.analysis.gait.stance_from_force`). ``distance_m`` is the length of the
+low-passed base path (``eval.distance_window_s``; :func:`lunarexp.analysis.metrics.distance_m`),
+so body sway does not count as distance; ``path_length_m`` keeps the raw polyline.
 """
 
 from __future__ import annotations
@@ -34,8 +40,10 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from lunarexp.analysis.gait import StanceRule, stance_from_force
 from lunarexp.analysis.metrics import (
     commanded_distance_m,
+    distance_m,
     mcot,
     net_tracking_error,
     path_length_m,
@@ -162,7 +170,6 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     )
     tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
     alive = np.ones(n, bool)
-    threshold = float(cfg.contact.contact_force_threshold_n)
     with torch.inference_mode():
         for t in range(steps):
             actions = policy(obs)
@@ -184,7 +191,6 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
             tr.foot_pos_m[:, t] = env.pre_reset_foot_pos_w
             tr.base_xy_m[:, t + 1] = env.pre_reset_base_pos_w[:, :2]
             tr.foot_force_n[:, t] = env.foot_normal_force_n
-            tr.foot_contact[:, t] = env.foot_normal_force_n > threshold
             tr.slip_m_s[:, t] = env.pre_reset_foot_slip_m_s
             if soft:
                 tr.sinkage_m[:, t] = env.foot_sinkage_m
@@ -202,6 +208,11 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
                 progress.update(1)
             if not alive.any():
                 break
+    # Stance needs the whole force trace (minimum phase durations): judged once, per traversal.
+    rule = StanceRule.from_config(cfg.eval.stance)
+    for i in range(n):
+        T = int(tr.length[i])
+        tr.foot_contact[i, :T] = stance_from_force(tr.foot_force_n[i, :T], dt, rule)
     return tr
 
 
@@ -215,15 +226,18 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     g = float(cfg.env.gravity_m_s2)
     if T == 0:  # diverged at its first step: nothing walked, nothing to normalise by
         nan = float("nan")
-        metrics = {"distance_m": 0.0, "mech_energy_j": 0.0, "total_energy_j": 0.0,
-                   "mcot": nan, "tracking_error": nan, "net_tracking_error": nan}
+        metrics = {"distance_m": 0.0, "path_length_m": 0.0, "mech_energy_j": 0.0,
+                   "total_energy_j": 0.0, "mcot": nan, "tracking_error": nan,
+                   "net_tracking_error": nan}
     else:
         metrics = traversal_metrics(
             tr.base_xy_m[i, 1 : T + 1], power["mech"], power["total"], cmd_xy,
             tr.v_xy_base[i, :T], tr.dt_s, mass_kg=mass_kg, gravity_m_s2=g,
         )
         # The path starts at the spawn point, one sample before the first step's position.
-        metrics["distance_m"] = path_length_m(tr.base_xy_m[i, : T + 1])
+        path = tr.base_xy_m[i, : T + 1]
+        metrics["distance_m"] = distance_m(path, tr.dt_s, float(cfg.eval.distance_window_s))
+        metrics["path_length_m"] = path_length_m(path)
         metrics["mcot"] = mcot(metrics["mech_energy_j"], mass_kg, g, metrics["distance_m"])
         metrics["net_tracking_error"] = net_tracking_error(
             metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s))

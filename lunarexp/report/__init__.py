@@ -56,7 +56,7 @@ def gait_per_rollout(conn, rollouts: pd.DataFrame) -> pd.DataFrame:
     memory stays bounded by the longest traversal."""
     rows = []
     for r in rollouts.itertuples(index=False):
-        summary = rollout_gait(foot_series(conn, r.rollout_id), float(r.dt_s), r.contact)
+        summary = rollout_gait(foot_series(conn, r.rollout_id), float(r.dt_s))
         if summary is not None:
             rows.append({"rollout_id": r.rollout_id, "contact": r.contact, "scenario": r.scenario, **summary})
     return pd.DataFrame(rows, columns=["rollout_id", "contact", "scenario", "duty_factor", "stride_length_m",

@@ -22,12 +22,7 @@ import numpy as np
 import pandas as pd
 from tabulate import tabulate
 
-from lunarexp.analysis.gait import (
-    RIGID_CONTACT_THRESHOLD_N,
-    SOFT_CONTACT_THRESHOLD_N,
-    contact_from_force,
-    gait_summary,
-)
+from lunarexp.analysis.gait import StanceRule, gait_summary, stance_from_force
 from lunarexp.report.queries import OUTCOME_FLAGS, SAMPLE_METRICS, TRAVERSAL_COLUMNS
 from lunarexp.robot.model import LEGS
 
@@ -339,20 +334,33 @@ def seeds_table(runs: pd.DataFrame, level: float = 0.95) -> ReportTable:
 
 # --- gait ----------------------------------------------------------------------------------
 
-def rollout_gait(feet: pd.DataFrame, dt_s: float, contact_model: str) -> dict[str, float | str] | None:
-    """:func:`gait_summary` of one rollout's foot samples (rows step x foot); None when a
-    foot of the robot is missing. Stance is the stored ``contact`` flag, or, where it is
-    NULL, the normal force above the contact model's default threshold."""
+def rollout_stance(feet: pd.DataFrame, dt_s: float,
+                   rule: StanceRule = StanceRule()) -> pd.DataFrame | None:
+    """step x leg stance flags of one rollout's foot samples (rows step x foot); None when
+    a foot of the robot is missing. Stance is the stored ``contact`` flag (the evaluation's
+    stance rule), or, where it is NULL, ``rule`` applied to the stored normal force: the
+    same rule whatever the contact model."""
     if feet.empty or not set(FOOT_NAMES) <= set(feet["foot"]):
         return None
     wide = feet.pivot(index="step", columns="foot")
-    force = wide["normal_force_n"][list(FOOT_NAMES)].to_numpy(float)
     stored = wide["contact"][list(FOOT_NAMES)]
     if stored.isna().to_numpy().any():
-        threshold = RIGID_CONTACT_THRESHOLD_N if contact_model == "rigid" else SOFT_CONTACT_THRESHOLD_N
-        contact = contact_from_force(force, threshold)
+        force = wide["normal_force_n"][list(FOOT_NAMES)].to_numpy(float)
+        flags = stance_from_force(force, dt_s, rule)
     else:
-        contact = stored.to_numpy().astype(bool)
+        flags = stored.to_numpy().astype(bool)
+    return pd.DataFrame(flags, index=wide.index, columns=list(LEGS))
+
+
+def rollout_gait(feet: pd.DataFrame, dt_s: float,
+                 rule: StanceRule = StanceRule()) -> dict[str, float | str] | None:
+    """:func:`gait_summary` of one rollout's foot samples (rows step x foot), stance by
+    :func:`rollout_stance`; None when a foot of the robot is missing."""
+    stance = rollout_stance(feet, dt_s, rule)
+    if stance is None:
+        return None
+    contact = stance.to_numpy()
+    wide = feet.pivot(index="step", columns="foot")
     pos = np.stack([wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"], axis=-1)
     slip = wide["slip_speed_m_s"][list(FOOT_NAMES)].to_numpy(float)
     return gait_summary(contact, pos, slip, dt_s, feet=LEGS)

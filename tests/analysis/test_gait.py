@@ -5,13 +5,16 @@ import pytest
 
 from lunarexp.analysis.gait import (
     SOFT_CONTACT_THRESHOLD_N,
+    StanceRule,
     classify_gait,
     contact_from_force,
+    drop_short_phases,
     duty_factor,
     gait_summary,
     phase_coherence,
     phase_offsets,
     slip_m_s,
+    stance_from_force,
     static_foot_load_n,
     stride_frequency_hz,
     stride_length_m,
@@ -59,6 +62,79 @@ def test_hysteresis_keeps_batch_and_foot_axes():
     held = contact_from_force(force, threshold_n=0.3, release_n=0.1)
     assert held.shape == (2, 6, 4)
     assert held.sum() == 3 and held[1, 1:4, 2].all()
+
+
+def test_stance_thresholds_are_fractions_of_the_static_foot_load():
+    # Touch down above 20 % and lift off below 10 % of 13.5 x 1.62 / 4 = 5.47 N (rounded).
+    rule = StanceRule()
+    assert rule.touchdown_n == pytest.approx(0.2 * static_foot_load_n(), abs=0.01)
+    assert rule.liftoff_n == pytest.approx(0.1 * static_foot_load_n(), abs=0.01)
+    with pytest.raises(ValueError):
+        StanceRule(touchdown_n=0.5, liftoff_n=0.6)
+    with pytest.raises(ValueError):
+        StanceRule(min_swing_s=-0.02)
+
+
+def test_standing_robot_with_contact_flicker_takes_no_strides():
+    # All four feet carry their 5.47 N share. On fl and fr one reading in four drops to 0 N
+    # (a rigid foot bouncing off the ground for a step): the old single threshold saw a
+    # touchdown every 4 x 0.02 s = 12.5 Hz. On rl and rr two readings in nine drop out:
+    # 1 / 0.18 s = 5.6 Hz. Both gaps are shorter than min_swing_s (3 samples).
+    force = np.full((500, 4), static_foot_load_n())
+    force[3::4, :2] = 0.0
+    force[5::9, 2:] = 0.0
+    force[6::9, 2:] = 0.0
+    old = contact_from_force(force, SOFT_CONTACT_THRESHOLD_N)
+    np.testing.assert_allclose(stride_frequency_hz(old, DT), [12.5, 12.5, 50 / 9, 50 / 9])
+    contact = stance_from_force(force, DT)
+    assert contact.all()
+    assert np.isnan(stride_frequency_hz(contact, DT)).all()
+    foot_pos = np.zeros((500, 4, 3))
+    summary = gait_summary(contact, foot_pos, np.zeros((500, 4)), DT)
+    assert summary["gait"] == "standing" and np.isnan(summary["stride_length_m"])
+
+
+def test_foot_dragging_through_the_soil_surface_is_not_stance():
+    # A swinging foot that drags through the top centimetre feels 0.3-0.9 N of lift
+    # (above the old 0.27 N threshold, below the 1.1 N touchdown level); then a real
+    # stance at 5 N whose load dips to 0.7 N mid-stance (above the 0.55 N lift-off level).
+    drag = 0.6 + 0.3 * np.sin(np.arange(20))
+    stance = np.full(15, 5.0)
+    stance[7] = 0.7
+    force = np.concatenate([drag, stance, np.zeros(10)])[:, None]
+    contact = stance_from_force(force, DT)[:, 0]
+    np.testing.assert_array_equal(contact, (np.arange(45) >= 20) & (np.arange(45) < 35))
+    assert contact_from_force(force, SOFT_CONTACT_THRESHOLD_N)[:20, 0].all()
+
+
+def test_short_graze_in_a_swing_is_not_a_step():
+    # A 2-sample touch (0.04 s < min_stance_s = 0.06 s) inside a 20-sample swing is dropped;
+    # a 3-sample stance is kept.
+    c = np.ones((60, 1), bool)
+    c[10:30] = False
+    c[18:20] = True
+    c[40:50] = False
+    c[44:47] = True
+    out = drop_short_phases(c, min_stance_steps=3, min_swing_steps=3)[:, 0]
+    expected = np.ones(60, bool)
+    expected[10:30] = False
+    expected[40:44] = False
+    expected[47:50] = False
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_stance_rule_keeps_a_real_trot_and_the_batch_axes():
+    # 15 samples of 6 N stance, 10 of 0 N swing per stride: the rule changes nothing, and
+    # a batch of two traces gives each its own flags. (From sample 12 no phase is cut
+    # shorter than 3 samples by the start of the trace; a shorter one would be absorbed.)
+    contact = footfalls([0.0, 0.5, 0.5, 0.0])[12:]
+    force = np.where(contact, 6.0, 0.0)
+    np.testing.assert_array_equal(stance_from_force(force, DT), contact)
+    batch = np.stack([force, np.full_like(force, 6.0)])
+    out = stance_from_force(batch, DT)
+    assert out.shape == (2,) + force.shape
+    np.testing.assert_array_equal(out[0], contact)
+    assert out[1].all()
 
 
 def test_duty_and_stride_frequency_exact_on_square_waves():

@@ -5,6 +5,8 @@ import pytest
 
 from lunarexp.analysis.metrics import (
     commanded_distance_m,
+    distance_m,
+    low_passed_path,
     mcot,
     mech_energy_j,
     net_tracking_error,
@@ -38,6 +40,56 @@ def test_path_length_batches_over_leading_axis():
     xy[1, :, 0] = np.arange(5)  # 4 m
     xy[2, :, 1] = -2 * np.arange(5)  # 8 m
     np.testing.assert_allclose(path_length_m(xy), [0.0, 4.0, 8.0])
+
+
+def _swaying_walk(speed_m_s=0.2, duration_s=50.0, sway_m=0.01, sway_hz=1.5):
+    """Base path walking straight along x with a lateral sway y = A sin(2 pi f t)."""
+    t = np.arange(int(round(duration_s / DT)) + 1) * DT
+    return np.stack([speed_m_s * t, sway_m * np.sin(2 * np.pi * sway_hz * t)], axis=-1)
+
+
+def test_sway_inflates_raw_path_length_but_not_distance():
+    # 0.2 m/s for 50 s with 1 cm of lateral sway at 1.5 Hz (25 whole sway periods).
+    # Raw length: the speed is v sqrt(1 + k^2 cos^2 wt), k = 2 pi f A / v = 0.4712, whose
+    # mean over a period is the series 1 + k^2/4 - 3 k^4/64 + 5 k^6/256 - 175 k^8/16384
+    # = 1.05341 (the "+5.5 %" to first order, k^2 / 4). After the 1 s moving average the
+    # sway is scaled by |sinc(1.5)| = 0.2122, leaving +k^2 0.2122^2 / 4 = 0.25 %.
+    xy = _swaying_walk()
+    k2 = (2 * np.pi * 1.5 * 0.01 / 0.2) ** 2
+    raw_factor = 1 + k2 / 4 - 3 * k2**2 / 64 + 5 * k2**3 / 256 - 175 * k2**4 / 16384
+    assert path_length_m(xy) == pytest.approx(10.0 * raw_factor, rel=2e-4)
+    residual = np.sin(1.5 * np.pi) / (1.5 * np.pi)
+    assert distance_m(xy, DT) == pytest.approx(10.0 * (1 + k2 * residual**2 / 4), rel=2e-4)
+    assert distance_m(xy, DT) == pytest.approx(10.0, rel=0.01)
+
+
+def test_low_pass_keeps_a_straight_walk_and_both_end_points():
+    # A straight walk at constant speed is its own moving average (the end reflection
+    # continues the line), and the end points stay where they are even with sway.
+    t = np.arange(301) * DT
+    straight = np.stack([0.3 * t + 1.0, -0.1 * t], axis=-1)
+    np.testing.assert_allclose(low_passed_path(straight, DT), straight, atol=1e-12)
+    assert distance_m(straight, DT) == pytest.approx(np.hypot(0.3, 0.1) * 6.0)
+    swaying = _swaying_walk(duration_s=6.0, sway_hz=1.3)
+    smooth = low_passed_path(swaying, DT)
+    np.testing.assert_allclose(smooth[[0, -1]], swaying[[0, -1]], atol=1e-12)
+
+
+def test_distance_follows_a_slowly_turning_path():
+    # 0.2 m/s on a circle of radius 4 m (yaw rate 0.05 rad/s) for 50 s: arc 10 m. The 1 s
+    # average pulls points inward by about (v W)^2 / (24 R) = 0.4 mm: length -1e-4 relative.
+    t = np.arange(2501) * DT
+    theta = 0.05 * t
+    xy = 4.0 * np.stack([np.sin(theta), 1 - np.cos(theta)], axis=-1)
+    assert distance_m(xy, DT) == pytest.approx(10.0, rel=5e-4)
+
+
+def test_distance_window_zero_is_the_raw_path_and_batches():
+    xy = np.stack([_swaying_walk(duration_s=4.0), _swaying_walk(duration_s=4.0, sway_m=0.0)])
+    np.testing.assert_allclose(distance_m(xy, DT, window_s=0.0), path_length_m(xy))
+    assert distance_m(xy, DT).shape == (2,)
+    with pytest.raises(ValueError):
+        distance_m(xy, DT, window_s=-1.0)
 
 
 def test_constant_power_energy():
@@ -132,6 +184,7 @@ def test_traversal_metrics_on_slow_synthetic_walk():
     m = traversal_metrics(xy, mech, total, cmd, vel, DT)
     distance = 0.19 * (T - 1) * DT  # T samples span T - 1 steps
     assert m["distance_m"] == pytest.approx(distance)
+    assert m["path_length_m"] == pytest.approx(distance)  # no sway: raw = low-passed
     assert m["mech_energy_j"] == pytest.approx(2.27 * 50)
     assert m["total_energy_j"] == pytest.approx(7.96 * 50)
     assert m["mcot"] == pytest.approx(2.27 * 50 / (13.5 * 1.62 * distance))

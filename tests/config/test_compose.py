@@ -49,6 +49,9 @@ def test_soft_report_preset_keeps_the_published_zeta():
         ("contact.foot_mesh=/nonexistent/foot.stl", "contact.foot_mesh"),
         ("eval.friction=0", "eval.friction"),
         ("eval.friction=-0.3", "eval.friction"),
+        ("eval.stance.touchdown_n=0.4", "eval.stance.touchdown_n"),  # below liftoff 0.55 N
+        ("eval.stance.min_swing_s=-0.02", "eval.stance.min_swing_s"),
+        ("eval.distance_window_s=-1", "eval.distance_window_s"),
     ],
 )
 def test_invalid_value_is_refused_naming_its_key(override, key):

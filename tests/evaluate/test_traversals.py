@@ -79,3 +79,39 @@ def test_physics_rate_columns_feed_the_energy_and_step_end_stays_an_option():
     np.testing.assert_array_equal(joints["torque_abs_max_nm"],
                                   phys.joint_means["torque_abs_max_nm"][0, :steps].ravel())
     assert not feet["bottomed"].any() and metrics["bottomed_fraction"] == 0.0  # rigid ground
+
+
+def test_distance_is_the_low_passed_path_and_the_raw_length_is_kept():
+    cfg = compose(["runtime.sim_threads=1", "scale.eval_duration_scale=0.1"])  # slow: 5 s
+    policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
+    tr = run_scenario(cfg, policy, cfg.eval.scenarios[0], n=1, seed=5)
+    # Replace the recorded path by 0.2 m/s along x with 1 cm of lateral sway at 1.5 Hz over
+    # the 250 steps (5 s, 1 m): the raw polyline is longer by the factor
+    # 1 + k^2/4 - 3 k^4/64 + 5 k^6/256 (k = 2 pi f A / v = 0.471) = 1.0534; the 1 s
+    # moving average leaves +k^2 sinc(1.5)^2 / 4 = +0.25 %.
+    t = np.arange(tr.base_xy_m.shape[1]) * tr.dt_s
+    tr.base_xy_m[0] = np.stack([0.2 * t, 0.01 * np.sin(2 * np.pi * 1.5 * t)], axis=-1)
+    metrics, _, _, steps = _rollout_rows(cfg, tr, 0, mass_kg=13.5)
+    assert steps == 250
+    k2 = (2 * np.pi * 1.5 * 0.01 / 0.2) ** 2
+    assert metrics["path_length_m"] == pytest.approx(
+        1.0 * (1 + k2 / 4 - 3 * k2**2 / 64 + 5 * k2**3 / 256), rel=1e-3)
+    assert metrics["distance_m"] == pytest.approx(1.0, rel=0.01)
+    commanded_m = np.hypot(*tr.commands[0, :2]) * 5.0  # the side command adds to the path
+    assert metrics["net_tracking_error"] == pytest.approx(
+        abs(metrics["distance_m"] - commanded_m) / commanded_m)
+
+
+def test_stored_stance_is_the_stance_rule_on_the_recorded_force():
+    from lunarexp.analysis.gait import StanceRule, stance_from_force
+
+    cfg = compose(["runtime.sim_threads=1", "scale.eval_duration_scale=0.04"])  # 2 s
+    policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
+    tr = run_scenario(cfg, policy, cfg.eval.scenarios[0], n=2, seed=5)
+    expected = stance_from_force(tr.foot_force_n, tr.dt_s, StanceRule.from_config(cfg.eval.stance))
+    np.testing.assert_array_equal(tr.foot_contact, expected)
+    # Spawned 5 mm above the ground, the robot falls for up to sqrt(2 x 0.005 / 1.62) =
+    # 0.079 s, about 4 steps; standing on all four feet after that, it stays in stance.
+    assert tr.foot_contact[:, 10:].all()
+    _, _, feet, _ = _rollout_rows(cfg, tr, 1, mass_kg=13.5)
+    np.testing.assert_array_equal(feet["contact"], expected[1].ravel())

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from lunarexp.report import build_report
-from lunarexp.report.tables import MAD_TO_SD, outliers_table, student_t_quantile
+from lunarexp.report.tables import MAD_TO_SD, outliers_table, rollout_gait, student_t_quantile
+from lunarexp.robot.model import LEGS
 
 
 def stat(report, scenario, contact, metric):
@@ -164,3 +166,18 @@ def test_student_t_quantile_tails_and_symmetry():
     # df = 2 has the closed form t = (2p - 1) sqrt(2 / (4 p (1 - p))).
     p = 0.99
     assert student_t_quantile(p, 2) == pytest.approx((2 * p - 1) * math.sqrt(2 / (4 * p * (1 - p))), rel=1e-9)
+
+
+def test_gait_of_unflagged_samples_uses_the_one_stance_rule():
+    # Foot samples without stored contact flags (NULL): stance comes from the force by the
+    # stance rule, the same whatever the contact model. A robot standing on 5.47 N per foot
+    # with one reading in four dropping to 0 N (contact flicker, 12.5 Hz under a single
+    # threshold) takes no strides.
+    steps = np.arange(200)
+    rows = [{"step": t, "foot": f"{leg}_foot", "contact": None,
+             "normal_force_n": 0.0 if t % 4 == 3 else 5.47, "slip_speed_m_s": 0.0,
+             "foot_x_m": 0.0, "foot_y_m": 0.0, "foot_z_m": 0.0}
+            for t in steps for leg in LEGS]
+    summary = rollout_gait(pd.DataFrame(rows), 0.02)
+    assert summary["gait"] == "standing" and summary["duty_factor"] == 1.0
+    assert math.isnan(summary["stride_frequency_hz"]) and math.isnan(summary["stride_length_m"])
