@@ -171,7 +171,10 @@ class ContactConfig:
     zeta_range: Optional[list[float]] = None
     """If set, [lo, hi]: zeta drawn log-uniformly per environment at each reset."""
     soil_depth_m: float = 0.05
-    """Depth of the RFT soil layer above the rigid fallback ground (report 0.05 m)."""
+    """Depth of the RFT soil layer above the rigid fallback ground (report 0.05 m). Each soft
+    preset sets a depth its zeta carries dynamic loads in (derivations in
+    conf/contact/*.yaml: 0.12 m at 2.08e5, 0.05 m at 2.15e7); a foot that reaches the ground
+    under it is flagged ``bottomed`` in evaluation."""
     foot_mesh: Optional[str] = None
     """Path of a foot mesh file (any format trimesh reads), foot frame with its origin at
     the foot centre; None = built-in hemisphere of robot.foot_radius_m."""

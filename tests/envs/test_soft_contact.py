@@ -24,7 +24,7 @@ from .conftest import env_cfg
 
 R = 0.03
 LOAD_N = 13.5 * 1.62 / 4
-SOIL_M = 0.05
+SOIL_M = 0.12  # soil_depth_m of conf/contact/soft.yaml
 
 
 def cap_force_n(depth_m: float, zeta: float) -> float:
@@ -54,7 +54,7 @@ def stand(overrides=(), seconds=2.0, n=2):
     for _ in range(int(round(seconds * 50))):
         _, _, done, _ = env.step(torch.zeros(n, 12))
         assert not done.any()
-    # Depth of each sphere's lowest point below the soil surface (z = 0.05 m on flat ground).
+    # Depth of each sphere's lowest point below the soil surface (z = SOIL_M on flat ground).
     foot_z = env.foot_positions_w()[..., 2]
     return env, SOIL_M - (foot_z - R)
 
