@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
 from lunarexp.config import compose, config_hash, to_container
-from lunarexp.db import Heartbeat, RunRegistry, begin_write
+from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write
 from lunarexp.db.writes import delete_rollouts
 from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
@@ -139,7 +139,7 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
             _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
                  f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})")
 
-    trainer = Trainer(cfg, engine, run.id, run.artifact_dir,
+    trainer = Trainer(cfg, run.artifact_dir, sinks=[DatabaseSink(engine, run.id)],
                       on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
                       on_iteration=on_iteration)
     result = trainer.train(init_ckpt, init_it)

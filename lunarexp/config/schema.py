@@ -298,6 +298,9 @@ class PPOConfig:
     """Control steps per environment per iteration (rollout length)."""
     save_interval: int = 50
     """Checkpoint every this many iterations (and at the end)."""
+    check_for_nan: bool = True
+    """Stop training when observations, rewards or losses hold NaN / inf (rsl-rl's
+    ``check_for_nan``); the environment already resets diverged simulations itself."""
 
 
 @dataclass

@@ -33,6 +33,7 @@ from lunarexp.db.registry import (
     RunRecord,
     RunRegistry,
 )
+from lunarexp.db.train_sink import DatabaseSink
 from lunarexp.db.writes import (
     delete_iterations_after,
     delete_run_results,
@@ -44,6 +45,7 @@ __all__ = [
     "MIGRATIONS",
     "SCHEMA_VERSION",
     "Base",
+    "DatabaseSink",
     "FootSample",
     "Heartbeat",
     "JointSample",

@@ -36,5 +36,5 @@ def rsl_rl_train_cfg(cfg) -> dict:
             "schedule": str(p.schedule),
             "desired_kl": float(p.desired_kl),
         },
-        "check_for_nan": True,
+        "check_for_nan": bool(p.check_for_nan),
     }

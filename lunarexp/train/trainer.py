@@ -3,30 +3,41 @@
 We construct rsl-rl's ``OnPolicyRunner`` (models, PPO, storage) but run the loop here,
 mirroring ``OnPolicyRunner.learn``: its ``load()`` + ``learn()`` would restart iteration
 numbering and overwrite checkpoint files, while a resumed or transferred run must
-continue its count, set curricula per iteration and log each iteration to the database.
+continue its count and set curricula per iteration. What each iteration produced goes to
+the sinks the caller hands in (:mod:`lunarexp.train.sinks`: database, TensorBoard,
+progress bar); the trainer itself writes nothing but checkpoints.
+
+As rsl-rl's ``learn()`` does with ``check_for_nan``, observations, rewards and losses are
+checked for NaN / inf every iteration (``ppo.check_for_nan``): the environment resets a
+diverged simulation itself, so a non-finite value here is a bug, and training stops with
+:class:`NonFiniteError` instead of learning from it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import io
-import math
 import os
 import time
-from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from lunarexp.db import delete_iterations_after, write_iteration
 from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
 from lunarexp.train.curriculum import Schedule, reward_factor, schedule_from_config, terrain_difficulty
 from lunarexp.train.ppo_config import rsl_rl_train_cfg
 from lunarexp.train.signals import RunInterrupted, StopTraining
+from lunarexp.train.sinks import EpisodeStats, IterationRecord, ProgressSink, Sink, TensorBoardSink
 
-__all__ = ["StopTraining", "TrainResult", "Trainer", "make_runner", "set_threads"]
+__all__ = ["NonFiniteError", "StopTraining", "TrainResult", "Trainer", "make_runner",
+           "set_threads"]
+
+
+class NonFiniteError(FloatingPointError):
+    """A NaN or inf in the observations, rewards or losses of a training iteration."""
 
 
 @dataclass
@@ -55,22 +66,27 @@ def make_runner(env, cfg):
 
 
 class Trainer:
-    """Trains ``cfg`` into ``artifact_dir``; rows go to ``train_iterations`` of run_id."""
+    """Trains ``cfg`` into ``artifact_dir`` (checkpoints, TensorBoard logs), handing each
+    iteration's :class:`IterationRecord` to ``sinks`` (the caller's, e.g. the database)
+    after its own TensorBoard and progress sinks."""
 
-    def __init__(self, cfg, engine, run_id: int, artifact_dir: str | Path, *,
+    def __init__(self, cfg, artifact_dir: str | Path, *, sinks: Sequence[Sink] = (),
                  on_checkpoint=None, on_iteration=None, progress: bool | None = None):
         """``on_checkpoint(iteration)`` runs after each checkpoint is saved;
-        ``on_iteration(iteration, row)`` after each iteration's row is written (``row``: the
-        columns given to ``write_iteration``, with ``terms`` and ``extra`` as dicts); it may
-        raise :class:`StopTraining` to end training."""
+        ``on_iteration(iteration, row)`` after each iteration is recorded and checkpointed
+        (``row``: :meth:`IterationRecord.row`); it may raise :class:`StopTraining` to end
+        training."""
         self.cfg = cfg
-        self.engine = engine
-        self.run_id = run_id
         self.dir = Path(artifact_dir)
         self.schedule: Schedule = schedule_from_config(cfg)
         self.on_checkpoint = on_checkpoint
         self.on_iteration = on_iteration
-        self.progress = cfg.runtime.progress if progress is None else progress
+        show = cfg.runtime.progress if progress is None else progress
+        own: list[Sink] = [TensorBoardSink(self.dir / "tensorboard")]
+        if show:
+            own.append(ProgressSink(f"train {getattr(cfg.contact, 'name', 'run')} seed {cfg.seed}"))
+        # The caller's sinks last: an iteration is done once the last of them has it.
+        self.sinks: list[Sink] = own + list(sinks)
 
     def train(self, init_checkpoint: Path | None = None, init_iteration: int = 0) -> TrainResult:
         """Train to ``scale.iterations``.
@@ -86,8 +102,7 @@ class Trainer:
         torch.manual_seed(int(cfg.seed))
         np.random.seed(int(cfg.seed))
 
-        start = 0
-        source = None
+        start, source = 0, None
         own = latest_checkpoint(self.dir)
         if own is not None:
             start, source = own
@@ -98,101 +113,87 @@ class Trainer:
         runner = make_runner(env, cfg)
         if source is not None:
             load_checkpoint(runner, source)
-        # Iterations after the checkpoint are trained again: their old rows are replaced.
-        delete_iterations_after(self.engine, self.run_id, start)
         infos = {"config_seed": int(cfg.seed), "obs_normalization": bool(cfg.ppo.obs_normalization)}
         if start >= s.total_iterations:
+            for sink in self.sinks:
+                sink.start(start, s.total_iterations)
+                sink.close()
             last = latest_checkpoint(self.dir)
             path = last[1] if last else self._save(runner, start, infos)
             return TrainResult(start, path, 0.0, 0.0, runner.get_inference_policy(),
                                env.total_mass_kg)
-        writer = self._tensorboard()
-        alg = runner.alg
-        alg.train_mode()
-        obs = env.get_observations()
-        n_steps = int(cfg.ppo.num_steps_per_env)
-        ep_reward, ep_len = torch.zeros(env.num_envs), torch.zeros(env.num_envs)
-        rew_buf, len_buf = deque(maxlen=100), deque(maxlen=100)
         t_start = time.time()
-        steps_done = 0
         it = start
-        bar = self._bar(start, s.total_iterations)
         try:
+            for sink in self.sinks:
+                sink.start(start, s.total_iterations)
+            stats = EpisodeStats(env.num_envs)
+            obs = env.get_observations()
+            runner.alg.train_mode()
             for it in range(start, s.total_iterations):
-                t0 = time.time()
-                factor = reward_factor(s, it)
-                env.rewards.curriculum_factor = factor
-                difficulty = terrain_difficulty(s, it, cfg.terrain.difficulty)
-                env.set_terrain_difficulty(difficulty)
-                term_sums: dict[str, float] = {}
-                divergences = 0.0
-                with torch.inference_mode():
-                    for _ in range(n_steps):
-                        actions = alg.act(obs)
-                        obs, rewards, dones, extras = env.step(actions)
-                        alg.process_env_step(obs, rewards, dones, extras)
-                        ep_reward += rewards
-                        ep_len += 1
-                        done_ids = dones.nonzero(as_tuple=False).flatten()
-                        if len(done_ids):
-                            rew_buf.extend(ep_reward[done_ids].tolist())
-                            len_buf.extend(ep_len[done_ids].tolist())
-                            ep_reward[done_ids] = 0
-                            ep_len[done_ids] = 0
-                        for k, v in extras["log"].items():
-                            term_sums[k] = term_sums.get(k, 0.0) + float(v)
-                        divergences += extras["log"]["/divergence/resets"]
-                    collect_s = time.time() - t0
-                    alg.compute_returns(obs)
-                losses = alg.update()
-                dt = time.time() - t0
-                steps = n_steps * env.num_envs
-                steps_done += steps
-                done_its = it + 1
-                mean_reward = float(np.mean(rew_buf)) if rew_buf else float(ep_reward.mean())
-                mean_len = float(np.mean(len_buf)) if len_buf else float(ep_len.mean())
-                terms = {k.removeprefix("/reward/"): v / n_steps
-                         for k, v in term_sums.items() if k.startswith("/reward/")}
-                extra = {
-                    "collect_s": collect_s,
-                    "learn_s": dt - collect_s,
-                    "divergence_resets": divergences,
-                    "terminations": term_sums.get("/episode/terminations", 0.0),
-                    "action_std": float(alg.get_policy().output_std.detach().mean()),
-                    **{f"loss_{k}": float(v) for k, v in losses.items()},
-                }
-                row = dict(
-                    mean_reward=mean_reward, mean_episode_length=mean_len,
-                    steps_per_s=steps / dt, iteration_time_s=dt,
-                    reward_curriculum=factor, terrain_difficulty=difficulty,
-                    terms=terms, extra=extra,
-                )
-                write_iteration(self.engine, self.run_id, done_its, **row)
-                # From here the policy and the database both hold done_its iterations: an
+                obs, rec = self._iteration(env, runner.alg, obs, stats, it)
+                for sink in self.sinks:
+                    sink.record(rec)
+                # From here the policy and the record both hold rec.iteration iterations: an
                 # interrupt now checkpoints them as such.
-                it = done_its
-                self._log_tb(writer, done_its, mean_reward, mean_len, steps / dt, factor,
-                             difficulty, terms, extra)
-                if bar is not None:
-                    bar.set_postfix(reward=f"{mean_reward:.2f}", steps_s=f"{steps / dt:.0f}",
-                                    refresh=False)
-                    bar.update(1)
-                if self._should_save(done_its):
-                    self._save(runner, done_its, infos)
+                it = rec.iteration
+                if self._should_save(it):
+                    self._save(runner, it, infos)
                 if self.on_iteration is not None:
-                    self.on_iteration(done_its, row)
+                    self.on_iteration(it, rec.row())
         except (KeyboardInterrupt, RunInterrupted):
             self._save(runner, it, infos)
             raise RunInterrupted(f"interrupted after {it} iterations; checkpoint saved")
         finally:
-            if bar is not None:
-                bar.close()
-            if writer is not None:
-                writer.close()
+            for sink in self.sinks:
+                sink.close()
         wall = time.time() - t_start
+        steps_done = (s.total_iterations - start) * int(cfg.ppo.num_steps_per_env) * env.num_envs
         path = self._save(runner, s.total_iterations, infos)
         return TrainResult(s.total_iterations, path, wall, steps_done / max(wall, 1e-9),
                            runner.get_inference_policy(), env.total_mass_kg)
+
+    def _iteration(self, env, alg, obs, stats: EpisodeStats, it: int):
+        """Collect one rollout and update the policy; (next observations, the record)."""
+        cfg, s = self.cfg, self.schedule
+        check = bool(cfg.ppo.check_for_nan)
+        t0 = time.time()
+        factor = reward_factor(s, it)
+        env.rewards.curriculum_factor = factor
+        difficulty = terrain_difficulty(s, it, cfg.terrain.difficulty)
+        env.set_terrain_difficulty(difficulty)
+        n_steps = int(cfg.ppo.num_steps_per_env)
+        stats.begin_iteration()
+        with torch.inference_mode():
+            for _ in range(n_steps):
+                actions = alg.act(obs)
+                obs, rewards, dones, extras = env.step(actions)
+                if check:
+                    _check_finite(it + 1, observations=obs["policy"], critic=obs["critic"],
+                                  rewards=rewards)
+                alg.process_env_step(obs, rewards, dones, extras)
+                stats.step(rewards, dones, extras["log"])
+            collect_s = time.time() - t0
+            alg.compute_returns(obs)
+        losses = alg.update()
+        if check:
+            _check_finite(it + 1, **{f"loss {k}": torch.as_tensor(v) for k, v in losses.items()})
+        dt = time.time() - t0
+        extra = {
+            "collect_s": collect_s,
+            "learn_s": dt - collect_s,
+            "divergence_resets": stats.total("/divergence/resets"),
+            "terminations": stats.total("/episode/terminations"),
+            "action_std": float(alg.get_policy().output_std.detach().mean()),
+            **{f"loss_{k}": float(v) for k, v in losses.items()},
+        }
+        rec = IterationRecord(
+            iteration=it + 1, mean_reward=stats.mean_reward,
+            mean_episode_length=stats.mean_length, steps_per_s=n_steps * env.num_envs / dt,
+            iteration_time_s=dt, reward_curriculum=factor, terrain_difficulty=difficulty,
+            terms=stats.terms(), extra=extra,
+        )
+        return obs, rec
 
     def _should_save(self, done_its: int) -> bool:
         s = self.schedule
@@ -205,33 +206,9 @@ class Trainer:
             self.on_checkpoint(iteration)
         return path
 
-    def _bar(self, start: int, total: int):
-        if not self.progress:
-            return None
-        from tqdm import tqdm
 
-        label = getattr(self.cfg.contact, "name", "run")
-        return tqdm(total=total, initial=start, desc=f"train {label} seed {self.cfg.seed}",
-                    unit="it", dynamic_ncols=True)
-
-    def _tensorboard(self):
-        try:
-            from torch.utils.tensorboard import SummaryWriter
-        except ImportError:  # tensorboard comes with rsl-rl-lib; stay usable without it
-            return None
-        return SummaryWriter(log_dir=str(self.dir / "tensorboard"), flush_secs=30)
-
-    @staticmethod
-    def _log_tb(writer, it, mean_reward, mean_len, steps_s, factor, difficulty, terms, extra):
-        if writer is None:
-            return
-        writer.add_scalar("Train/mean_reward", mean_reward, it)
-        writer.add_scalar("Train/mean_episode_length", mean_len, it)
-        writer.add_scalar("Perf/steps_per_s", steps_s, it)
-        writer.add_scalar("Curriculum/reward_factor", factor, it)
-        writer.add_scalar("Curriculum/terrain_difficulty", difficulty, it)
-        for k, v in terms.items():
-            writer.add_scalar(f"Reward/{k}", v, it)
-        for k, v in extra.items():
-            if isinstance(v, (int, float)) and math.isfinite(v):
-                writer.add_scalar(f"Extra/{k}", v, it)
+def _check_finite(iteration: int, **tensors: torch.Tensor) -> None:
+    for name, value in tensors.items():
+        if not bool(torch.isfinite(value).all()):
+            raise NonFiniteError(f"iteration {iteration}: non-finite {name} "
+                                 f"({int((~torch.isfinite(value)).sum())} values)")
