@@ -1,4 +1,5 @@
-"""``lunarexp-report``: the report's tables (stdout and files) and figures from the record.
+"""``lunarexp-report``: the report's tables (stdout and files) and figures from the record;
+with ``--html``, also one self-contained page (``report.html``) with all of it.
 
 Exit status: 0 success; 1 nothing to report (no rollouts, or none match ``--where``);
 2 bad input (arguments, filter, database URL or file, schema).
@@ -9,8 +10,10 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
+from sqlalchemy import Engine
 from sqlalchemy.engine import make_url
 from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 
@@ -22,7 +25,8 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lunarexp-report",
         description="Tables (traversal per scenario, gait, across seeds, outliers) and "
-                    "PNG figures from a lunarexp database.",
+                    "PNG figures from a lunarexp database; --html adds one page with all of "
+                    "it, run provenance and training curves included.",
     )
     parser.add_argument("--db", default=DEFAULT_DB, help=f"database URL (default {DEFAULT_DB})")
     parser.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown",
@@ -32,12 +36,20 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--where", default=None,
                         help="filter on runs/rollouts columns, e.g. \"seed < 3 AND scenario = 'slow'\"")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
+    parser.add_argument("--html", action="store_true",
+                        help="also write --out/report.html: one self-contained page (figures "
+                             "embedded, no network needed) with provenance, tables, training "
+                             "curves and figures")
+    parser.add_argument("--window", type=float, default=None, metavar="SECONDS",
+                        help="length of the trace figures' window of steady strides "
+                             "(default 4 s)")
     parser.add_argument("--videos", action="store_true",
                         help="also render one clip per contact model and scenario into --out "
                              "(replayed from checkpoints; needs an offscreen GL backend)")
     parser.add_argument("--rollout", type=int, action="append", metavar="ID",
-                        help="plot the traces of this rollout id (repeatable; default: the first "
-                             "traversal of each contact model and scenario)")
+                        help="trace this rollout's traversal, next to the same scenario, seed and "
+                             "index under the other contact models (repeatable; default: per "
+                             "scenario the first traversal that no contact model fell in)")
     return parser
 
 
@@ -46,7 +58,7 @@ def _fail(message: str, code: int) -> int:
     return code
 
 
-def _print_stdout(text_: str) -> None:
+def print_stdout(text_: str) -> None:
     """Print; a reader that stops early (``| head``) is not an error: the files are written."""
     try:
         print(text_)
@@ -56,29 +68,40 @@ def _print_stdout(text_: str) -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
+def open_record(db: str, fail: Callable[[str, int], int]) -> Engine | int:
+    """The engine of an existing record, or ``fail(message, EXIT_BAD_INPUT)``'s exit code
+    for a bad URL, a missing SQLite file (never created: a reader must not leave an empty
+    database behind) or a database that cannot be opened."""
+    from lunarexp.db import SchemaError, open_db
+
+    try:
+        url = make_url(db)
+    except ArgumentError:
+        return fail(f"not a database URL: {db!r}", EXIT_BAD_INPUT)
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        if not Path(url.database).expanduser().is_file():
+            return fail(f"no database file {url.database!r} (from --db {db})", EXIT_BAD_INPUT)
+    try:
+        return open_db(db)
+    except (ValueError, SchemaError, SQLAlchemyError) as exc:
+        return fail(f"cannot open {db}: {exc}", EXIT_BAD_INPUT)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
 
-    from lunarexp.db import SchemaError, open_db
     from lunarexp.report import EmptyReport, FilterError, build_report, parse_filter, render
     from lunarexp.report.tables import FILE_SUFFIXES
 
+    if args.window is not None and not args.window > 0:
+        return _fail(f"--window {args.window}: must be a positive number of seconds", EXIT_BAD_INPUT)
     try:
         flt = parse_filter(args.where)
     except FilterError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
-    try:
-        url = make_url(args.db)
-    except ArgumentError:
-        return _fail(f"not a database URL: {args.db!r}", EXIT_BAD_INPUT)
-    # A report reads a record; it must not create an empty SQLite file where none was.
-    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
-        if not Path(url.database).expanduser().is_file():
-            return _fail(f"no database file {url.database!r} (from --db {args.db})", EXIT_BAD_INPUT)
-    try:
-        engine = open_db(args.db)
-    except (ValueError, SchemaError, SQLAlchemyError) as exc:
-        return _fail(f"cannot open {args.db}: {exc}", EXIT_BAD_INPUT)
+    engine = open_record(args.db, _fail)
+    if isinstance(engine, int):
+        return engine
     try:
         report = build_report(engine, flt)
         if args.rollout:
@@ -91,20 +114,35 @@ def main(argv: list[str] | None = None) -> int:
             text_ = render(table, args.format)
             (args.out / f"{table.name}{FILE_SUFFIXES[args.format]}").write_text(text_)
             texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv" else text_)
-        written = []
-        if not args.no_plots:
-            from lunarexp.report.figures import write_figures
+        figures = []
+        page = None
+        if args.html or not args.no_plots:
+            from lunarexp.report.figures import DEFAULT_WINDOW_S, report_figures
+            from lunarexp.report.runs import run_listing
 
             with engine.connect() as conn:
-                written = write_figures(conn, report.rollouts, args.out, args.rollout)
+                runs = run_listing(conn, run_ids=report.rollouts["run_id"].unique().tolist())
+                figures = report_figures(conn, report.rollouts, runs, args.rollout,
+                                         args.window or DEFAULT_WINDOW_S)
+            if not args.no_plots:
+                for figure in figures:
+                    figure.save(args.out)
+            if args.html:
+                from lunarexp.report.html import PageInput, build_page
+
+                page = args.out / "report.html"
+                page.write_text(build_page(PageInput(report, runs, figures, db_url=args.db,
+                                                     where=args.where)), encoding="utf-8")
         clips = []
         if args.videos:
             from lunarexp.render.video import render_report_clips
 
             clips = render_report_clips(engine, args.out)
-        print(f"lunarexp-report: {len(report.tables)} tables, {len(written)} figures and "
-              f"{len(clips)} videos in {args.out}", file=sys.stderr)
-        _print_stdout("\n".join(texts))
+        pngs = 0 if args.no_plots else len(figures)
+        print(f"lunarexp-report: {len(report.tables)} tables, {pngs} figures and "
+              f"{len(clips)} videos in {args.out}" + (f"; page {page}" if page else ""),
+              file=sys.stderr)
+        print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)
     finally:

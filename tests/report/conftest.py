@@ -172,3 +172,124 @@ def pg_hand_db(pg_url):
     engine = build_hand_db(pg_url)
     yield pg_url, engine
     engine.dispose()
+
+
+# --- a record with real-looking gaits, training curves and a failed run ----------------
+
+GAIT_DT_S = 0.02
+GAIT_STEPS = 500  # 10 s
+GAIT = {
+    # contact: (stride period s, duty factor); trot (fl, rr) then (fr, rl) half a period later
+    "rigid": (0.5, 0.6),
+    "soft": (0.7, 0.8),
+}
+IRREGULAR_TOUCHDOWNS_S = (0.0, 0.3, 0.9, 1.2, 1.9, 2.3)
+"""fl touchdowns before the regular gait starts at 2.6 s (the partner feet follow)."""
+GAIT_START_S = 2.6
+GAIT_FELL = ("rigid", "slow", 0)
+"""(contact, scenario, index) of the traversal that falls, at 6 s."""
+
+
+def gait_touchdowns_s(period_s: float) -> np.ndarray:
+    """fl touchdown times of the gait fixture: irregular, then every period from 2.6 s."""
+    regular = np.arange(GAIT_START_S, GAIT_STEPS * GAIT_DT_S, period_s)
+    return np.concatenate([IRREGULAR_TOUCHDOWNS_S, regular])
+
+
+def gait_arrays(contact_model: str, n_steps: int) -> tuple[dict, dict]:
+    period_s, duty = GAIT[contact_model]
+    t = np.arange(n_steps) * GAIT_DT_S
+    stance = {}
+    for leg, shift in (("fl", 0.0), ("rr", 0.0), ("fr", 0.5), ("rl", 0.5)):
+        down = np.zeros(n_steps, dtype=bool)
+        for td in gait_touchdowns_s(period_s) + shift * period_s:
+            down |= (t >= td) & (t < td + duty * period_s)
+        stance[leg] = down
+    phase = 2 * np.pi * t / period_s
+    joint_cols = {k: [] for k in ("step", "joint", "joint_kind", "torque_nm", "qdot_rad_s",
+                                  "power_mech_w", "power_loss_w")}
+    for j, leg in enumerate(LEGS):
+        for kind, (offset, amp) in {"yaw": (0.0, 0.2), "pitch": (-1.0, 0.5), "knee": (-0.3, 0.8)}.items():
+            torque = offset + amp * np.sin(phase + j * np.pi / 2)
+            qdot = np.cos(phase + j * np.pi / 2)
+            joint_cols["step"].append(np.arange(n_steps))
+            joint_cols["joint"].append(np.full(n_steps, f"{leg}_{kind}", dtype=object))
+            joint_cols["joint_kind"].append(np.full(n_steps, kind, dtype=object))
+            joint_cols["torque_nm"].append(torque)
+            joint_cols["qdot_rad_s"].append(qdot)
+            joint_cols["power_mech_w"].append(np.maximum(torque * qdot, 0.0))
+            joint_cols["power_loss_w"].append(0.1 * torque**2)
+    joints = {k: np.concatenate(v) for k, v in joint_cols.items()}
+    foot_cols = {k: [] for k in ("step", "foot", "contact", "normal_force_n", "slip_speed_m_s",
+                                 "foot_x_m", "foot_y_m", "foot_z_m")}
+    for leg in LEGS:
+        down = stance[leg]
+        foot_cols["step"].append(np.arange(n_steps))
+        foot_cols["foot"].append(np.full(n_steps, f"{leg}_foot", dtype=object))
+        foot_cols["contact"].append(down)
+        foot_cols["normal_force_n"].append(np.where(down, 5.0, 0.0))
+        foot_cols["slip_speed_m_s"].append(np.full(n_steps, 0.01))
+        foot_cols["foot_x_m"].append(0.2 * t)
+        foot_cols["foot_y_m"].append(np.zeros(n_steps))
+        foot_cols["foot_z_m"].append(np.where(down, 0.0, 0.03))
+    feet = {k: np.concatenate(v) for k, v in foot_cols.items()}
+    return joints, feet
+
+
+def build_gait_db(url: str):
+    """Rigid run 1 and its soft twin run 2 (seed 0), 2 slow and 1 fast traversals each of
+    10 s with the trots of :data:`GAIT`, 20 training iterations (the soft run from 8), and
+    a failed rigid run 3 (seed 1) without rollouts."""
+    from lunarexp.db import write_iteration
+
+    engine = open_db(url)
+    versions = {"torch": "2.13.0", "mujoco": "4.0.1"}
+    runs = {}
+    with engine.begin() as conn:
+        for contact, seed, status, parent, error in (
+            ("rigid", 0, "completed", None, None), ("soft", 0, "completed", 1, None),
+            ("rigid", 1, "failed", None, "RuntimeError: simulation diverged\nTraceback (most recent call last):\n  ..."),
+        ):
+            config = {"seed": seed, "contact": {"name": contact, "kind": "rft" if contact == "soft" else "mujoco"},
+                      "scale": {"name": "quick", "iterations": 20}}
+            runs[(contact, seed)] = conn.execute(
+                insert(Run.__table__).returning(Run.__table__.c.id),
+                [{"config_hash": f"gait-{contact}-{seed}", "contact": contact, "seed": seed,
+                  "status": status, "config": config, "parent_run_id": parent, "error": error,
+                  "code_version": "abc123", "package_versions": versions}],
+            ).scalar_one()
+    for (contact, seed), run_id in runs.items():
+        if seed != 0:
+            continue
+        for it in range(8 if contact == "soft" else 0, 20):
+            write_iteration(engine, run_id, it + 1, mean_reward=0.1 * it, mean_episode_length=100.0 + it,
+                            steps_per_s=1000.0, iteration_time_s=1.0, reward_curriculum=1.0,
+                            terrain_difficulty=0.01 * it,
+                            terms={"track_lin_vel": 0.5 + 0.01 * it, "action_rate": -0.1})
+        for scenario, n in (("slow", 2), ("fast", 1)):
+            for index in range(n):
+                fell = (contact, scenario, index) == GAIT_FELL
+                n_steps = 300 if fell else GAIT_STEPS
+                joints, feet = gait_arrays(contact, n_steps)
+                row = {"run_id": run_id, "scenario": scenario, "index": index, "eval_seed": 1000,
+                       "dt_s": GAIT_DT_S, "duration_s": n_steps * GAIT_DT_S, "distance_m": 2.0 + index,
+                       "total_energy_j": 50.0 + 10 * index + (5 if contact == "soft" else 0),
+                       "mech_energy_j": 10.0, "mcot": 0.4 + 0.05 * index, "tracking_error": 0.1,
+                       "net_tracking_error": 0.05, "fell": fell, "diverged": False}
+                store_rollout(engine, row, joints, feet)
+    return engine
+
+
+@pytest.fixture
+def gait_db(tmp_path):
+    url = f"sqlite:///{tmp_path / 'gait.db'}"
+    engine = build_gait_db(url)
+    yield url, engine
+    engine.dispose()
+
+
+@pytest.fixture
+def pg_gait_db(pg_url):
+    engine = build_gait_db(pg_url)
+    yield pg_url, engine
+    engine.dispose()

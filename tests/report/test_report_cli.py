@@ -80,29 +80,37 @@ def test_filter_matching_nothing_says_so(hand_db, tmp_path, capsys):
 
 def _assert_drawn(path: Path) -> None:
     pixels = imread(path)[..., :3]
-    assert path.stat().st_size > 10_000
+    assert path.stat().st_size > 5_000  # a blank canvas of a figure's size: under 1 kB
     # Lines, bars and text leave a visible share of dark pixels on the white canvas.
     assert (pixels.min(axis=-1) < 0.6).mean() > 0.005
 
 
-def test_plots_are_written_per_contact_and_scenario(hand_db, tmp_path):
+def test_plots_are_written_per_paired_traversal_and_scenario(hand_db, tmp_path):
     out = tmp_path / "out"
     assert main(["--db", hand_db[0], "--out", str(out)]) == 0
     pngs = {p.name for p in out.glob("*.png")}
-    # Traces for the first traversal of each (contact, scenario): 3 contacts slow, 2 fast.
-    for kind in ("torques", "power", "footfall"):
-        assert len([p for p in pngs if p.startswith(f"{kind}_")]) == 5
-    assert {f"dist_{s}_{m}.png" for s in ("slow", "fast") for m in ("total_energy_j", "mcot", "distance_m")} <= pngs
+    # One paired traversal per scenario, every contact model in it; the lowest seed and
+    # index that no contact fell in or diverged from: slow index 0 diverged under rigid
+    # seed 0 and index 1 fell under soft seed 1, so slow takes seed 0, index 1.
+    assert {f"{kind}_slow_seed0_index1.png" for kind in ("torque", "power", "footfall")} <= pngs
+    assert {f"{kind}_fast_seed0_index0.png" for kind in ("torque", "power", "footfall")} <= pngs
+    assert {"distributions_slow.png", "distributions_fast.png"} <= pngs
+    assert len(pngs) == 8  # no training rows in this record: no training figures
     for name in pngs:
         _assert_drawn(out / name)
 
 
-def test_named_rollout_is_plotted_and_unknown_one_rejected(hand_db, tmp_path):
+def test_named_rollout_is_traced_and_unknown_one_rejected(hand_db, tmp_path):
     out = tmp_path / "out"
+    # Rollout 2: rigid seed 0, slow, index 1.
     assert main(["--db", hand_db[0], "--out", str(out), "--rollout", "2"]) == 0
-    assert {p.name.split("_")[0] for p in out.glob("*rollout2.png")} == {"torques", "power", "footfall"}
-    assert len(list(out.glob("torques_*.png"))) == 1
+    assert {p.name for p in out.glob("torque_*.png")} == {"torque_slow_seed0_index1.png"}
     assert main(["--db", hand_db[0], "--out", str(out), "--rollout", "999"]) == 2
+
+
+def test_bad_window_exits_2(hand_db, tmp_path, capsys):
+    assert main(["--db", hand_db[0], "--out", str(tmp_path), "--window", "0"]) == 2
+    assert "--window" in capsys.readouterr().err
 
 
 def test_console_script_runs_as_a_process(hand_db, tmp_path):

@@ -35,4 +35,5 @@ def test_smoke_sweep_then_report(tmp_path):
     assert "rigid - soft [95 % CI]" in report.stdout and "n/a (1 seed)" in report.stdout
     for name in ("traversal_slow", "traversal_fast", "gait", "seeds", "outliers"):
         assert (out / f"{name}.md").is_file()
-    assert len(list(out.glob("torques_*.png"))) == 4  # rigid and soft x slow and fast
+    # One paired traversal (rigid next to soft) per scenario, slow and fast.
+    assert len(list(out.glob("torque_*.png"))) == 2
