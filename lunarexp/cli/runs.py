@@ -1,0 +1,87 @@
+"""``lunarexp-runs``: list the runs of a lunarexp database.
+
+    lunarexp-runs --db URL [--where "status = 'failed'"] [--format table|csv|json]
+
+One row per run: id, contact, seed, status, iterations done / planned, wall time, parent
+(the rigid twin of a soft run), study/trial, created (UTC) and, for a run that failed,
+the first line of its error. ``--where`` is the report's filter (runs and rollouts
+columns; a run without rollouts is listed unless the filter names a rollouts column).
+
+Exit status: 0 listed (also when nothing matches: an empty table); 2 bad input (arguments,
+filter, database URL or file, schema).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import pandas as pd
+
+from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, open_record, print_stdout
+
+LISTINGS: dict[str, str] = {"runs": "runs, one row each"}
+"""What the command lists, keyed as in the JSON output; evaluations join here once the
+record keeps them."""
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lunarexp-runs", description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog=__doc__.split("\n", 2)[2])
+    parser.add_argument("--db", required=True, help="database URL, e.g. sqlite:///results/lunarexp.db")
+    parser.add_argument("--where", default=None,
+                        help="filter on runs/rollouts columns, e.g. \"status = 'failed' OR seed > 2\"")
+    parser.add_argument("--format", choices=("table", "csv", "json"), default="table",
+                        help="terminal table (default), CSV or JSON ({\"runs\": [...]})")
+    return parser
+
+
+def _fail(message: str, code: int) -> int:
+    print(f"lunarexp-runs: {message}", file=sys.stderr)
+    return code
+
+
+def render_listing(runs: pd.DataFrame, fmt: str) -> str:
+    """The run listing (:func:`lunarexp.report.runs.run_listing`) as a terminal table,
+    CSV or JSON."""
+    from tabulate import tabulate
+
+    from lunarexp.report.runs import listing_display, listing_records
+
+    if fmt == "json":
+        return json.dumps({"runs": listing_records(runs)}, indent=2)
+    display = listing_display(runs)
+    if fmt == "csv":
+        return display.to_csv(index=False).rstrip("\n")
+    if display.empty:
+        return "no runs"
+    if not display["error"].astype(bool).any():
+        display = display.drop(columns="error")
+    return tabulate(display, headers="keys", tablefmt="simple", showindex=False, disable_numparse=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+
+    from lunarexp.report import FilterError, parse_filter
+    from lunarexp.report.runs import run_listing
+
+    try:
+        flt = parse_filter(args.where)
+    except FilterError as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
+    engine = open_record(args.db, _fail)
+    if isinstance(engine, int):
+        return engine
+    try:
+        with engine.connect() as conn:
+            runs = run_listing(conn, flt)
+    finally:
+        engine.dispose()
+    print_stdout(render_listing(runs, args.format))
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
