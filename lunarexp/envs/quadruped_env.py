@@ -6,7 +6,9 @@ Rigid contact: the substeps run in one Batch call, in C. RFT contact: each subst
 computes the granular wrench on every foot from the current state and writes it to
 ``xfrc_applied``, then advances one substep. With ``measure_physics_rate`` (evaluation)
 both step substep by substep and read joint torque and velocity after each
-(``joint_interval``); rewards always see the step-end values.
+(``joint_interval``); rewards always see the step-end values. ``foot_normal_force_n`` is
+the vertical ground force of each foot averaged over the control step's substeps (rigid:
+when measuring; otherwise the touch sensor at the step's end).
 
 Observations (report's table): ``policy`` (66) = 7 past base angular velocities (oldest
 first, 21), base angular velocity (3), projected gravity (3), 0.5 x command (3), q (12),
@@ -234,12 +236,17 @@ class QuadrupedEnv(VecEnv):
             self.joint_interval.reset()
         if not self.soft:
             if measure:
+                touch_sum = np.zeros((self.num_envs, 4))
                 for _ in range(self.substeps):
                     self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
                     self._sample_substep()
+                    touch_sum += self.sensordata[:, self.info.sensor_foot_touch]
+                # Mean over the step, as on soil: the stance rule reads both models alike
+                # (one reading at the step's end catches a foot mid-bounce).
+                self.foot_normal_force_n = touch_sum / self.substeps
             else:
                 self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-            self.foot_normal_force_n = self.sensordata[:, self.info.sensor_foot_touch].copy()
+                self.foot_normal_force_n = self.sensordata[:, self.info.sensor_foot_touch].copy()
             return
         fz_sum = np.zeros((self.num_envs, 4))
         sink_max = np.zeros((self.num_envs, 4))
@@ -255,14 +262,14 @@ class QuadrupedEnv(VecEnv):
             self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
             if measure:
                 self._sample_substep()
-            fz_sum += wrench[..., 2]
+            touch = self.sensordata[:, self.info.sensor_foot_touch]
+            fz_sum += wrench[..., 2] + touch
             np.maximum(sink_max, depth, out=sink_max)
             # The foot went through the soil layer onto the rigid ground under it.
-            bottomed |= self.sensordata[:, self.info.sensor_foot_touch] > 0.0
-        # Ground reaction per foot: mean RFT vertical force over the control step plus the
-        # fallback ground's normal force (touch sensor) where the foot went through the soil.
-        self.foot_normal_force_n = fz_sum / self.substeps + \
-            self.sensordata[:, self.info.sensor_foot_touch]
+            bottomed |= touch > 0.0
+        # Ground reaction per foot: mean over the control step of the RFT vertical force plus
+        # the fallback ground's normal force (touch sensor) where the foot went through the soil.
+        self.foot_normal_force_n = fz_sum / self.substeps
         self.foot_sinkage_m = sink_max
 
     # ------------------------------------------------------------------ state and observations
