@@ -13,6 +13,7 @@ weights:
   action_rate: -0.08
   total_power: -1.0e-6
 smoothing: [joint_torque, joint_acceleration, action_rate, total_power]
-lin_vel_sigma_sq: 0.25
-yaw_rate_sigma_sq: 0.25
+params:
+  track_lin_vel: {sigma_sq: 0.25}
+  track_yaw_rate: {sigma_sq: 0.25}
 scale_by_dt: true

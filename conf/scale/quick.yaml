@@ -29,7 +29,8 @@ ppo:
   critic_hidden_dims: [256, 128, 64]
   init_std: 0.5
 reward:
-  lin_vel_sigma_sq: 0.1
+  params:
+    track_lin_vel: {sigma_sq: 0.1}
   weights:
     lin_vel_progress: 0.5
     lin_vel_z: -1.0

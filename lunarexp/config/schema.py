@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Optional
+from typing import Any, Optional
 
 from omegaconf import MISSING
 
@@ -234,10 +234,12 @@ class RewardConfig:
     """Weight per term name; names are checked against the registry at start-up."""
     smoothing: list[str] = field(default_factory=list)
     """Names of the terms scaled by the reward curriculum (report: smoothing group)."""
-    lin_vel_sigma_sq: float = 0.25
-    """Width of the linear-velocity tracking kernel exp(-|e|^2 / sigma_sq), (m/s)^2."""
-    yaw_rate_sigma_sq: float = 0.25
-    """Width of the yaw-rate tracking kernel, (rad/s)^2."""
+    # Any, not float: OmegaConf refuses an int (sigma_sq=1) in a float-typed nested dict;
+    # the values are checked as numbers against each term at start-up instead.
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Parameters per term, ``params.<term>.<name>``, over the defaults of the term's
+    signature (e.g. ``params.track_lin_vel.sigma_sq``, the tracking kernel's width in
+    (m/s)^2); names are checked against the signature at start-up."""
     scale_by_dt: bool = True
     """Multiply each term by the control period (rsl-rl/legged_gym convention)."""
 

@@ -110,7 +110,7 @@ def validate(cfg: DictConfig) -> None:
     c.check("terrain.difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
 
     # reward: names are checked against the registry of terms
-    from lunarexp.rewards.terms import TERMS
+    from lunarexp.rewards.terms import TERMS, term_param_problems
 
     weights = c.get("reward.weights") or {}
     known = ", ".join(sorted(TERMS))
@@ -122,7 +122,8 @@ def validate(cfg: DictConfig) -> None:
     for name in c.get("reward.smoothing") or []:
         if name not in TERMS:
             c.problems.append(f"reward.smoothing: unknown reward term {name!r} (known: {known})")
-    c.positive("reward.lin_vel_sigma_sq", "reward.yaw_rate_sigma_sq")
+    for name, params in (c.get("reward.params") or {}).items():
+        c.problems.extend(term_param_problems(name, dict(params)))
 
     # curriculum
     c.check("curriculum.reference_iterations", lambda v: isinstance(v, int) and v >= 1,

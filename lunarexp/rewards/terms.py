@@ -1,7 +1,9 @@
 """Reward terms: small pure functions over a frozen snapshot of one control step.
 
-A term maps ``(snapshot, params) -> (N,)`` float64, one value per environment, *before*
-its weight. Conventions: base frame = the robot base's body frame (x forward, z up);
+A term maps ``(snapshot, **params) -> (N,)`` float64, one value per environment, *before*
+its weight. A term's parameters are its keyword-only arguments, with their defaults; the
+config sets them as ``reward.params.<term>.<name>``, checked against the signature (and
+the term's declared ``checks``) at start-up. Conventions: base frame = the robot base's body frame (x forward, z up);
 commands are base-frame (vx, vy, yaw rate). Sign and scale come only from the weight in
 ``conf/reward/*.yaml``; ``lunarexp.rewards.RewardManager`` multiplies by the weight, by
 the control period when ``reward.scale_by_dt``, and by the curriculum factor for the
@@ -10,8 +12,10 @@ smoothing group.
 
 from __future__ import annotations
 
+import inspect
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -53,89 +57,124 @@ class StepSnapshot:
     touchdown (impact velocity)."""
 
 
-@dataclass(frozen=True)
-class TermParams:
-    """Term parameters from the reward config."""
-
-    lin_vel_sigma_sq: float = 0.25
-    yaw_rate_sigma_sq: float = 0.25
-
-
-TermFn = Callable[[StepSnapshot, TermParams], np.ndarray]
+TermFn = Callable[..., np.ndarray]
 
 #: Registry of reward terms by name; config weights must name one of these.
 TERMS: dict[str, TermFn] = {}
+#: Per term, per parameter: (predicate, what it must be), checked at start-up.
+PARAM_CHECKS: dict[str, dict[str, tuple[Callable[[float], bool], str]]] = {}
 
 
-def term(name: str) -> Callable[[TermFn], TermFn]:
+def term(name: str, checks: dict[str, tuple[Callable[[float], bool], str]] | None = None
+         ) -> Callable[[TermFn], TermFn]:
+    """Register ``fn(snapshot, *, param=default, ...)`` as reward term ``name``."""
+
     def register(fn: TermFn) -> TermFn:
         if name in TERMS:
             raise ValueError(f"reward term {name!r} registered twice")
+        declared = term_params_of(fn)
+        if set(checks or {}) - set(declared):
+            raise ValueError(f"reward term {name!r}: checks for undeclared params")
         TERMS[name] = fn
+        PARAM_CHECKS[name] = dict(checks or {})
         return fn
 
     return register
 
 
-@term("track_lin_vel")
-def track_lin_vel(s: StepSnapshot, p: TermParams) -> np.ndarray:
-    """exp(-|v_cmd,xy - v_xy|^2 / sigma_sq), base frame."""
+def term_params_of(fn: TermFn) -> dict[str, float]:
+    """The keyword-only parameters of a term function and their defaults."""
+    sig = inspect.signature(fn)
+    params = {}
+    for p in list(sig.parameters.values())[1:]:
+        if p.kind is not inspect.Parameter.KEYWORD_ONLY or p.default is inspect.Parameter.empty:
+            raise ValueError(f"{fn.__name__}: parameter {p.name!r} must be keyword-only "
+                             "with a default")
+        params[p.name] = p.default
+    return params
+
+
+def term_param_problems(name: str, params: Mapping[str, object]) -> list[str]:
+    """What is wrong with ``reward.params.<name>`` (empty when nothing)."""
+    if name not in TERMS:
+        return [f"reward.params.{name}: unknown reward term (known: {', '.join(sorted(TERMS))})"]
+    declared = term_params_of(TERMS[name])
+    problems = []
+    for key, value in params.items():
+        where = f"reward.params.{name}.{key}"
+        if key not in declared:
+            takes = ", ".join(declared) or "no parameters"
+            problems.append(f"{where}: {name} takes {takes}")
+        elif isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            problems.append(f"{where} = {value!r}: must be a finite number")
+        elif key in PARAM_CHECKS[name] and not PARAM_CHECKS[name][key][0](float(value)):
+            problems.append(f"{where} = {value!r}: must be {PARAM_CHECKS[name][key][1]}")
+    return problems
+
+
+_POSITIVE = (lambda v: v > 0, "> 0")
+
+
+@term("track_lin_vel", checks={"sigma_sq": _POSITIVE})
+def track_lin_vel(s: StepSnapshot, *, sigma_sq: float = 0.25) -> np.ndarray:
+    """exp(-|v_cmd,xy - v_xy|^2 / sigma_sq), base frame; sigma_sq in (m/s)^2."""
     err_sq = np.sum((s.cmd[:, :2] - s.base_linvel_b[:, :2]) ** 2, axis=1)
-    return np.exp(-err_sq / p.lin_vel_sigma_sq)
+    return np.exp(-err_sq / sigma_sq)
 
 
-@term("track_yaw_rate")
-def track_yaw_rate(s: StepSnapshot, p: TermParams) -> np.ndarray:
-    """exp(-(yaw_rate_cmd - w_z)^2 / sigma_sq)."""
-    return np.exp(-((s.cmd[:, 2] - s.base_angvel_b[:, 2]) ** 2) / p.yaw_rate_sigma_sq)
+@term("track_yaw_rate", checks={"sigma_sq": _POSITIVE})
+def track_yaw_rate(s: StepSnapshot, *, sigma_sq: float = 0.25) -> np.ndarray:
+    """exp(-(yaw_rate_cmd - w_z)^2 / sigma_sq); sigma_sq in (rad/s)^2."""
+    return np.exp(-((s.cmd[:, 2] - s.base_angvel_b[:, 2]) ** 2) / sigma_sq)
 
 
 @term("flat_orientation")
-def flat_orientation(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def flat_orientation(s: StepSnapshot) -> np.ndarray:
     """|(0, 0, -1) - R^T (0, 0, -1)|^2: zero when level, 4 upside down."""
     level = np.array([0.0, 0.0, -1.0])
     return np.sum((level - s.projected_gravity_b) ** 2, axis=1)
 
 
 @term("joint_limit_violation")
-def joint_limit_violation(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def joint_limit_violation(s: StepSnapshot) -> np.ndarray:
     """|max(0, q_min - q) + max(0, q - q_max)|^2, rad^2."""
     over = np.maximum(0.0, s.q_min - s.q) + np.maximum(0.0, s.q - s.q_max)
     return np.sum(over**2, axis=1)
 
 
 @term("undesired_contact")
-def undesired_contact(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def undesired_contact(s: StepSnapshot) -> np.ndarray:
     """n_c: number of non-foot bodies in contact with the ground."""
     return s.undesired_contacts.astype(np.float64)
 
 
 @term("foot_impact_velocity")
-def foot_impact_velocity(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def foot_impact_velocity(s: StepSnapshot) -> np.ndarray:
     """sum over feet touching down this step of v_z^2, (m/s)^2."""
     return np.sum(np.where(s.foot_touchdown, s.foot_vel_w[:, :, 2] ** 2, 0.0), axis=1)
 
 
 @term("joint_torque")
-def joint_torque(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def joint_torque(s: StepSnapshot) -> np.ndarray:
     """|tau|^2, Nm^2."""
     return np.sum(s.torque_nm**2, axis=1)
 
 
 @term("joint_acceleration")
-def joint_acceleration(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def joint_acceleration(s: StepSnapshot) -> np.ndarray:
     """|qddot|^2, (rad/s^2)^2."""
     return np.sum(s.qddot**2, axis=1)
 
 
 @term("action_rate")
-def action_rate(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def action_rate(s: StepSnapshot) -> np.ndarray:
     """|a_t - a_{t-1}|^2."""
     return np.sum((s.action - s.last_action) ** 2, axis=1)
 
 
 @term("total_power")
-def total_power(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def total_power(s: StepSnapshot) -> np.ndarray:
     """(sum_j max(tau_j qdot_j, 0))^2, W^2: the report's power penalty with no power
     recovery. A braking joint (tau qdot < 0) counts as 0 W rather than cancelling another
     joint's positive work, since the motors do not regenerate."""
@@ -143,7 +182,7 @@ def total_power(s: StepSnapshot, p: TermParams) -> np.ndarray:
 
 
 @term("lin_vel_progress")
-def lin_vel_progress(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def lin_vel_progress(s: StepSnapshot) -> np.ndarray:
     """Planar velocity along the command direction over the command speed, clipped to
     [-1, 1]; 0 for commands slower than 0.05 m/s. Not in the report: a Gaussian tracking
     kernel pays a robot that stands still under a slow command (docs/conventions.md, "Tracking width"), this term
@@ -155,12 +194,12 @@ def lin_vel_progress(s: StepSnapshot, p: TermParams) -> np.ndarray:
 
 
 @term("lin_vel_z")
-def lin_vel_z(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def lin_vel_z(s: StepSnapshot) -> np.ndarray:
     """v_z^2 of the base, (m/s)^2. Not in the report; quick uses it against hopping."""
     return s.base_linvel_b[:, 2] ** 2
 
 
 @term("ang_vel_xy")
-def ang_vel_xy(s: StepSnapshot, p: TermParams) -> np.ndarray:
+def ang_vel_xy(s: StepSnapshot) -> np.ndarray:
     """|w_xy|^2 of the base (roll and pitch rates), (rad/s)^2. Not in the report."""
     return np.sum(s.base_angvel_b[:, :2] ** 2, axis=1)

@@ -13,9 +13,9 @@ from .reward_snapshots import snapshot
 DT = 0.02  # 50 Hz control period (report)
 
 
-def reward_cfg(weights, smoothing=(), scale_by_dt=True):
-    return OmegaConf.create(dict(weights=weights, smoothing=list(smoothing), lin_vel_sigma_sq=0.25,
-                                 yaw_rate_sigma_sq=0.25, scale_by_dt=scale_by_dt))
+def reward_cfg(weights, smoothing=(), scale_by_dt=True, params=None):
+    return OmegaConf.create(dict(weights=weights, smoothing=list(smoothing), params=params or {},
+                                 scale_by_dt=scale_by_dt))
 
 
 def moving_snapshot():
@@ -79,3 +79,29 @@ def test_report_preset_builds_every_weighted_term():
     np.testing.assert_allclose(parts["track_yaw_rate"], [0.5 * DT] * 2)
     for name in set(parts) - {"track_lin_vel", "track_yaw_rate"}:
         np.testing.assert_allclose(parts[name], 0.0, err_msg=name)
+
+
+def test_term_parameters_come_from_config_over_the_signature_defaults():
+    from lunarexp.rewards.terms import term_params_of, track_lin_vel
+
+    assert term_params_of(track_lin_vel) == {"sigma_sq": 0.25}
+    snap = snapshot(cmd=np.array([[0.2, 0.0, 0.0]] * 2))  # standing still: |e|^2 = 0.04
+    default = RewardManager(reward_cfg({"track_lin_vel": 1.0}, scale_by_dt=False), DT)
+    narrow = RewardManager(reward_cfg({"track_lin_vel": 1.0}, scale_by_dt=False,
+                                      params={"track_lin_vel": {"sigma_sq": 0.04}}), DT)
+    np.testing.assert_allclose(default.compute(snap)[0], [np.exp(-0.16)] * 2, rtol=1e-12)
+    np.testing.assert_allclose(narrow.compute(snap)[0], [np.exp(-1.0)] * 2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("+reward.params.track_lin_vel.width=0.1", "reward.params.track_lin_vel.width: track_lin_vel takes sigma_sq"),
+    ("+reward.params.flat_orientation.k=1", "reward.params.flat_orientation.k: flat_orientation takes no parameters"),
+    ("+reward.params.no_such_term.k=1", "reward.params.no_such_term: unknown reward term"),
+    ("reward.params.track_lin_vel.sigma_sq=0", "reward.params.track_lin_vel.sigma_sq = 0: must be > 0"),
+])
+def test_bad_term_parameters_are_refused_at_start_up_naming_the_key(override, message):
+    from lunarexp.config import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        compose([override])
+    assert message in str(info.value)

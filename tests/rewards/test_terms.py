@@ -11,21 +11,27 @@ import math
 import numpy as np
 import pytest
 
-from lunarexp.rewards import TERMS, StepSnapshot, TermParams
+from lunarexp.rewards import TERMS, StepSnapshot
 
 from .reward_snapshots import N, snapshot
 
-P = TermParams(lin_vel_sigma_sq=0.25, yaw_rate_sigma_sq=0.25)
-TESTED: set[str] = set()
+COVERED: set[str] = set()
+"""Terms with a hand-computed test below, filled as the module is imported (so the check at
+the end holds whichever tests run, in whatever order)."""
 
 
-def check(name: str, snap: StepSnapshot, expected, params: TermParams = P):
-    TESTED.add(name)
-    value = TERMS[name](snap, params)
+def covers(*names: str):
+    COVERED.update(names)
+    return lambda test: test
+
+
+def check(name: str, snap: StepSnapshot, expected, **params):
+    value = TERMS[name](snap, **params)
     assert value.shape == (N,)
     np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-15)
 
 
+@covers('track_lin_vel')
 def test_track_lin_vel_is_a_gaussian_of_the_planar_error():
     cmd = np.array([[0.5, 0.0, 0.0], [0.2, 0.0, 0.0]])
     # env 0: error (0.3, -0.1) -> |e|^2 = 0.1 -> exp(-0.4); vertical velocity is ignored.
@@ -34,12 +40,13 @@ def test_track_lin_vel_is_a_gaussian_of_the_planar_error():
     check("track_lin_vel", snapshot(cmd=cmd, base_linvel_b=v), [math.exp(-0.4), math.exp(-0.16)])
 
 
+@covers('track_lin_vel')
 def test_track_lin_vel_width_comes_from_params():
     cmd = np.array([[0.2, 0.0, 0.0]] * N)
-    check("track_lin_vel", snapshot(cmd=cmd), [math.exp(-0.04 / 0.1)] * N,
-          TermParams(lin_vel_sigma_sq=0.1))
+    check("track_lin_vel", snapshot(cmd=cmd), [math.exp(-0.04 / 0.1)] * N, sigma_sq=0.1)
 
 
+@covers('track_yaw_rate')
 def test_track_yaw_rate_is_a_gaussian_of_the_yaw_rate_error():
     cmd = np.array([[0.0, 0.0, 0.5], [1.0, 1.0, -0.25]])
     w = np.array([[0.4, 0.4, 0.0], [0.0, 0.0, -0.25]])  # roll/pitch rates ignored
@@ -47,6 +54,7 @@ def test_track_yaw_rate_is_a_gaussian_of_the_yaw_rate_error():
     check("track_yaw_rate", snapshot(cmd=cmd, base_angvel_b=w), [math.exp(-1.0), 1.0])
 
 
+@covers('flat_orientation')
 def test_flat_orientation_is_zero_level_and_two_minus_two_cos_tilt():
     theta = 0.3
     g = np.array([[math.sin(theta), 0.0, -math.cos(theta)], [0.0, 0.0, 1.0]])
@@ -56,6 +64,7 @@ def test_flat_orientation_is_zero_level_and_two_minus_two_cos_tilt():
     check("flat_orientation", snapshot(), [0.0, 0.0])
 
 
+@covers('joint_limit_violation')
 def test_joint_limit_violation_sums_squared_excess_on_both_sides():
     q = np.zeros((N, 12))
     q[0, 0] = 1.1    # 0.1 above q_max = 1
@@ -64,10 +73,12 @@ def test_joint_limit_violation_sums_squared_excess_on_both_sides():
     check("joint_limit_violation", snapshot(q=q), [0.1**2 + 0.2**2, 0.0])
 
 
+@covers('undesired_contact')
 def test_undesired_contact_counts_bodies():
     check("undesired_contact", snapshot(undesired_contacts=np.array([3, 0])), [3.0, 0.0])
 
 
+@covers('foot_impact_velocity')
 def test_foot_impact_velocity_sums_vz_squared_of_touching_down_feet_only():
     touchdown = np.array([[True, False, True, False], [False] * 4])
     vel = np.zeros((N, 4, 3))
@@ -79,6 +90,7 @@ def test_foot_impact_velocity_sums_vz_squared_of_touching_down_feet_only():
     check("foot_impact_velocity", snapshot(foot_touchdown=touchdown, foot_vel_w=vel), [0.25, 0.0])
 
 
+@covers('joint_torque')
 def test_joint_torque_is_sum_of_squared_torques():
     tau = np.zeros((N, 12))
     tau[0] = 2.0
@@ -86,12 +98,14 @@ def test_joint_torque_is_sum_of_squared_torques():
     check("joint_torque", snapshot(torque_nm=tau), [12 * 4.0, 1 + 4 + 9])
 
 
+@covers('joint_acceleration')
 def test_joint_acceleration_is_sum_of_squared_accelerations():
     qdd = np.zeros((N, 12))
     qdd[0, :3] = 10.0
     check("joint_acceleration", snapshot(qddot=qdd), [300.0, 0.0])
 
 
+@covers('action_rate')
 def test_action_rate_is_squared_change_of_action():
     a = np.full((N, 12), 0.5)
     last = np.zeros((N, 12))
@@ -99,6 +113,7 @@ def test_action_rate_is_squared_change_of_action():
     check("action_rate", snapshot(action=a, last_action=last), [12 * 0.25, 0.0])
 
 
+@covers('total_power')
 def test_total_power_squares_the_positive_joint_powers_with_no_recovery():
     tau = np.full((N, 12), 2.0)
     qdot = np.full((N, 12), 0.5)
@@ -108,6 +123,7 @@ def test_total_power_squares_the_positive_joint_powers_with_no_recovery():
     check("total_power", snapshot(torque_nm=tau, qdot=qdot), [144.0, 36.0])
 
 
+@covers('total_power')
 def test_total_power_is_zero_when_every_joint_brakes():
     tau = np.full((N, 12), 1.5)
     qdot = np.full((N, 12), -2.0)
@@ -116,6 +132,7 @@ def test_total_power_is_zero_when_every_joint_brakes():
     check("total_power", snapshot(torque_nm=tau, qdot=qdot), [0.0, 144.0])
 
 
+@covers('lin_vel_progress')
 def test_lin_vel_progress_is_speed_along_the_command_over_command_speed_clipped():
     cmd = np.array([[0.2, 0.0, 0.0], [0.3, 0.4, 0.0]])
     # env 0: standing still under 0.2 m/s -> 0 (no dead band reward);
@@ -130,16 +147,17 @@ def test_lin_vel_progress_is_speed_along_the_command_over_command_speed_clipped(
                                        base_linvel_b=np.array([[-0.5, 0.0, 0.0]] * N)), [-1.0] * N)
 
 
+@covers('lin_vel_z')
 def test_lin_vel_z_is_squared_vertical_base_velocity():
     v = np.array([[1.0, 1.0, 0.3], [0.0, 0.0, -0.2]])
     check("lin_vel_z", snapshot(base_linvel_b=v), [0.09, 0.04])
 
 
+@covers('ang_vel_xy')
 def test_ang_vel_xy_is_squared_roll_and_pitch_rate():
     w = np.array([[0.3, 0.4, 5.0], [0.0, 0.0, 0.0]])
     check("ang_vel_xy", snapshot(base_angvel_b=w), [0.25, 0.0])
 
 
 def test_every_registered_term_has_a_hand_computed_test():
-    # Runs last in this file (pytest keeps definition order).
-    assert TESTED == set(TERMS), f"untested terms: {set(TERMS) - TESTED}"
+    assert COVERED == set(TERMS), f"untested terms: {set(TERMS) - COVERED}"

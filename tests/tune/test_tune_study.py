@@ -16,7 +16,9 @@ from sqlalchemy.orm import Session
 import lunarexp.config
 from lunarexp.cli.tune import main as tune_main
 from lunarexp.db import Run, TrainIteration, open_db
-from lunarexp.tune.study import TuneSettings, open_storage, run_study, work
+from lunarexp.tune.settings import TuneSettings
+from lunarexp.tune.storage import open_storage
+from lunarexp.tune.workers import run_study, work
 
 from .conftest import tiny_overrides
 
@@ -102,7 +104,7 @@ def test_export_writes_a_reward_preset_that_composes(resumed_study, tmp_path, mo
     for term, w in report.weights.items():
         assert cfg.reward.weights[term] == best.user_attrs["weights"].get(term, w)
     assert list(cfg.reward.smoothing) == list(report.smoothing)
-    assert cfg.reward.lin_vel_sigma_sq == report.lin_vel_sigma_sq
+    assert cfg.reward.params == report.params
     assert not (real_conf / "reward" / "tuned_smoke.yaml").exists()
 
 
