@@ -140,8 +140,8 @@ def main(argv: list[str] | None = None) -> int:
             clips = render_report_clips(engine, args.out)
         pngs = 0 if args.no_plots else len(figures)
         print(f"lunarexp-report: {len(report.tables)} tables, {pngs} figures and "
-              f"{len(clips)} videos in {args.out}" + (f"; page {page}" if page else ""),
-              file=sys.stderr)
+              f"{len(clips)} videos in {args.out}"
+              + (f"; page {page} with {len(figures)} figures" if page else ""), file=sys.stderr)
         print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)
