@@ -278,7 +278,8 @@ def _selected(flt: Filter) -> str:
     return f"FROM rollouts ro JOIN runs r ON r.id = ro.run_id WHERE {flt.sql}"
 
 
-TRAVERSAL_COLUMNS = ("distance_m", "total_energy_j", "mcot", "tracking_error", "net_tracking_error")
+TRAVERSAL_COLUMNS = ("distance_m", "total_energy_j", "mcot", "tracking_error", "net_tracking_error",
+                     "bottomed_fraction")
 """Per-traversal metric columns of ``rollouts`` that the tables summarise."""
 
 OUTCOME_FLAGS = ("fell", "diverged")
@@ -293,7 +294,8 @@ def select_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
         SELECT ro.id AS rollout_id, ro.run_id, r.contact, r.seed, ro.scenario,
                ro."index" AS traversal_index, ro.eval_seed, ro.dt_s, ro.duration_s,
                ro.distance_m, ro.mech_energy_j, ro.total_energy_j, ro.mcot,
-               ro.tracking_error, ro.net_tracking_error, ro.fell, ro.diverged
+               ro.tracking_error, ro.net_tracking_error, ro.fell, ro.diverged,
+               ro.bottomed_fraction, ro.power_sampling
         {_selected(flt)}
         ORDER BY r.contact, ro.scenario, r.seed, ro.run_id, ro."index"
     """

@@ -7,6 +7,9 @@ gets), ``display`` the formatted table (what markdown and LaTeX get). Statistics
   ``(n, sum, sum of squares, max)``: sd = sqrt((ss - s^2 / n) / (n - 1));
 - the across-seeds difference uses Welch's t interval over per-run means, with the
   Student t quantile computed here (:func:`student_t_quantile`; no scipy);
+- rows "without P_elec" subtract the drives' constant electronics draw (DT50M: 0.748 W
+  per joint, in every stored loss) from the loss, total power and total energy: the
+  report's tables leave it out, the physical totals include it;
 - outliers follow the robust rule value > median + 3 MAD within (contact, scenario), with
   MAD = 1.4826 median |x - median| (the consistent estimate of sd for normal data, as in
   Leys et al. 2013, J. Exp. Soc. Psychol. 49:764), so "3 MAD" is a robust "3 sd".
@@ -23,6 +26,7 @@ import pandas as pd
 from tabulate import tabulate
 
 from lunarexp.analysis.gait import StanceRule, gait_summary, stance_from_force
+from lunarexp.analysis.power import DT50M
 from lunarexp.report.queries import OUTCOME_FLAGS, SAMPLE_METRICS, TRAVERSAL_COLUMNS
 from lunarexp.robot.model import LEGS
 
@@ -33,12 +37,17 @@ METRIC_LABELS = {
     "abs_torque": "Absolute joint torque (Nm, per joint)",
     "mech_power": "Mechanical power (W, per robot)",
     "power_loss": "Power loss (W, per joint)",
+    "power_loss_no_elec": "Power loss without P_elec (W, per joint)",
     "total_power": "Total power (W, per robot)",
+    "total_power_no_elec": "Total power without P_elec (W, per robot)",
     "distance_m": "Distance (m, per traversal)",
     "total_energy_j": "Total energy (J, per traversal)",
+    "total_energy_no_elec_j": "Total energy without P_elec (J, per traversal)",
     "mcot": "MCOT (-, per traversal)",
     "tracking_error": "Tracking error (-, per traversal)",
     "net_tracking_error": "Net tracking error (-, per traversal)",
+    "bottomed_fraction": "Bottomed (fraction of foot samples on the ground under the soil, "
+                         "per traversal)",
     "fell": "Fell (fraction of traversals)",
     "diverged": "Diverged (fraction of traversals)",
 }
@@ -125,15 +134,62 @@ def _combine(frame: pd.DataFrame, prefix: str, by: list[str]) -> pd.DataFrame:
     )
 
 
+def _shifted(frame: pd.DataFrame, prefix: str, new_prefix: str, shift) -> pd.DataFrame:
+    """Partials ``new_prefix_n/_s/_ss/_max`` of the values of ``prefix`` minus ``shift``
+    (a scalar or one value per row): sum(x - c) = s - n c, sum((x - c)^2) = ss - 2 c s + n c^2."""
+    n, s, ss, mx = (frame[f"{prefix}_{k}"].astype(float) for k in ("n", "s", "ss", "max"))
+    return pd.DataFrame({f"{new_prefix}_n": frame[f"{prefix}_n"], f"{new_prefix}_s": s - n * shift,
+                         f"{new_prefix}_ss": ss - 2 * shift * s + n * shift**2,
+                         f"{new_prefix}_max": mx - shift}, index=frame.index)
+
+
+def without_electronics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
+                        p_elec_w: float = DT50M.p_elec_w) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The loss, total power and total energy without the drives' constant draw.
+
+    Returns ``rollouts`` with ``total_energy_no_elec_j`` = total_energy_j - p_elec_w x its
+    joint samples x dt_s (the rectangle rule the energy was integrated with; NaN for a
+    rollout without joint samples), and ``power_partials`` with ``power_loss_no_elec_*``
+    (each joint sample less ``p_elec_w``) and ``total_power_no_elec_*`` (each step less
+    ``p_elec_w`` x the joints recorded per step, power_loss_n / total_power_n: every
+    lunarexp step records all of them).
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        joints_per_step = power_partials["power_loss_n"] / power_partials["total_power_n"]
+    partials = pd.concat(
+        [power_partials,
+         _shifted(power_partials, "power_loss", "power_loss_no_elec", p_elec_w),
+         _shifted(power_partials, "total_power", "total_power_no_elec", p_elec_w * joints_per_step)],
+        axis=1)
+    joint_samples = rollouts[["rollout_id"]].merge(
+        power_partials[["rollout_id", "power_loss_n"]], on="rollout_id", how="left")["power_loss_n"]
+    energy = (rollouts["total_energy_j"].astype(float).to_numpy()
+              - p_elec_w * joint_samples.to_numpy(float) * rollouts["dt_s"].astype(float).to_numpy())
+    return rollouts.assign(total_energy_no_elec_j=energy), partials
+
+
+def _traversal_moments(rollouts: pd.DataFrame, column: str, by: list[str]) -> pd.DataFrame:
+    """Per group of ``by``, the partials ``column_n/_s/_ss/_max`` of a per-traversal column."""
+    values = rollouts[[*by, column]].dropna().assign(_square=lambda f: f[column] ** 2)
+    agg = values.groupby(by).agg(n=(column, "count"), s=(column, "sum"), ss=("_square", "sum"),
+                                 max=(column, "max")).reset_index()
+    return agg.rename(columns={k: f"{column}_{k}" for k in ("n", "s", "ss", "max")})
+
+
 def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
                     power_partials: pd.DataFrame) -> pd.DataFrame:
     """Long table (contact, scenario, metric, n, mean, sd, max) of every traversal-table
     metric: sample metrics pooled over all samples of the group, traversal metrics over
-    its traversals (outcome flags ``fell``, ``diverged``: mean = fraction of traversals)."""
+    its traversals (outcome flags ``fell``, ``diverged``: mean = fraction of traversals),
+    and the loss, total power and total energy without P_elec (:func:`without_electronics`)."""
     by = ["contact", "scenario"]
+    rollouts, power_partials = without_electronics(rollouts, power_partials)
     samples = power_partials.merge(rollouts[["rollout_id", *by]], on="rollout_id")
-    parts = [_combine(samples, m, by) for m in SAMPLE_METRICS]
+    parts = [_combine(samples, m, by)
+             for m in (*SAMPLE_METRICS, "power_loss_no_elec", "total_power_no_elec")]
     parts += [_combine(traversal_partials, m, by) for m in (*TRAVERSAL_COLUMNS, *OUTCOME_FLAGS)]
+    parts.append(_combine(_traversal_moments(rollouts, "total_energy_no_elec_j", by),
+                          "total_energy_no_elec_j", by))
     out = pd.concat(parts, ignore_index=True)
     rank = list(METRIC_LABELS).index
     return out.sort_values(["scenario", "contact", "metric"], key=lambda c: c.map(rank) if c.name == "metric" else c,

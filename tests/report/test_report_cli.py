@@ -16,7 +16,7 @@ TABLES = ("traversal_slow", "traversal_fast", "gait", "seeds", "outliers")
 
 
 @pytest.mark.parametrize(("fmt", "suffix", "marker"), [
-    ("markdown", ".md", "| Absolute joint torque (Nm, per joint) |"),
+    ("markdown", ".md", "| Absolute joint torque (Nm, per joint)"),  # padded to the longest label
     ("latex", ".tex", r"\toprule"),
     ("csv", ".csv", "contact,scenario,metric,n,mean,sd,max"),
 ])

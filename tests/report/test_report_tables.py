@@ -181,3 +181,45 @@ def test_gait_of_unflagged_samples_uses_the_one_stance_rule():
     summary = rollout_gait(pd.DataFrame(rows), 0.02)
     assert summary["gait"] == "standing" and summary["duty_factor"] == 1.0
     assert math.isnan(summary["stride_frequency_hz"]) and math.isnan(summary["stride_length_m"])
+
+
+def test_totals_without_p_elec_subtract_the_drives_constant_draw(report):
+    # DT50M's 0.748 W per joint: rigid slow has 2 joints per step and 4 joint samples of
+    # 0.02 s per traversal (conftest), so each joint loss drops by 0.748 W, each robot
+    # step by 1.496 W and each traversal's energy by 4 x 0.748 x 0.02 = 0.05984 J; sds stay.
+    s = stat(report, "slow", "rigid", "power_loss_no_elec")
+    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx(
+        (16, 0.875 - 0.748, math.sqrt(2.75 / 15), 1.5 - 0.748))
+    s = stat(report, "slow", "rigid", "total_power_no_elec")
+    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx(
+        (8, 4.75 - 1.496, math.sqrt(3.5), 6.5 - 1.496))
+    s = stat(report, "slow", "rigid", "total_energy_no_elec_j")
+    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx(
+        (4, 130.0 - 0.05984, 10 * math.sqrt(8 / 3), 150.0 - 0.05984))
+    display = table(report, "traversal_slow").display
+    assert display.loc["Total power without P_elec (W, per robot)", "rigid max"] == "5"
+
+
+def test_bottomed_fraction_is_summarised_next_to_the_outcome_flags(tmp_path):
+    from sqlalchemy import insert
+
+    from lunarexp.db import Run, open_db, store_rollout
+
+    engine = open_db(f"sqlite:///{tmp_path / 'b.db'}")
+    with engine.begin() as conn:
+        run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [
+            {"config_hash": "soft-0", "contact": "soft", "seed": 0, "status": "completed",
+             "config": {}}]).scalar_one()
+    joints = {"step": np.array([0, 1]), "joint": np.array(["fl_yaw"] * 2, dtype=object),
+              "joint_kind": np.array(["yaw"] * 2, dtype=object), "torque_nm": np.array([1.0, 2.0]),
+              "power_mech_w": np.array([1.0, 1.0]), "power_loss_w": np.array([1.0, 1.0])}
+    for index, fraction in enumerate((0.25, 0.75)):
+        store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": index, "dt_s": 0.02,
+                               "duration_s": 0.04, "total_energy_j": 1.0, "fell": False,
+                               "diverged": False, "bottomed_fraction": fraction}, joints)
+    display = table(build_report(engine, gait=False), "traversal_slow").display
+    labels = list(display.index)
+    row = "Bottomed (fraction of foot samples on the ground under the soil, per traversal)"
+    assert labels.index(row) + 1 == labels.index("Fell (fraction of traversals)")
+    # mean 0.5, sd sqrt((0.25^2 + 0.25^2) / 1) = 0.354, max 0.75
+    assert (display.loc[row, "soft mean ± sd"], display.loc[row, "soft max"]) == ("0.5 ± 0.354", "0.75")
