@@ -8,7 +8,9 @@ Conventions
 - Samples are taken once per control step, ``dt_s`` apart (50 Hz: 0.02 s). Energies
   use the rectangle rule ``E = sum_t P_t dt``: each sample stands for the control step
   that follows it, which matches a zero-order-hold controller and integrates a constant
-  exactly and a sinusoid over whole periods exactly.
+  exactly and a sinusoid over whole periods exactly. Evaluation passes each step's power
+  as its mean over the step's physics substeps (``eval.power_sampling = physics``), so the
+  rule then integrates the physics-rate power exactly, whatever the gait's frequency.
 - Positions are world frame, metres, z up; only x and y are used. The distance of a
   traversal is the length of its low-passed base path (:func:`distance_m`): the body sways
   sideways and back and forth at the gait frequency, and the raw polyline
