@@ -303,6 +303,14 @@ class PPOConfig:
     check_for_nan: bool = True
     """Stop training when observations, rewards or losses hold NaN / inf (rsl-rl's
     ``check_for_nan``); the environment already resets diverged simulations itself."""
+    symmetry: list[str] = field(default_factory=list)
+    """Mirror symmetries of the robot for rsl-rl's symmetry extension: any of
+    ``left_right``, ``front_back`` (lunarexp.robot.symmetry); empty: off (report)."""
+    symmetry_augmentation: bool = True
+    """With ``symmetry``: append the mirror images of every sample to each mini-batch."""
+    symmetry_mirror_loss_coeff: float = 0.0
+    """With ``symmetry``: weight of the mirror loss (policy vs its mirrored self); 0 logs
+    it without training on it."""
 
 
 @dataclass

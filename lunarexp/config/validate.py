@@ -144,7 +144,11 @@ def validate(cfg: DictConfig) -> None:
     c.check("ppo.schedule", lambda v: v in {"adaptive", "fixed"}, "adaptive or fixed")
     c.positive("ppo.init_std", "ppo.learning_rate", "ppo.clip_param", "ppo.max_grad_norm",
                "ppo.desired_kl")
-    c.nonneg("ppo.entropy_coef", "ppo.value_loss_coef")
+    c.nonneg("ppo.entropy_coef", "ppo.value_loss_coef", "ppo.symmetry_mirror_loss_coeff")
+    from lunarexp.robot.symmetry import MIRRORS
+
+    c.check("ppo.symmetry", lambda v: all(m in MIRRORS for m in v) and len(set(v)) == len(v),
+            f"a list of distinct mirrors among {', '.join(MIRRORS)}")
     for key in ("ppo.gamma", "ppo.lam"):
         c.check(key, lambda v: _finite(v) and 0 < v <= 1, "in (0, 1]")
     for key in ("ppo.num_mini_batches", "ppo.num_learning_epochs", "ppo.num_steps_per_env",

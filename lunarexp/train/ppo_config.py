@@ -3,6 +3,8 @@ rsl-rl pops keys from the dict it is given, so a dict is never reused."""
 
 from __future__ import annotations
 
+from lunarexp.robot.symmetry import augmentation
+
 
 def rsl_rl_train_cfg(cfg) -> dict:
     p = cfg.ppo
@@ -35,6 +37,21 @@ def rsl_rl_train_cfg(cfg) -> dict:
             "use_clipped_value_loss": bool(p.use_clipped_value_loss),
             "schedule": str(p.schedule),
             "desired_kl": float(p.desired_kl),
+            "symmetry_cfg": _symmetry_cfg(p),
         },
         "check_for_nan": bool(p.check_for_nan),
+    }
+
+
+def _symmetry_cfg(p) -> dict | None:
+    """rsl-rl's symmetry extension over the robot's mirror group (None: off)."""
+    mirrors = tuple(str(m) for m in p.symmetry)
+    if not mirrors:
+        return None
+    coeff = float(p.symmetry_mirror_loss_coeff)
+    return {
+        "use_data_augmentation": bool(p.symmetry_augmentation),
+        "use_mirror_loss": coeff > 0,
+        "mirror_loss_coeff": coeff,
+        "data_augmentation_func": augmentation(mirrors),
     }
