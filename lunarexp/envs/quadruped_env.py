@@ -120,6 +120,7 @@ class QuadrupedEnv(VecEnv):
         self.angvel_hist = np.zeros((n, HISTORY, 3))
         self.prev_qdot = np.zeros((n, 12))
         self.prev_foot_contact = np.zeros((n, 4), bool)
+        self.foot_air_time_s = np.zeros((n, 4))
         self.prev_foot_vel = np.zeros((n, 4, 3))
         self.foot_normal_force_n = np.zeros((n, 4))
         self.foot_sinkage_m = np.zeros((n, 4))
@@ -350,6 +351,7 @@ class QuadrupedEnv(VecEnv):
         self.angvel_hist[env_ids] = 0.0
         self.prev_qdot[env_ids] = 0.0
         self.prev_foot_contact[env_ids] = True
+        self.foot_air_time_s[env_ids] = 0.0
         self.prev_foot_vel[env_ids] = 0.0
         self.resample_commands(env_ids)
 
@@ -375,6 +377,9 @@ class QuadrupedEnv(VecEnv):
         diverged = self._diverged()
         foot_contact = self.foot_normal_force_n > float(self.cfg.contact.contact_force_threshold_n)
         touchdown = foot_contact & ~self.prev_foot_contact
+        # Time each foot has been off the ground, up to and including this step.
+        self.foot_air_time_s = np.where(self.prev_foot_contact, 0.0, self.foot_air_time_s)
+        self.foot_air_time_s += np.where(foot_contact & ~touchdown, 0.0, self.control_dt)
         undesired = (self.undesired_gaps_m() <= 0.0).sum(axis=1)
         snap = StepSnapshot(
             cmd=self.commands.copy(),
@@ -392,6 +397,7 @@ class QuadrupedEnv(VecEnv):
             undesired_contacts=undesired,
             foot_touchdown=touchdown,
             foot_vel_w=self.prev_foot_vel,
+            foot_air_time_s=self.foot_air_time_s.copy(),
         )
         reward, parts = self.rewards.compute(snap)
         self.last_snapshot = snap

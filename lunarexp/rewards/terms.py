@@ -55,6 +55,9 @@ class StepSnapshot:
     foot_vel_w: np.ndarray
     """(N, 4, 3) foot velocity in the world frame, m/s, at the end of the step before
     touchdown (impact velocity)."""
+    foot_air_time_s: np.ndarray
+    """(N, 4) time each foot has been off the ground, s, counting this step; at a
+    touchdown, the length of the swing that just ended."""
 
 
 TermFn = Callable[..., np.ndarray]
@@ -191,6 +194,17 @@ def lin_vel_progress(s: StepSnapshot) -> np.ndarray:
     speed = np.linalg.norm(cmd, axis=1)
     along = np.sum(s.base_linvel_b[:, :2] * cmd, axis=1) / np.maximum(speed, 1e-9) ** 2
     return np.where(speed > 0.05, np.clip(along, -1.0, 1.0), 0.0)
+
+
+@term("feet_air_time", checks={"target_s": _POSITIVE})
+def feet_air_time(s: StepSnapshot, *, target_s: float = 0.25,
+                  min_command_m_s: float = 0.05) -> np.ndarray:
+    """sum over feet touching down this step of (swing duration - target_s), s, when the
+    planar command is faster than min_command_m_s (else 0). Not in the report: it pays
+    steps of at least target_s and charges shuffling (a gait of very short swings)."""
+    swing = np.where(s.foot_touchdown, s.foot_air_time_s - target_s, 0.0)
+    moving = np.linalg.norm(s.cmd[:, :2], axis=1) > min_command_m_s
+    return np.where(moving, swing.sum(axis=1), 0.0)
 
 
 @term("lin_vel_z")

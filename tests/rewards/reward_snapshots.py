@@ -27,6 +27,7 @@ def snapshot(**fields) -> StepSnapshot:
         undesired_contacts=np.zeros(N, dtype=np.int64),
         foot_touchdown=np.zeros((N, 4), bool),
         foot_vel_w=np.zeros((N, 4, 3)),
+        foot_air_time_s=np.zeros((N, 4)),
     )
     base.update(fields)
     return StepSnapshot(**base)

@@ -161,3 +161,17 @@ def test_ang_vel_xy_is_squared_roll_and_pitch_rate():
 
 def test_every_registered_term_has_a_hand_computed_test():
     assert COVERED == set(TERMS), f"untested terms: {set(TERMS) - COVERED}"
+
+
+@covers("feet_air_time")
+def test_feet_air_time_pays_swings_longer_than_the_target_at_touchdown_only():
+    cmd = np.array([[0.2, 0.0, 0.0], [0.0, 0.0, 0.3]])  # env 1: turning on the spot
+    touchdown = np.array([[True, True, False, False], [True, False, False, False]])
+    air = np.array([[0.40, 0.10, 0.90, 0.0], [0.60, 0.0, 0.0, 0.0]])
+    # env 0: (0.40 - 0.25) + (0.10 - 0.25) = 0.0 (foot 2 is still in the air: not paid yet);
+    # env 1: planar command 0 < 0.05 m/s -> 0 whatever its feet do.
+    check("feet_air_time", snapshot(cmd=cmd, foot_touchdown=touchdown, foot_air_time_s=air),
+          [0.0, 0.0])
+    # a target of 0.1 s: 0.30 + 0.00 = 0.30.
+    check("feet_air_time", snapshot(cmd=cmd, foot_touchdown=touchdown, foot_air_time_s=air),
+          [0.30, 0.0], target_s=0.1)
