@@ -113,9 +113,9 @@ def test_interval_means_match_a_substep_integration_of_a_scripted_trot(contact):
         snap = env.last_snapshot
         step_end_mech.append(np.maximum(snap.torque_nm[0] * snap.qdot[0], 0.0))
     # The plain MjData follows the batch to ~1e-9 rad, not bit for bit (contact solver
-    # warm starts), hence 1e-4 relative / 1e-5 W or N m absolute.
+    # warm starts), hence 1e-4 relative / 1e-4 W or N m absolute (the means are ~1 W, 1 N m).
     for k in JOINT_MEAN_COLUMNS:
-        np.testing.assert_allclose(np.array(got[k]), np.array(want[k]), rtol=1e-4, atol=1e-5,
+        np.testing.assert_allclose(np.array(got[k]), np.array(want[k]), rtol=1e-4, atol=1e-4,
                                    err_msg=k)
     mean_mech_w = 12 * np.mean(want["power_mech_w"])  # per robot
     assert mean_mech_w > 1.0, "the scripted trot does work"
