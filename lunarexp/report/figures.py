@@ -15,7 +15,7 @@ window of a few strides (:data:`DEFAULT_WINDOW_S`) where the stride periods vary
 from __future__ import annotations
 
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -69,10 +69,16 @@ class ReportFigure:
     figure: Figure
     kind: str
     """``traces``, ``distributions`` or ``training``: where the page shows it."""
+    _png: bytes | None = field(default=None, init=False, repr=False)
 
     def png(self) -> bytes:
         """The figure as a PNG of at most :data:`PNG_COLORS` colours (line plots lose
-        nothing visible; a page of them is about a quarter of the size)."""
+        nothing visible; a page of them is about a quarter of the size), encoded once."""
+        if self._png is None:
+            self._png = self._encode()
+        return self._png
+
+    def _encode(self) -> bytes:
         buffer = io.BytesIO()
         self.figure.savefig(buffer, format="png", dpi=PNG_DPI)
         image = Image.open(buffer).convert("RGB").quantize(
