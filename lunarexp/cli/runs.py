@@ -20,11 +20,6 @@ import pandas as pd
 
 from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, open_record, print_stdout
 
-LISTINGS: dict[str, str] = {"runs": "runs, one row each"}
-"""What the command lists, keyed as in the JSON output; evaluations join here once the
-record keeps them."""
-
-
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lunarexp-runs", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -44,7 +39,8 @@ def _fail(message: str, code: int) -> int:
 
 def render_listing(runs: pd.DataFrame, fmt: str) -> str:
     """The run listing (:func:`lunarexp.report.runs.run_listing`) as a terminal table,
-    CSV or JSON."""
+    CSV or JSON. JSON is keyed by what is listed (``{"runs": [...]}``), so a listing of
+    evaluations can sit beside it once the record keeps them."""
     from tabulate import tabulate
 
     from lunarexp.report.runs import listing_display, listing_records
