@@ -5,7 +5,7 @@
     lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --export
 
 Each trial trains a rigid run and its soft run (by transfer) with sampled weights and
-scores both (lunarexp.tune.study). Running the same command again resumes the study and
+scores both (lunarexp.tune). Running the same command again resumes the study and
 adds ``--trials`` more. ``--export`` writes the best weights to
 ``conf/reward/tuned_<study>.yaml`` (use them as ``reward=tuned_<study>``). Trailing
 arguments are Hydra overrides applied to every run, as for ``lunarexp``.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from lunarexp.tune.study import TuneSettings
+from lunarexp.tune.settings import TuneSettings
 
 _EXIT_USAGE = 2
 _EXIT_INTERRUPTED = 130
@@ -69,8 +69,10 @@ def main(argv: list[str] | None = None) -> None:
 
     from lunarexp.config import ConfigError
     from lunarexp.train.signals import RunInterrupted
+    from lunarexp.tune.export import export_best
+    from lunarexp.tune.settings import TuneError
     from lunarexp.tune.space import SpaceError
-    from lunarexp.tune.study import TuneError, best_line, export_best, run_study
+    from lunarexp.tune.workers import best_line, run_study
 
     import optuna
 

@@ -95,6 +95,8 @@ MIGRATIONS: dict[int, Migration] = {
 transaction it is given. Version 1 is the first released schema."""
 
 SQLITE_BUSY_TIMEOUT_MS = 30_000
+SQLITE_CONNECT_ARGS = {"timeout": SQLITE_BUSY_TIMEOUT_MS / 1000}
+"""pysqlite's own lock wait, for the statements a connection runs before the set-up."""
 _WRITE_OPTION = "lunarexp_write"
 # PostgreSQL advisory lock key serializing schema creation/migration ("lunarexp" in hex-ish).
 _PG_SCHEMA_LOCK = 0x1A4A_E790
@@ -131,7 +133,20 @@ def _make_sqlite_engine(parsed) -> Engine:
     database = parsed.database
     if database and database != ":memory:" and not database.startswith("file:"):
         Path(database).expanduser().parent.mkdir(parents=True, exist_ok=True)
-    engine = create_engine(parsed, connect_args={"timeout": SQLITE_BUSY_TIMEOUT_MS / 1000})
+    engine = create_engine(parsed, connect_args=SQLITE_CONNECT_ARGS)
+    configure_sqlite(engine)
+    return engine
+
+
+def configure_sqlite(engine: Engine, *, write_lock_up_front: bool = False) -> None:
+    """Give every connection of a SQLite ``engine`` lunarexp's set-up (module docstring).
+
+    For engines made elsewhere too: Optuna's storage builds its own from a URL. Connections
+    already pooled are dropped, so none goes on without the set-up. ``write_lock_up_front``
+    makes every transaction ``BEGIN IMMEDIATE``, as :func:`begin_write` does for one, for
+    code that cannot ask for it per transaction; it costs nothing when the transactions
+    are short.
+    """
 
     @event.listens_for(engine, "connect")
     def _on_connect(dbapi_connection, _record) -> None:
@@ -150,7 +165,9 @@ def _make_sqlite_engine(parsed) -> Engine:
         write = conn.get_execution_options().get(_WRITE_OPTION, False)
         conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
 
-    return engine
+    if write_lock_up_front:
+        engine.update_execution_options(**{_WRITE_OPTION: True})
+    engine.dispose()
 
 
 @contextmanager

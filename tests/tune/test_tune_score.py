@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from lunarexp.config import CONF_DIR, compose
+from lunarexp.tune.score import IterationStats, ScoreSpec, convergence_score, score_spec
 from lunarexp.tune.space import SpaceError, load_space, parse_space, weight_overrides
-from lunarexp.tune.study import IterationStats, ScoreSpec, convergence_score, score_spec
 
 SPEC = ScoreSpec(tracking_weights={"track_lin_vel": 1.0, "track_yaw_rate": 0.5}, dt_s=0.02,
                  env_steps_per_iteration=64, episode_steps=100, tail_fraction=0.2,
