@@ -26,7 +26,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from lunarexp.db import open_db
-    from lunarexp.export import default_export_path, export_actor, load_actor, load_run
+    from lunarexp.export import default_export_path, export_actor
+    from lunarexp.stored_run import load_actor, load_run
 
     engine = open_db(args.db)
     try:

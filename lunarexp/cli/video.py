@@ -53,9 +53,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     from lunarexp.db import open_db
-    from lunarexp.export import load_run
     from lunarexp.render.replay import ReplayMismatch
     from lunarexp.render.video import render_comparison, render_rollout
+    from lunarexp.stored_run import load_run
 
     engine = open_db(args.db)
     runs = args.compare or [args.run]

@@ -68,7 +68,7 @@ def _run_viewer(engine, run_id: int) -> int:
 
     from lunarexp.envs import make_env
     from lunarexp.evaluate.traversals import eval_config
-    from lunarexp.export import load_actor, load_run
+    from lunarexp.stored_run import load_actor, load_run
 
     run = load_run(engine, run_id)
     actor, _ = load_actor(run)

@@ -82,8 +82,9 @@ def validate(cfg: DictConfig) -> None:
 
     # contact
     c.positive("contact.physics_hz", "contact.zeta", "contact.soil_depth_m",
-               "contact.max_force_n")
-    c.nonneg("contact.v_static_m_s", "contact.contact_force_threshold_n")
+               "contact.max_force_n", "contact.stick_stiffness_n_m")
+    c.nonneg("contact.v_static_m_s", "contact.contact_force_threshold_n",
+             "contact.stick_damping_n_s_m")
     c.check("contact.foot_faces", lambda v: isinstance(v, int) and v >= 8, "an integer >= 8")
     c.interval("contact.friction.static_range", lo_min=0.0)
     c.interval("contact.friction.dynamic_factor_range", lo_min=0.0)

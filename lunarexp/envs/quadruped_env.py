@@ -51,6 +51,9 @@ HISTORY = 7
 TERRAIN_TILES = 4
 """Perlin terrain is a TERRAIN_TILES x TERRAIN_TILES grid; tile rows scale the amplitude."""
 NUM_ACTIONS = 12
+POLICY_OBS_DIM = 3 * HISTORY + 3 + 3 + 3 + 3 * NUM_ACTIONS
+"""Width of the ``policy`` observation (module docstring): angular-velocity history, angular
+velocity, projected gravity, command, then q, qdot and the last action per joint."""
 #: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
 #: defaults (bad qpos/qvel/qacc): divergences, though the state they leave is finite.
 INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
@@ -341,6 +344,8 @@ class QuadrupedEnv(VecEnv):
         self.qvel[env_ids] = 0.0
         self.ctrl[env_ids] = self.info.default_q
         self.xfrc[env_ids] = 0.0
+        if self.rft is not None:
+            self.rft.reset(env_ids)  # the respawned feet lose their stick anchors
         self.batch.forward(env_ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         if self.cfg.contact.zeta_range is not None and self.soft:
             lo, hi = (float(v) for v in self.cfg.contact.zeta_range)

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from lunarexp.export import StoredRun, load_actor, load_run
 from lunarexp.robot.model import JOINT_NAMES
+from lunarexp.stored_run import StoredRun, load_actor, load_run
 
 DEFAULT_ATOL = 1e-6
 """Largest accepted |replayed - stored| for torque (N m) and joint speed (rad/s)."""

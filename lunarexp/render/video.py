@@ -141,7 +141,7 @@ def render_rollout(engine, run_id: int, path: str | Path, *, scenario: str = "sl
                    index: int = 0, width: int = 320, height: int = 240, fps: int = 25,
                    max_seconds: float | None = None) -> Clip:
     """Replay (fidelity-checked) and render one stored traversal."""
-    from lunarexp.export import load_run
+    from lunarexp.stored_run import load_run
 
     dt = 1.0 / float(load_run(engine, run_id).cfg.env.control_hz)
     replay = replay_rollout(engine, run_id, scenario, index, max_steps=_max_steps(max_seconds, dt))
@@ -156,8 +156,8 @@ def render_comparison(engine, run_ids: list[int], path: str | Path, *, scenario:
     ReplayMismatch when the runs' stored commands differ (runs with different seeds or
     evaluation settings draw different commands for the same scenario and index).
     """
-    from lunarexp.export import load_run
     from lunarexp.render.replay import stored_rollout
+    from lunarexp.stored_run import load_run
 
     stored = [stored_rollout(engine, rid, scenario, index) for rid in run_ids]
     for rid, s in zip(run_ids[1:], stored[1:]):

@@ -16,9 +16,9 @@ def trained(tmp_path_factory):
     """(database URL, run id, actor, recorded observations (N, 66), its actions (N, 12))."""
     from lunarexp.config import compose
     from lunarexp.envs import make_env
-    from lunarexp.export import load_actor, load_run
     from lunarexp.db import open_db
     from lunarexp.pipeline import run_experiment
+    from lunarexp.stored_run import load_actor, load_run
 
     root = tmp_path_factory.mktemp("export")
     url = f"sqlite:///{root}/runs.db"

@@ -1,0 +1,69 @@
+"""A stored run and its trained actor, rebuilt from the run's database row alone.
+
+``runs.config`` holds the full resolved config (merged back onto the schema here), and
+``runs.artifact_dir`` the checkpoints; the latest checkpoint is the run's actor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from omegaconf import DictConfig, OmegaConf
+
+
+@dataclass(frozen=True)
+class StoredRun:
+    """A runs row with its config rebuilt as a typed DictConfig."""
+
+    id: int
+    contact: str
+    status: str
+    cfg: DictConfig
+    artifact_dir: Path
+    code_version: str | None
+
+
+def run_config(config_json: dict) -> DictConfig:
+    """The typed config of a stored run (``runs.config`` merged onto the schema)."""
+    from lunarexp.config import Config
+
+    cfg = OmegaConf.merge(OmegaConf.structured(Config), config_json)
+    OmegaConf.set_struct(cfg, True)
+    return cfg
+
+
+def load_run(engine, run_id: int) -> StoredRun:
+    """The run ``run_id``; LookupError when the database has no such run."""
+    from sqlalchemy import select
+
+    from lunarexp.db import Run
+
+    with engine.connect() as conn:
+        row = conn.execute(select(Run).where(Run.id == int(run_id))).first()
+    if row is None:
+        raise LookupError(f"no run {run_id} in the database")
+    return StoredRun(id=row.id, contact=row.contact, status=row.status,
+                     cfg=run_config(row.config), artifact_dir=Path(row.artifact_dir or ""),
+                     code_version=row.code_version)
+
+
+def load_actor(run: StoredRun):
+    """(deterministic actor, checkpoint path) of a run's latest checkpoint.
+
+    The actor is rsl-rl's MLPModel in eval mode, observation normaliser included; its
+    runner is built around a one-environment env of the run's config (rsl-rl reads the
+    observation shapes from it).
+    """
+    from lunarexp.envs import make_env
+    from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint
+    from lunarexp.train.trainer import make_runner
+
+    found = latest_checkpoint(run.artifact_dir)
+    if found is None:
+        raise FileNotFoundError(
+            f"run {run.id} has no checkpoint under {run.artifact_dir / 'checkpoints'}")
+    _, path = found
+    runner = make_runner(make_env(run.cfg, num_envs=1), run.cfg)
+    load_checkpoint(runner, path)
+    return runner.get_inference_policy(), path
