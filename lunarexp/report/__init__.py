@@ -29,6 +29,7 @@ from lunarexp.report.tables import (
     rollout_gait,
     scenario_order,
     seeds_table,
+    paired_interval,
     student_t_quantile,
     traversal_stats,
     traversal_table,
@@ -96,6 +97,7 @@ __all__ = [
     "gait_per_rollout",
     "parse_filter",
     "render",
+    "paired_interval",
     "student_t_quantile",
     "welch_interval",
 ]

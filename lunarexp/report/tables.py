@@ -5,8 +5,9 @@ gets), ``display`` the formatted table (what markdown and LaTeX get). Statistics
 
 - mean, sd (n - 1 denominator) and max are combined from partial sums
   ``(n, sum, sum of squares, max)``: sd = sqrt((ss - s^2 / n) / (n - 1));
-- the across-seeds difference uses Welch's t interval over per-run means, with the
-  Student t quantile computed here (:func:`student_t_quantile`; no scipy);
+- the across-seeds difference uses Welch's t interval over per-run means
+  (``scipy.stats``); paired rigid/soft traversals get the paired t interval
+  (:func:`paired_interval`);
 - rows "without P_elec" subtract the drives' constant electronics draw (DT50M: 0.748 W
   per joint, in every stored loss) from the loss, total power and total energy: the
   report's tables leave it out, the physical totals include it;
@@ -23,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+import scipy.stats
 from tabulate import tabulate
 
 from lunarexp.analysis.gait import StanceRule, gait_summary, stance_from_force
@@ -237,75 +239,21 @@ def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame
     )
 
 
-# --- Student t quantile and Welch interval ---------------------------------------------
-
-def _beta_continued_fraction(a: float, b: float, x: float) -> float:
-    """Continued fraction of the regularized incomplete beta (modified Lentz), for
-    x < (a + 1) / (a + b + 2), where it converges fast."""
-    tiny, eps = 1e-300, 1e-15
-    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
-    d = 1.0 / (d if abs(d) > tiny else tiny)
-    result = d
-    for m in range(1, 10_000):
-        # Even step d_2m = m (b - m) x / ((a + 2m - 1)(a + 2m)), then the odd step
-        # d_2m+1 = -(a + m)(a + b + m) x / ((a + 2m)(a + 2m + 1)).
-        for num in (
-            m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
-            -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1)),
-        ):
-            d = 1.0 + num * d
-            d = 1.0 / (d if abs(d) > tiny else tiny)
-            c = 1.0 + num / c
-            c = c if abs(c) > tiny else tiny
-            result *= c * d
-        if abs(c * d - 1.0) < eps:
-            return result
-    raise ArithmeticError(f"incomplete beta did not converge for a={a}, b={b}, x={x}")
-
-
-def regularized_beta(x: float, a: float, b: float) -> float:
-    """I_x(a, b), the regularized incomplete beta function, for 0 <= x <= 1, a, b > 0."""
-    if not 0.0 <= x <= 1.0:
-        raise ValueError(f"x must lie in [0, 1], got {x}")
-    if x in (0.0, 1.0):
-        return x
-    log_front = (math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b)
-                 + a * math.log(x) + b * math.log1p(-x))
-    if x < (a + 1.0) / (a + b + 2.0):
-        return math.exp(log_front) * _beta_continued_fraction(a, b, x) / a
-    return 1.0 - math.exp(log_front) * _beta_continued_fraction(b, a, 1.0 - x) / b
-
-
-def student_t_cdf(t: float, df: float) -> float:
-    """P(T <= t) for Student's t with ``df`` (> 0, not necessarily integer) degrees of
-    freedom: 1 - I_{df / (df + t^2)}(df / 2, 1 / 2) / 2 for t >= 0, symmetric below."""
-    if df <= 0:
-        raise ValueError(f"df must be positive, got {df}")
-    tail = 0.5 * regularized_beta(df / (df + t * t), 0.5 * df, 0.5)
-    return 1.0 - tail if t >= 0 else tail
-
+# --- Student t quantile, Welch and paired intervals (scipy.stats) ------------------------
 
 def student_t_quantile(p: float, df: float) -> float:
-    """The t with P(T <= t) = p, by bisection on :func:`student_t_cdf` (to ~1e-12 relative)."""
+    """The t with P(T <= t) = p for Student's t with ``df`` (> 0) degrees of freedom."""
     if not 0.0 < p < 1.0:
         raise ValueError(f"p must lie in (0, 1), got {p}")
-    if p < 0.5:
-        return -student_t_quantile(1.0 - p, df)
-    lo, hi = 0.0, 1.0
-    while student_t_cdf(hi, df) < p:
-        lo, hi = hi, 2.0 * hi
-    while hi - lo > 1e-12 * max(1.0, hi):
-        mid = 0.5 * (lo + hi)
-        if student_t_cdf(mid, df) < p:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+    if df <= 0:
+        raise ValueError(f"df must be positive, got {df}")
+    return float(scipy.stats.t.ppf(p, df))
 
 
 @dataclass(frozen=True)
 class WelchInterval:
-    """Welch's interval for mean(a) - mean(b)."""
+    """A t interval for a difference of means: Welch's for independent samples, or the
+    paired one (``df`` = n - 1)."""
 
     diff: float
     low: float
@@ -322,13 +270,30 @@ def welch_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95) 
     if len(a) < 2 or len(b) < 2:
         return None
     diff = float(a.mean() - b.mean())
-    va, vb = a.var(ddof=1) / len(a), b.var(ddof=1) / len(b)
-    se = math.sqrt(va + vb)
-    if se == 0.0:
+    if a.var() == 0.0 and b.var() == 0.0:
         return WelchInterval(diff, diff, diff, math.nan)
-    df = (va + vb) ** 2 / (va**2 / (len(a) - 1) + vb**2 / (len(b) - 1))
-    half = student_t_quantile(0.5 + level / 2.0, df) * se
-    return WelchInterval(diff, diff - half, diff + half, df)
+    res = scipy.stats.ttest_ind(a, b, equal_var=False)
+    ci = res.confidence_interval(level)
+    return WelchInterval(diff, float(ci.low), float(ci.high), float(res.df))
+
+
+def paired_interval(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> WelchInterval | None:
+    """Paired t interval for mean(a - b) over pairs (a_i, b_i), e.g. the rigid and soft
+    traversals with the same index (same start pose, command and terrain); pairs with a
+    non-finite side are dropped; None with fewer than 2 pairs."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples differ in shape: {a.shape} vs {b.shape}")
+    keep = np.isfinite(a) & np.isfinite(b)
+    d = a[keep] - b[keep]
+    if len(d) < 2:
+        return None
+    diff = float(d.mean())
+    if d.var() == 0.0:
+        return WelchInterval(diff, diff, diff, float(len(d) - 1))
+    ci = scipy.stats.ttest_1samp(d, 0.0).confidence_interval(level)
+    return WelchInterval(diff, float(ci.low), float(ci.high), float(len(d) - 1))
 
 
 # --- across seeds ------------------------------------------------------------------------

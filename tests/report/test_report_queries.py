@@ -133,3 +133,26 @@ def test_welch_interval_needs_two_values_per_side():
     interval = welch_interval([1, 2, 3, 4, 5], [2, 4, 6])
     assert interval.diff == pytest.approx(-1.0)
     assert interval.df == pytest.approx((0.5 + 4 / 3) ** 2 / (0.25 / 4 + (16 / 9) / 2))
+
+
+def test_paired_interval_by_hand():
+    from lunarexp.report.tables import paired_interval
+
+    # differences 1, 2, 3: mean 2, sd 1, se 1/sqrt(3); t(0.975, 2) = 4.3027 (t table)
+    # -> 2 +- 4.3027 / sqrt(3) = 2 +- 2.4841.
+    interval = paired_interval([3.0, 5.0, 7.0, np.nan], [2.0, 3.0, 4.0, 1.0])
+    assert interval.diff == pytest.approx(2.0)
+    assert interval.low == pytest.approx(2.0 - 2.4841, abs=1e-4)
+    assert interval.high == pytest.approx(2.0 + 2.4841, abs=1e-4)
+    assert interval.df == 2
+    assert paired_interval([1.0], [2.0]) is None
+
+
+def test_pairing_removes_the_shared_variation_welch_cannot():
+    from lunarexp.report.tables import paired_interval
+
+    rng = np.random.default_rng(0)
+    terrain = rng.normal(0.0, 5.0, 20)  # what traversal i's terrain and command do to both
+    rigid, soft = terrain + 1.0 + rng.normal(0, 0.1, 20), terrain + rng.normal(0, 0.1, 20)
+    paired, welch = paired_interval(rigid, soft), welch_interval(rigid, soft)
+    assert paired.low > 0.0 > welch.low  # only the paired test sees the 1.0 difference
