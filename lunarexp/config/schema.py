@@ -181,9 +181,14 @@ class ContactConfig:
     foot_faces: int = 688
     """Faces of the built-in hemisphere (report: 688)."""
     v_static_m_s: float = 0.05
-    """RFT rest regularisation: a face moving at speed s gets the share min(s / v_static, 1)
-    of Li's stress and the rest as a static intrusion along -soil normal, so a resting foot
-    is supported (derivation: lunarexp.contact.rft)."""
+    """RFT rest state: a foot in the soil moving slower than this, m/s, is held by a stick
+    anchor, its force capped by RFT's yield force at its depth (lunarexp.contact.rest);
+    faster, it gets Li's RFT for its motion. 0: pure RFT (a resting foot has no support)."""
+    stick_stiffness_n_m: float = 5.0e4
+    """RFT rest state: stiffness of the spring holding a resting foot at its anchor, N/m (the
+    rest state's regularisation; explicit stability bound in lunarexp.contact.rest)."""
+    stick_damping_n_s_m: float = 20.0
+    """RFT rest state: damping of that spring, N s/m."""
     max_force_n: float = 218.7
     """Per-foot RFT force cap, N: 10 x the robot's lunar weight (stability bound against the
     report's launches on slopes; see lunarexp.contact.rft). Depth is also clipped at

@@ -40,20 +40,12 @@ the face counts with its area seen along that in-plane normal, dA |n_xz|, so a f
 turning edge-on to the plane fades out continuously; there is no force along y.
 
 **Rest (leading faces only).** RFT is rate independent and only leading faces
-(n . v_hat > ``leading_cos_min``) carry stress, so a foot at rest has none and a standing
-foot chatters. Regularisation: a segment of speed s takes the share
-w = min(s / v_static_m_s, 1) of its RFT stress and 1 - w of the stress of a static
-intrusion along -n_soil (the yield stress its weight mobilises in the grains under it).
-Above v_static the model is exactly Li's; at rest it supports the foot with the
-vertical-intrusion stress; in between the force is continuous in velocity, like a
-regularised Coulomb law. Unloading at upward speed u < v_static gives (1 - u / v_static)
-of the loading force, so a load-unload cycle never returns more work than it took: a
-dropped body does not gain mechanical energy. Costs: below v_static the drag is viscous,
-so a foot under tangential load (e.g. on a slope) creeps at a fraction of v_static, and an
-over-pressed foot rises back to its static depth at < v_static. Explicit integration of
-that viscous branch (coefficient F / v_static) is stable for F dt / (m_eff v_static) < 2:
-the default 0.05 m/s gives 5.5 N x 1.25 ms / (0.1 kg x 0.05 m/s) = 1.4 for a standing foot
-of 0.1 kg effective mass at 800 Hz.
+(n . v_hat > ``leading_cos_min``) carry stress, so this model gives a foot at rest no force
+at all: it is the yield stress of grains that move. What the grains hold below yield (a
+resting foot's weight, a sideways load) is the rest state of :mod:`lunarexp.contact.rest`:
+a stick anchor per foot whose spring force is capped by this model's force for the
+direction in which the foot would give way. The kernel and :func:`wrench_on_flat_ground`
+are Li's model alone; the environment adds the rest state.
 
 **Bounds (stability).** Penetration along the normal is clipped to ``soil_depth_m``
 (below it lies the rigid fallback ground, which MuJoCo's collision handles), and a foot's
@@ -235,14 +227,9 @@ def rft_foot_wrenches_numpy(
     v = linvel_w[:, None, :] + np.cross(angvel_w[:, None, :], r)
     speed = np.linalg.norm(v, axis=-1)
     u = v / np.where(speed > 0.0, speed, 1.0)[..., None]
-    if params.v_static_m_s > 0.0:
-        share = np.minimum(speed / params.v_static_m_s, 1.0)
-    else:
-        share = np.ones_like(speed)  # pure RFT: a foot at rest has no leading face
+    # A face at rest leads nowhere: no stress (the rest state is lunarexp.contact.rest's).
     moving = (speed > 0.0)[..., None]
-    stress = share[..., None] * np.where(moving, _unit_stress_numpy(n, u, s, params.leading_cos_min), 0.0) + (
-        1.0 - share[..., None]
-    ) * _unit_stress_numpy(n, -s, s, params.leading_cos_min)
+    stress = np.where(moving, _unit_stress_numpy(n, u, s, params.leading_cos_min), 0.0)
     k = (
         np.asarray(zeta_n_m3)[:, None]
         * np.abs(s[..., 2])

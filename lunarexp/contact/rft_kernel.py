@@ -58,10 +58,15 @@ class RFTParams(NamedTuple):
     m/s^2 = 218.7 N."""
 
     v_static_m_s: float = 0.05
-    """Speed scale of the rest regularisation. A segment moving at speed s gets the share
-    min(s / v_static, 1) of its rate-independent RFT stress and the rest of the stress of a
-    static intrusion along -soil_normal, so a foot at rest is supported. 0 disables it
-    (pure RFT: no support at rest)."""
+    """Rest state (:mod:`lunarexp.contact.rest`, not this kernel): a foot in the soil whose
+    origin moves slower than this is held by its stick anchor, its force capped by the RFT
+    yield force at its depth. 0 disables it (pure RFT: no support at rest)."""
+
+    stick_stiffness_n_m: float = 5.0e4
+    """Rest state: stiffness of the spring that holds a resting foot at its anchor, N/m."""
+
+    stick_damping_n_s_m: float = 20.0
+    """Rest state: damping of that spring, N s/m."""
 
     leading_cos_min: float = 1e-6
     """A face leads when (outward normal) . (unit direction of motion) exceeds this."""
@@ -125,9 +130,6 @@ _Z, _ONE, _TWO, _TINY2 = _F32(0.0), _F32(1.0), _F32(2.0), _F32(1e-36)
 _EPS2 = _F32(_TANGENT_EPS * _TANGENT_EPS)
 _A00, _A10, _B01, _B11, _BM11 = _F32(A00), _F32(A10), _F32(B01), _F32(B11), _F32(BM11)
 _C01, _C11, _CM11, _D10 = _F32(C01), _F32(C11), _F32(CM11), _F32(D10)
-_STATIC_Z0 = _F32(A00 + B01)
-_STATIC_Z2 = _F32(A10 + B11 + BM11)
-_STATIC_X = _F32(2.0 * (D10 + CM11 - C11))
 
 
 # Not cached on disk: with "reassoc" (needed to vectorise the sums) a fresh compile and
@@ -148,11 +150,12 @@ def _foot_wrenches(
     zeta_n_m3,
     soil_depth_m,
     max_force_n,
-    v_static_m_s,
     leading_cos_min,
+    normal_sign,
     force_w,
     torque_w,
     depth_m,
+    normal_force_w,
 ):
     fcx, fcy, fcz = soa[0], soa[1], soa[2]
     fnx, fny, fnz = soa[3], soa[4], soa[5]
@@ -163,8 +166,6 @@ def _foot_wrenches(
         cc, ch = chunk_centre_b[k], chunk_half_m[k]
         r_bound = max(r_bound, np.sqrt((abs(cc[0]) + ch[0]) ** 2 + (abs(cc[1]) + ch[1]) ** 2
                                        + (abs(cc[2]) + ch[2]) ** 2))
-    pure_rft = v_static_m_s <= 0.0
-    inv_v_static = _F32(0.0 if pure_rft else 1.0 / v_static_m_s)
     soil_depth = _F32(soil_depth_m)
     lead_min = _F32(leading_cos_min)
     for b in prange(pos_w.shape[0]):
@@ -176,6 +177,7 @@ def _foot_wrenches(
         )
         f0 = f1 = f2 = 0.0
         m0 = m1 = m2 = 0.0
+        p0 = p1 = p2 = 0.0  # normal probe
         deepest = 0.0
         rot = rotmat_w[b]
         if height < r_bound:
@@ -192,6 +194,14 @@ def _foot_wrenches(
             w1 = _F32(rot[0, 1] * aw0 + rot[1, 1] * aw1 + rot[2, 1] * aw2)
             w2 = _F32(rot[0, 2] * aw0 + rot[1, 2] * aw1 + rot[2, 2] * aw2)
             stress_scale = _F32(zeta_n_m3[b] * abs(sw2))
+            # Normal probe: a unit translation u = -sign x s without spin. In the plane of s
+            # and a face normal n: x = q / |q|, cos_g = 0, sin_g = sign, |n_xz| = 1,
+            # cos 2 beta = 2 n_s^2 - 1, so Li's stress is alpha_z s + 2 n_s (D10 + sign (C-11
+            # - C11)) q with alpha_z = A00 + sign B01 + (A10 + sign (B11 + B-11)) cos 2 beta.
+            sign = _F32(normal_sign[b])
+            nz0 = _A00 + sign * _B01
+            nz2 = _A10 + sign * (_B11 + _BM11)
+            nxc = _TWO * (_D10 + sign * (_CM11 - _C11))
             neg_height = _F32(-height)
             # A chunk's centroids lie in its box, so its deepest one is within +-reach of
             # the box centre's depth. The deepest centroid overall is searched (scalar,
@@ -215,6 +225,7 @@ def _foot_wrenches(
             kn0, kn1, kn2 = fnx[lo:hi], fny[lo:hi], fnz[lo:hi]
             karea = farea[lo:hi]
             g0 = g1 = g2 = h0 = h1 = h2 = _Z
+            gn0 = gn1 = gn2 = _Z
             for f in range(hi - lo):
                 c0, c1, c2 = kx[f], ky[f], kz[f]
                 n0, n1, n2 = kn0[f], kn1[f], kn2[f]
@@ -258,33 +269,35 @@ def _foot_wrenches(
                            + rs * cos_g * (_B11 - _BM11))
                 alpha_x = (cos_g * (_C01 * r + (_C11 + _CM11) * rc)
                            + rs * (_D10 + (_CM11 - _C11) * sin_g))
-                share = _ONE if pure_rft else min(speed * inv_v_static, _ONE)
                 leads = (n_u > lead_min * speed) & (speed > _Z) & (r2 > _EPS2)
-                w_dyn = share if leads else _Z
-                # Static intrusion along -s (u = -s): x = q / |q|, cos_g = 0, sin_g = 1,
-                # |n_xz| = 1, cos 2b = 2 n_s^2 - 1, so alpha_x x = -2 K n_s q exactly.
-                w_static = (_ONE - share) if -n_s > lead_min else _Z
-                lift = w_dyn * alpha_z + w_static * (
-                    _STATIC_Z0 + _STATIC_Z2 * (_TWO * n_s * n_s - _ONE))
-                a_dyn = w_dyn * alpha_x * inv_x
-                a_static = w_static * _STATIC_X * n_s
-                kk = stress_scale * min(depth, soil_depth) * karea[f]
-                kk = kk if depth > _Z else _Z
-                e0 = kk * (lift * s0 - a_dyn * x0 + a_static * q0)
-                e1 = kk * (lift * s1 - a_dyn * x1 + a_static * q1)
-                e2 = kk * (lift * s2 - a_dyn * x2 + a_static * q2)
+                k_depth = stress_scale * min(depth, soil_depth) * karea[f]
+                k_depth = k_depth if depth > _Z else _Z
+                kk = k_depth if leads else _Z
+                drag = alpha_x * inv_x
+                e0 = kk * (alpha_z * s0 - drag * x0)
+                e1 = kk * (alpha_z * s1 - drag * x1)
+                e2 = kk * (alpha_z * s2 - drag * x2)
                 g0 += e0
                 g1 += e1
                 g2 += e2
                 h0 += c1 * e2 - c2 * e1
                 h1 += c2 * e0 - c0 * e2
                 h2 += c0 * e1 - c1 * e0
+                kn = k_depth if -sign * n_s > lead_min else _Z  # sign 0: no face leads
+                lift_n = kn * (nz0 + nz2 * (_TWO * n_s * n_s - _ONE))
+                side_n = kn * nxc * n_s
+                gn0 += lift_n * s0 + side_n * q0
+                gn1 += lift_n * s1 + side_n * q1
+                gn2 += lift_n * s2 + side_n * q2
             f0 += g0
             f1 += g1
             f2 += g2
             m0 += h0
             m1 += h1
             m2 += h2
+            p0 += gn0
+            p1 += gn1
+            p2 += gn2
             for k in range(n_chunks):
                 cc, ch = chunk_centre_b[k], chunk_half_m[k]
                 reach = ch[0] * abs(s0) + ch[1] * abs(s1) + ch[2] * abs(s2)
@@ -302,6 +315,12 @@ def _foot_wrenches(
                 m0 *= scale
                 m1 *= scale
                 m2 *= scale
+            magnitude = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            if magnitude > max_force_n:
+                scale = max_force_n / magnitude
+                p0 *= scale
+                p1 *= scale
+                p2 *= scale
         # Back to the world frame: x_w = R x_b.
         force_w[b, 0] = rot[0, 0] * f0 + rot[0, 1] * f1 + rot[0, 2] * f2
         force_w[b, 1] = rot[1, 0] * f0 + rot[1, 1] * f1 + rot[1, 2] * f2
@@ -310,6 +329,9 @@ def _foot_wrenches(
         torque_w[b, 1] = rot[1, 0] * m0 + rot[1, 1] * m1 + rot[1, 2] * m2
         torque_w[b, 2] = rot[2, 0] * m0 + rot[2, 1] * m1 + rot[2, 2] * m2
         depth_m[b] = deepest
+        normal_force_w[b, 0] = rot[0, 0] * p0 + rot[0, 1] * p1 + rot[0, 2] * p2
+        normal_force_w[b, 1] = rot[1, 0] * p0 + rot[1, 1] * p1 + rot[1, 2] * p2
+        normal_force_w[b, 2] = rot[2, 0] * p0 + rot[2, 1] * p1 + rot[2, 2] * p2
 
 
 def rft_foot_wrenches(
@@ -327,6 +349,8 @@ def rft_foot_wrenches(
     force_out=None,
     torque_out=None,
     depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
     """RFT force and torque on B identical mesh feet over locally planar soil.
 
@@ -344,6 +368,12 @@ def rft_foot_wrenches(
         params: model tunables.
         force_out, torque_out, depth_out: optional preallocated float64 outputs of shapes
             (B, 3), (B, 3), (B,), written in place and returned.
+        normal_sign: optional (B,) in {-1, 0, +1}: a second force per foot from the same
+            pass, the *normal probe*: RFT's force for a translation along -normal_sign x
+            soil_normal without spin (+1 pressing into the soil, -1 pulling out, 0 none),
+            i.e. the force this function gives with linvel_w = -normal_sign x
+            soil_normal_w and angvel_w = 0 (capped alike), for a fraction of the cost.
+            Written to normal_force_out ((B, 3) float64, required with it).
 
     Returns:
         force_w (B, 3) N and torque_w (B, 3) N m about ``pos_w``, world frame, exerted by the
@@ -356,6 +386,7 @@ def rft_foot_wrenches(
     return rft_foot_wrenches_packed(
         pack_faces(centroid_b, normal_b, area_m2), pos_w, rotmat_w, linvel_w, angvel_w,
         soil_point_w, soil_normal_w, zeta_n_m3, params, force_out, torque_out, depth_out,
+        normal_sign, normal_force_out,
     )
 
 
@@ -372,8 +403,11 @@ def rft_foot_wrenches_packed(
     force_out=None,
     torque_out=None,
     depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
-    """:func:`rft_foot_wrenches` on faces packed by :func:`pack_faces` (same returns).
+    """:func:`rft_foot_wrenches` on faces packed by :func:`pack_faces` (same arguments and
+    returns).
 
     Deterministic: each foot is summed by one thread in a fixed order, so the result does
     not depend on the number of numba threads.
@@ -391,6 +425,11 @@ def rft_foot_wrenches_packed(
     force_w = np.empty((n_feet, 3)) if force_out is None else force_out
     torque_w = np.empty((n_feet, 3)) if torque_out is None else torque_out
     depth_m = np.empty(n_feet) if depth_out is None else depth_out
+    if normal_sign is None:
+        normal_sign, normal_force_out = np.zeros(n_feet), np.empty((n_feet, 3))
+    elif normal_force_out is None:
+        raise ValueError("normal_sign needs normal_force_out")
+    normal_sign = _as_f64("normal_sign", normal_sign, (n_feet,))
     _foot_wrenches(
         faces.soa,
         faces.chunk_centre_b,
@@ -404,11 +443,12 @@ def rft_foot_wrenches_packed(
         zeta_n_m3,
         float(params.soil_depth_m),
         float(params.max_force_n),
-        float(params.v_static_m_s),
         float(params.leading_cos_min),
+        normal_sign,
         force_w,
         torque_w,
         depth_m,
+        normal_force_out,
     )
     return force_w, torque_w, depth_m
 

@@ -1,6 +1,7 @@
 """RFT contact inside the batched environment: per-substep wrenches on the feet.
 
-Bookkeeping only; the physics is the pure kernel ``lunarexp.contact.rft_kernel``. The soil
+Bookkeeping only; the physics is the RFT kernel ``lunarexp.contact.rft_kernel`` with the
+rest state of ``lunarexp.contact.rest`` (one stick anchor per env x foot). The soil
 surface lies ``contact.soil_depth_m`` above the terrain (the rigid fallback ground, which
 MuJoCo's collision handles); its local plane under each foot comes from the terrain query
 at the foot's (x, y).
@@ -13,12 +14,8 @@ import sys
 import numpy as np
 
 from lunarexp.contact.foot_mesh import hemisphere_foot, load_foot_mesh, mesh_faces
-from lunarexp.contact.rft_kernel import (
-    RFTParams,
-    compile_kernel,
-    pack_faces,
-    rft_foot_wrenches_packed,
-)
+from lunarexp.contact.rest import RestState
+from lunarexp.contact.rft_kernel import RFTParams, compile_kernel, pack_faces
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
@@ -33,11 +30,13 @@ def rft_params(contact_cfg) -> RFTParams:
         soil_depth_m=float(contact_cfg.soil_depth_m),
         max_force_n=float(contact_cfg.max_force_n),
         v_static_m_s=float(contact_cfg.v_static_m_s),
+        stick_stiffness_n_m=float(contact_cfg.stick_stiffness_n_m),
+        stick_damping_n_s_m=float(contact_cfg.stick_damping_n_s_m),
     )
 
 
 class RFTContact:
-    """Holds the mesh faces and output buffers for N envs x 4 feet."""
+    """Holds the mesh faces, the feet's rest state and output buffers for N envs x 4 feet."""
 
     def __init__(self, contact_cfg, foot_radius_m: float, num_envs: int, num_feet: int = 4):
         self.mesh = foot_mesh_from_config(contact_cfg, foot_radius_m)
@@ -54,6 +53,11 @@ class RFTContact:
         self.depth_m = np.zeros(b)
         self.zeta_feet = np.zeros(b)
         self._soil_point = np.zeros((num_envs, num_feet, 3))
+        self.rest = RestState(b)
+
+    def reset(self, env_ids) -> None:
+        """Forget the stick anchors of these environments' feet (call on their reset)."""
+        self.rest.anchored.reshape(self.shape)[env_ids] = False
 
     def wrenches(self, foot_pos_w, foot_rotmat_w, foot_linvel_w, foot_angvel_w,
                  ground_z_m, ground_normal_w, zeta_n_m3):
@@ -62,7 +66,8 @@ class RFTContact:
         ``ground_z_m`` (N, 4) and ``ground_normal_w`` (N, 4, 3): terrain under each foot.
         ``zeta_n_m3`` (N,): per-environment stress density. The wrench is force (N) then
         torque (N m) about the foot origin, world frame; both outputs are buffers this
-        object reuses on the next call.
+        object reuses on the next call. Call once per physics substep: it advances the feet's
+        stick anchors (``lunarexp.contact.rest``).
         """
         n, k = self.shape
         soil_point = self._soil_point
@@ -70,13 +75,12 @@ class RFTContact:
         soil_point[..., 2] = ground_z_m
         soil_point += self.soil_depth_m * ground_normal_w
         self.zeta_feet.reshape(n, k)[:] = zeta_n_m3[:, None]
-        rft_foot_wrenches_packed(
+        self.rest.wrenches(
             self.faces,
             foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
             foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
             soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),
-            self.zeta_feet, self.params,
-            force_out=self.force_w, torque_out=self.torque_w, depth_out=self.depth_m,
+            self.zeta_feet, self.params, self.force_w, self.torque_w, self.depth_m,
         )
         self.wrench[..., :3] = self.force_w.reshape(n, k, 3)
         self.wrench[..., 3:] = self.torque_w.reshape(n, k, 3)

@@ -1,12 +1,15 @@
 """A free hemisphere foot dropped on RFT soil in MuJoCo (lunar gravity, wrench through
-xfrc_applied): resting depth, time-step convergence, no energy gain."""
+xfrc_applied, the rest state of lunarexp.contact.rest holding it once slow): plastic resting
+depth, time-step convergence, no energy gain, sideways strength up to RFT's drag."""
 
 import mujoco
 import numpy as np
 import pytest
 
 from lunarexp.contact.foot_mesh import mesh_faces
-from lunarexp.contact.rft import hemisphere_foot, rft_foot_wrenches
+from lunarexp.contact.rest import RestState
+from lunarexp.contact.rft import RFTParams, hemisphere_foot, rft_foot_wrenches
+from lunarexp.contact.rft_kernel import pack_faces
 
 R = 0.03
 G_MOON = 1.62
@@ -14,6 +17,8 @@ LOAD_N = 13.5 * G_MOON / 4  # a quarter of the robot's lunar weight, 5.47 N
 MASS_KG = LOAD_N / G_MOON
 INERTIA = 0.4 * MASS_KG * R**2  # hemisphere about its flat face's centre: 2/5 m R^2
 FACES = mesh_faces(hemisphere_foot(R))
+PACKED = pack_faces(*FACES)
+STIFFNESS_N_M = RFTParams().stick_stiffness_n_m
 
 
 def sphere_cap_lift_n(zeta, depth):
@@ -36,10 +41,30 @@ def analytic_resting_depth_m(zeta):
     return 0.5 * (lo + hi)
 
 
+def plastic_resting_depth_m(zeta, height_m=0.0):
+    """Where a foot released height_m above the surface comes to rest on rigid-plastic RFT
+    soil. Sinking, the soil's force is the intrusion lift F(d) at any speed, and it never
+    pushes back, so the foot stops at the depth d* where the soil's work has taken the
+    fall's energy: int_0^d* F(x) dx = W (height_m + d*) (bisection; the left side grows
+    faster). Stopped, the foot's stick spring unloads from F(d*) to W: it rises by
+    (F(d*) - W) / k."""
+
+    def excess_j(d):
+        x = np.linspace(0.0, d, 2001)
+        return np.trapezoid([sphere_cap_lift_n(zeta, xi) for xi in x], x) - LOAD_N * (height_m + d)
+
+    lo, hi = analytic_resting_depth_m(zeta), 0.2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if excess_j(mid) < 0.0 else (lo, mid)
+    d_stop = 0.5 * (lo + hi)
+    return d_stop - (sphere_cap_lift_n(zeta, d_stop) - LOAD_N) / STIFFNESS_N_M
+
+
 def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
     """Release the foot with its lowest point height_m above the soil plane through the
     origin (normal tilted by tilt_deg about x). The body's CoM is put at the foot origin so
-    xfrc_applied (force and torque at the CoM) is exactly the kernel's wrench about pos_w.
+    xfrc_applied (force and torque at the CoM) is exactly the soil's wrench about pos_w.
     Returns per-step arrays: depth of the lowest point below the plane (m), |F| (N),
     mechanical energy (J, KE + lunar-gravity PE)."""
     xml = f"""<mujoco><option timestep="{dt}" gravity="0 0 {-G_MOON}"/>
@@ -62,13 +87,14 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
     depth = np.zeros(1)
     zeta_a = np.array([zeta])
     rot = np.zeros((1, 3, 3))
+    rest = RestState(1)
     n = int(round(seconds / dt))
     out = np.zeros((n, 3))
     for i in range(n):
         mujoco.mju_quat2Mat(rot[0].reshape(9), data.qpos[3:7])
         omega_w = rot[0] @ data.qvel[3:6]  # free joint: angular velocity in the body frame
-        rft_foot_wrenches(*FACES, data.qpos[None, :3], rot, data.qvel[None, :3], omega_w[None],
-                          point, normal, zeta_a, force_out=force, torque_out=torque, depth_out=depth)
+        rest.wrenches(PACKED, data.qpos[None, :3], rot, data.qvel[None, :3], omega_w[None],
+                      point, normal, zeta_a, RFTParams(), force, torque, depth)
         data.xfrc_applied[1, :3] = force[0]
         data.xfrc_applied[1, 3:] = torque[0]
         lowest = data.qpos[:3] + rot[0] @ np.array([0, 0, -R])
@@ -82,23 +108,76 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
 @pytest.mark.parametrize(
     "zeta, notes_depth_m, tol",
     [
-        # docs/conventions.md, "Zeta units": ~20 mm for the corrected zeta; the mesh resolves it well (bands of
-        # ~2-6 mm at that waterline), so 10 %.
+        # docs/conventions.md, "Zeta units": ~20 mm static depth for the corrected zeta. The
+        # foot stops near 35 mm, below R, where the whole dome is in and the mesh resolves
+        # the lift well (bands of ~2-6 mm at 20 mm), so 10 %.
         (2.1e5, 0.020, 0.10),
-        # docs/conventions.md, "Zeta units": ~1.7 mm for the report's zeta. That is within the first two latitude
-        # bands (band height h ~ d): the centroid quadrature's lift error ~(h/d)^2/4 ~ 25 %
-        # and d ~ sqrt(F) makes the depth error about half of that, hence 15 %.
+        # docs/conventions.md, "Zeta units": ~1.7 mm static depth for the report's zeta; the
+        # foot stops near 3 mm, within the first latitude bands (band height h ~ d): the
+        # centroid quadrature's lift error ~(h/d)^2/4 ~ 25 % and d ~ sqrt(F) makes the
+        # depth error about half of that, hence 15 %.
         (2.15e7, 0.0017, 0.15),
     ],
 )
-def test_dropped_foot_settles_at_the_analytic_resting_depth(zeta, notes_depth_m, tol):
-    expected = analytic_resting_depth_m(zeta)
-    assert expected == pytest.approx(notes_depth_m, rel=0.05)
+def test_foot_released_at_the_surface_rests_at_the_plastic_depth(zeta, notes_depth_m, tol):
+    static = analytic_resting_depth_m(zeta)
+    assert static == pytest.approx(notes_depth_m, rel=0.05)
+    expected = plastic_resting_depth_m(zeta)
+    # For F ~ d^2 the plastic depth would be sqrt(3) x static: the grains do not push back.
+    assert 1.5 * static < expected < 1.9 * static
     trace = drop(zeta, 1 / 800, seconds=3.0)
     final = trace[-200:, 0]
     assert np.ptp(final) < 0.01 * expected  # settled, not chattering
     assert final.mean() == pytest.approx(expected, rel=tol)
-    assert trace[-1, 1] == pytest.approx(LOAD_N, rel=0.01)  # weight carried by RFT
+    assert trace[-1, 1] == pytest.approx(LOAD_N, rel=0.01)  # weight carried by the soil
+    # Once stopped it rose by no more than the stick spring's unloading, (F - W) / k.
+    assert final.mean() >= trace[:, 0].max() - sphere_cap_lift_n(zeta, trace[:, 0].max()) / STIFFNESS_N_M
+
+
+def settle_then_push(zeta, share_of_drag, dt=1 / 800):
+    """The upright foot on three slide joints (it translates, as a foot held by its leg
+    does, and cannot tilt) released at the surface, settled for 2 s, then pushed along +x
+    with a force ramped over 0.25 s to share_of_drag x D and held 0.5 s, D the drag RFT
+    gives the foot at its settled depth when it moves along +x (at any speed). Returns
+    (x travelled during the push (m), the push (N))."""
+    xml = f"""<mujoco><option timestep="{dt}" gravity="0 0 {-G_MOON}"/>
+      <worldbody><body name="foot" pos="0 0 {R}">
+        <joint type="slide" axis="1 0 0"/><joint type="slide" axis="0 1 0"/>
+        <joint type="slide" axis="0 0 1"/>
+        <inertial pos="0 0 0" mass="{MASS_KG}" diaginertia="{INERTIA} {INERTIA} {INERTIA}"/>
+      </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    rest = RestState(1)
+    force, torque, depth = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1)
+    soil = (np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.array([zeta]))
+    push_n, x_start = 0.0, 0.0
+    for i in range(int(round(2.75 / dt))):
+        t = i * dt
+        pos = np.array([[0.0, 0.0, R]]) + data.qpos
+        if i == int(round(2.0 / dt)):
+            probe = rft_foot_wrenches(*FACES, pos, np.eye(3)[None], np.array([[1.0, 0.0, 0.0]]),
+                                      np.zeros((1, 3)), *soil)[0]
+            push_n, x_start = -share_of_drag * probe[0, 0], data.qpos[0]
+        rest.wrenches(PACKED, pos, np.eye(3)[None], data.qvel[None, :], np.zeros((1, 3)), *soil,
+                      RFTParams(), force, torque, depth)
+        data.xfrc_applied[1, :3] = force[0] + [push_n * min(max(t - 2.0, 0.0) / 0.25, 1.0), 0, 0]
+        mujoco.mj_step(model, data)
+    return data.qpos[0] - x_start, push_n
+
+
+@pytest.mark.parametrize("share_of_drag", [0.95, 1.05])
+def test_resting_foot_holds_a_sideways_push_up_to_rft_drag(share_of_drag):
+    # Below D the foot sticks: the stick spring gives way by H / k, at most 2 H / k with a
+    # dynamic overshoot (0.12 mm here). Above D it slides at RFT's drag: the push passes D
+    # 0.24 s into the ramp, so for the last ~0.5 s (H - D) / m, about 0.05 x 3.2 N / 3.4 kg
+    # = 0.047 m/s^2, moves it a t^2 / 2 ~ 6 mm: more than 3 mm, 25 times the stuck bound.
+    moved_m, push_n = settle_then_push(2.1e5, share_of_drag)
+    assert push_n > 0.5 * LOAD_N  # deep in the soil, the dome's drag is of its load's order
+    if share_of_drag < 1.0:
+        assert 0.0 < moved_m < 2 * push_n / STIFFNESS_N_M
+    else:
+        assert moved_m > 0.003
 
 
 def test_drop_converges_in_the_time_step():

@@ -71,7 +71,7 @@ def test_force_is_exactly_zero_above_the_soil():
 
 
 @pytest.mark.parametrize("depth_over_r", [0.25, 0.5, 0.75, 1.0, 1.3])
-@pytest.mark.parametrize("speed_m_s", [0.0, 0.2])  # at rest (static branch) and moving down
+@pytest.mark.parametrize("speed_m_s", [0.001, 0.2])  # RFT is rate independent: slow and fast
 def test_vertical_lift_matches_sphere_cap_integral(depth_over_r, speed_m_s):
     d = depth_over_r * R
     zeta = 1e6
@@ -127,7 +127,7 @@ def test_wrench_rotates_with_the_foot_under_yaw():
 def _random_states(n, rng):
     pos = np.column_stack([rng.normal(size=(n, 2)) * 0.05, rng.uniform(-0.03, 0.04, n)])
     rot = rotmat_from_quat_wxyz(rng.normal(size=(n, 4)))
-    # Mix of speeds below and above v_static (0.05 m/s) to exercise the rest blend.
+    # Feet at rest (no force: Li's model alone), slow and fast.
     v = rng.normal(size=(n, 3)) * rng.choice([0.0, 0.02, 0.3], size=(n, 1))
     w = rng.normal(size=(n, 3)) * rng.choice([0.0, 0.5, 3.0], size=(n, 1))
     tilt = np.deg2rad(rng.uniform(0, 25, n))
@@ -176,8 +176,9 @@ def test_depth_beyond_soil_layer_is_clipped():
     #                        = zeta D 2 pi R^2 (0.128 + 0.872 / 3).
     zeta, layer = 2.1e5, 0.05
     expected = zeta * layer * 2 * np.pi * R**2 * (0.128 + 0.872 / 3)
-    f6, _ = wrench_on_flat_ground(MESH, [0, 0, -0.06], IDENTITY, ZERO, ZERO, zeta)
-    f10, _ = wrench_on_flat_ground(MESH, [0, 0, -0.10], IDENTITY, ZERO, ZERO, zeta)
+    down = [0.0, 0.0, -0.1]  # pressed straight down
+    f6, _ = wrench_on_flat_ground(MESH, [0, 0, -0.06], IDENTITY, down, ZERO, zeta)
+    f10, _ = wrench_on_flat_ground(MESH, [0, 0, -0.10], IDENTITY, down, ZERO, zeta)
     assert f6[2] == pytest.approx(expected, rel=0.015)  # area deficit of the mesh
     np.testing.assert_array_equal(f6, f10)
 
@@ -195,10 +196,10 @@ def test_force_cap_scales_the_whole_wrench():
 
 
 def test_pure_rft_gives_no_support_at_rest():
-    # v_static = 0 is Li's model as published: no leading face without motion.
-    force, _ = wrench_on_flat_ground(MESH, [0, 0, R - 0.02], IDENTITY, ZERO, ZERO, 2.1e5,
-                                     params=RFTParams(v_static_m_s=0.0))
-    assert np.all(force == 0.0)
+    # The kernel is Li's model as published: no leading face without motion. What holds a
+    # resting foot is the rest state (lunarexp.contact.rest, tests/contact/test_rest.py).
+    force, torque = wrench_on_flat_ground(MESH, [0, 0, R - 0.02], IDENTITY, ZERO, ZERO, 2.1e5)
+    assert np.all(force == 0.0) and np.all(torque == 0.0)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -254,7 +255,6 @@ def test_face_velocity_is_omega_cross_r(omega_y):
     straight up, away from its normal: a trailing face, no stress. The transposed product
     r x omega would swap the two. Torque about the origin: r x F."""
     length_m, area_m2, depth_m, zeta = 0.05, 1e-4, 0.01, 2.0e5
-    assert abs(omega_y) * length_m > RFTParams().v_static_m_s  # fully dynamic RFT
     force, torque, _ = rft_foot_wrenches(
         np.array([[length_m, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), np.array([area_m2]),
         np.array([[0.0, 0.0, -depth_m]]), np.eye(3)[None], np.zeros((1, 3)),

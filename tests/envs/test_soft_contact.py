@@ -7,6 +7,11 @@ d = D - R (1 - cos theta); the face there has attack angle beta = theta, and for
 B-11) cos 2 beta = 0.564 + 0.436 cos 2 beta (docs/conventions.md, "Zeta units"). The vertical force is
 F(D) = zeta 2 pi R^2 int_0^theta_max d(theta) alpha_z(theta) sin(theta) dtheta,
 cos theta_max = 1 - D / R, and the foot rests where F(D) = 13.5 x 1.62 / 4 = 5.47 N.
+
+That static depth is the shallowest a resting foot can be. The soil is rigid-plastic
+(lunarexp.contact.rest): a landing foot sinks with F(D) against it and is not pushed back,
+so it rests deeper, at most where the soil's work int_0^D F has taken all the energy its
+share of the robot released, W / 4 x (fall + D) (see plastic_landing_depth_m).
 """
 
 from __future__ import annotations
@@ -43,26 +48,55 @@ def resting_depth_m(zeta: float, load_n: float = LOAD_N) -> float:
     return 0.5 * (lo + hi)
 
 
+def plastic_landing_depth_m(zeta: float, fall_m: float, load_n: float = LOAD_N) -> float:
+    """Deepest rest of a foot carrying load_n whose body fell fall_m (to the surface, plus
+    the legs' sag under load) onto the soil: where int_0^D F(x) dx = load_n (fall_m + D)
+    (bisection; the left side grows faster past the static depth). An upper bound: joint
+    springs and damping take some of that energy too."""
+
+    def excess_j(depth_m: float) -> float:
+        x = np.linspace(0.0, depth_m, 801)
+        return np.trapezoid([cap_force_n(xi, zeta) for xi in x], x) - load_n * (fall_m + depth_m)
+
+    lo, hi = resting_depth_m(zeta, load_n), 0.2
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if excess_j(mid) < 0.0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def test_cap_integral_reproduces_the_notes_resting_depths():
     # docs/conventions.md, "Zeta units": ~20 mm at 2.1e5 and ~1.7 mm at 2.15e7 for 5.5 N on a 3 cm foot.
     assert resting_depth_m(2.08e5) == pytest.approx(0.020, rel=0.05)
     assert resting_depth_m(2.15e7) == pytest.approx(0.0017, rel=0.05)
 
 
-def stand(overrides=(), seconds=2.0, n=2):
+def stand(overrides=(), seconds=2.0, n=2, deepest=None):
     env = make_env(env_cfg("contact=soft", "terrain=flat", *overrides), num_envs=n, seed=0)
     for _ in range(int(round(seconds * 50))):
         _, _, done, _ = env.step(torch.zeros(n, 12))
         assert not done.any()
+        if deepest is not None:
+            np.maximum(deepest, env.foot_sinkage_m, out=deepest)
     # Depth of each sphere's lowest point below the soil surface (z = SOIL_M on flat ground).
     foot_z = env.foot_positions_w()[..., 2]
     return env, SOIL_M - (foot_z - R)
 
 
-def test_standing_robot_sinks_to_the_spherical_cap_depth():
-    expected = resting_depth_m(2.08e5)
-    env, sink = stand(seconds=2.5)
-    np.testing.assert_allclose(sink, expected, rtol=0.10)
+def test_standing_robot_rests_between_the_static_and_the_plastic_depth():
+    # Spawned 5 mm above the soil; the legs' PD joints sag 11.1 mm under the load
+    # (test_standing), so each foot's share of the robot falls at most 16.1 mm plus its
+    # sinkage: 20.4 mm <= sinkage <= 46.2 mm.
+    deepest = np.zeros((2, 4))
+    env, sink = stand(seconds=2.5, deepest=deepest)
+    static = resting_depth_m(2.08e5)
+    assert (sink > 0.98 * static).all()  # 2 %: the mesh's area deficit and quadrature
+    assert (sink < plastic_landing_depth_m(2.08e5, 0.005 + 0.0111)).all()
+    # Not pushed back: at rest each foot is within its stick spring's unloading, F / k (the
+    # deepest force, at most F(D)), of the deepest it went.
+    k = env.cfg.contact.stick_stiffness_n_m
+    unload_m = np.array([[cap_force_n(d, 2.08e5) / k for d in row] for row in deepest])
+    assert (env.foot_sinkage_m >= deepest - unload_m - 1e-6).all()
     # The env's own sinkage (deepest face centroid) says the same within the mesh's facet size.
     np.testing.assert_allclose(env.foot_sinkage_m, sink, atol=1e-3)
     # And the soil carries the weight: mean vertical RFT force per foot = W / 4.
@@ -141,7 +175,9 @@ def test_environment_applies_the_single_foot_wrench():
     # surface lies soil_depth_m above the fallback ground (z = 0).
     from lunarexp.contact.rft import wrench_on_flat_ground
 
-    env = make_env(env_cfg("contact=soft", "terrain=flat"), num_envs=3, seed=4)
+    # v_static = 0: no rest state, so every foot gets the kernel's wrench for its motion.
+    env = make_env(env_cfg("contact=soft", "terrain=flat", "contact.v_static_m_s=0"),
+                   num_envs=3, seed=4)
     rng = np.random.default_rng(0)
     for _ in range(6):  # walk the joints about so the feet move, tilt and sink unevenly
         env.step(torch.as_tensor(rng.uniform(-1, 1, (3, env.num_actions)), dtype=torch.float32))

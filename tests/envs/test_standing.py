@@ -6,9 +6,9 @@ Derivation of the height band (RobotConfig defaults; pitch p = 0.4, knee k = -1.
   W / 4 = 13.5 x 1.62 / 4 = 5.47 N per foot: the pitch joint carries W/4 x (0.22 cos p +
   0.24 cos(p + k)) = 5.47 x 0.2434 = 1.33 Nm -> 0.0444 rad, the knee W/4 x 0.24 cos(p + k) =
   0.223 Nm -> 0.0074 rad; the base drops by 0.2434 x 0.0444 + 0.0408 x 0.0074 = 11.1 mm.
-* Soft: the soil surface lies 0.05 m above the rigid ground and the feet sink by the
-  spherical-cap depth (test_soft_contact: 20.4 mm at zeta 2.08e5), so h = h0 + 0.05 - 0.0204 -
-  sag.
+* Soft: the soil surface lies contact.soil_depth_m (s) above the rigid ground and the feet
+  rest D below it, D between the static spherical-cap depth (20.4 mm at zeta 2.08e5) and
+  the plastic landing bound (46.2 mm; both in test_soft_contact), so h = h0 + s - D - sag.
 Spawn is 5 mm above the (soil) surface.
 """
 
@@ -23,6 +23,7 @@ import torch
 from lunarexp.envs import make_env
 
 from .conftest import env_cfg
+from .test_soft_contact import plastic_landing_depth_m, resting_depth_m
 
 N = 2
 STEPS = 100  # 2 s at 50 Hz
@@ -34,7 +35,6 @@ LEVER_KNEE = 0.24 * math.cos(P + K)
 DQ_PITCH = LOAD_N * LEVER_PITCH / 30.0
 DQ_KNEE = LOAD_N * LEVER_KNEE / 30.0
 SAG = LEVER_PITCH * DQ_PITCH + LEVER_KNEE * DQ_KNEE
-SOFT_SINK = 0.0204  # spherical-cap depth for 5.47 N at zeta 2.08e5 (test_soft_contact)
 
 
 def run_standing(contact: str):
@@ -88,9 +88,13 @@ def test_rigid_base_height_stays_in_the_derived_band(rigid_run):
 
 def test_soft_base_height_stays_in_the_derived_band(soft_run):
     env, heights, _, _ = soft_run
-    expected = H0 + 0.05 - SOFT_SINK - SAG
-    assert heights.max() <= H0 + 0.05 + 0.005 + 1e-4
-    # The feet never go through the 50 mm layer to the rigid ground.
+    soil_m = env.soil_offset_m
+    sink_m = soil_m - (env.foot_positions_w()[..., 2] - 0.03)  # lowest points below the soil
+    assert (sink_m > 0.98 * resting_depth_m(2.08e5)).all()
+    assert (sink_m < plastic_landing_depth_m(2.08e5, 0.005 + SAG)).all()
+    assert heights.max() <= H0 + soil_m + 0.005 + 1e-4
+    # The feet never go through the soil layer to the rigid ground.
     assert heights.min() > H0 - 2 * SAG
-    assert (env.foot_sinkage_m < 0.05).all()
-    np.testing.assert_allclose(heights[-10:], expected, atol=0.3 * SAG)
+    assert (env.foot_sinkage_m < soil_m).all()
+    expected = H0 + soil_m - sink_m.mean(axis=1) - SAG
+    np.testing.assert_allclose(heights[-10:], np.broadcast_to(expected, (10, N)), atol=0.3 * SAG)
