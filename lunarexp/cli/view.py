@@ -64,35 +64,33 @@ def _command_limits(cfg) -> np.ndarray:
 def _run_viewer(engine, run_id: int) -> int:
     import mujoco
     import mujoco.viewer
-    import torch
 
-    from lunarexp.envs import make_env
-    from lunarexp.evaluate.traversals import eval_config
+    from lunarexp.evaluate.driver import drive, prepare_env
     from lunarexp.stored_run import load_actor, load_run
 
     run = load_run(engine, run_id)
     actor, _ = load_actor(run)
-    ecfg = eval_config(run.cfg)
-    env = make_env(ecfg, num_envs=1, terrain_difficulty=float(ecfg.terrain.difficulty))
-    env.max_episode_length = 10**9  # no time-outs while someone drives
-    env.rewards.curriculum_factor = 1.0
+    env = prepare_env(run.cfg, 1, int(run.cfg.seed), max_steps=None)  # no time-outs
     keys = KeyboardCommand(_command_limits(run.cfg))
     env.set_commands(keys.value()[None])
     obs, _ = env.reset()
     data = mujoco.MjData(env.model)
+
+    def take_keys(_t, _obs):
+        env.set_commands(keys.value()[None])
+        return env.get_observations()
+
     with mujoco.viewer.launch_passive(env.model, data, key_callback=keys.on_key) as viewer:
-        while viewer.is_running():
-            t0 = time.perf_counter()
-            env.set_commands(keys.value()[None])
-            obs = env.get_observations()
-            with torch.inference_mode():
-                obs, *_ = env.step(actor(obs))
+        due = time.perf_counter()
+        for rec in drive(env, actor, obs, before_step=take_keys):
+            if not viewer.is_running():
+                break
             with viewer.lock():
-                data.qpos[:] = env.qpos[0]
-                data.qvel[:] = env.qvel[0]
+                data.qpos[:] = rec.qpos[0]  # the step's state, before a fall's respawn
                 mujoco.mj_forward(env.model, data)
             viewer.sync()
-            time.sleep(max(0.0, env.control_dt - (time.perf_counter() - t0)))
+            due += env.control_dt  # real time, one control step per frame
+            time.sleep(max(0.0, due - time.perf_counter()))
     return 0
 
 

@@ -42,6 +42,7 @@ from tensordict import TensorDict
 from lunarexp.analysis.power import JointIntervalMeans
 from lunarexp.contact.rigid import friction_per_env
 from lunarexp.envs.commands import sample_commands
+from lunarexp.envs.step_record import StepRecord
 from lunarexp.envs.termination import surface_gaps_m, surface_probes
 from lunarexp.rewards import RewardManager, StepSnapshot
 from lunarexp.robot.model import LEGS, build_model
@@ -139,6 +140,8 @@ class QuadrupedEnv(VecEnv):
         # Training leaves it off: rigid steps in one C call, and the power reward reads
         # the step-end torque (control rate).
         self.measure_physics_rate = False
+        self.record_steps = False
+        """Return a StepRecord in ``extras["step"]`` (evaluation, replay, viewer)."""
         self.joint_interval = JointIntervalMeans((n, NUM_ACTIONS))
         # Per foot: touched the rigid ground under the soil during the last step (soft).
         self.foot_bottomed = np.zeros((n, 4), bool)
@@ -431,10 +434,17 @@ class QuadrupedEnv(VecEnv):
         extras["log"]["/divergence/resets"] = float(diverged.sum())
         extras["log"]["/episode/terminations"] = float(terminated.sum())
         self.divergence_resets += int(diverged.sum())
-        # What the step produced, before automatic resets overwrite it (evaluation reads these).
-        self.pre_reset_base_pos_w = self.base_pos_w.copy()
-        self.pre_reset_foot_pos_w = self.foot_positions_w()
-        self.pre_reset_foot_slip_m_s = np.linalg.norm(foot_linvel[..., :2], axis=-1)
+        if self.record_steps:  # before the automatic resets below overwrite the state
+            extras["step"] = StepRecord(
+                snapshot=snap, qpos=self.qpos.copy(), base_pos_w=self.base_pos_w.copy(),
+                foot_pos_w=self.foot_positions_w(),
+                foot_slip_m_s=np.linalg.norm(foot_linvel[..., :2], axis=-1),
+                foot_normal_force_n=self.foot_normal_force_n.copy(),
+                foot_sinkage_m=self.foot_sinkage_m.copy() if self.soft else None,
+                foot_bottomed=self.foot_bottomed.copy(),
+                joint_means=self.joint_interval.means() if self.measure_physics_rate else None,
+                terminated=terminated, time_out=time_out, diverged=diverged,
+            )
         done_ids = np.nonzero(done)[0]
         if len(done_ids):
             self.reset_idx(done_ids)

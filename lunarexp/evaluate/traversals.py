@@ -37,8 +37,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
-from omegaconf import OmegaConf
 
 from lunarexp.analysis.gait import StanceRule, stance_from_force
 from lunarexp.analysis.metrics import (
@@ -56,7 +54,7 @@ from lunarexp.analysis.power import (
     motor_power_from_means,
 )
 from lunarexp.db import store_rollout
-from lunarexp.evaluate.start_poses import EDGE_MARGIN_M, draw_start_poses
+from lunarexp.evaluate.driver import drive, setup_scenario
 from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
 
 
@@ -86,82 +84,24 @@ class Trace:
     friction: np.ndarray  # (N,) sliding friction (rigid: feet; soft: ground under the soil)
 
 
-def eval_config(cfg):
-    """The run's config with the evaluation terrain (gently sloped Perlin at
-    eval.terrain_difficulty with one amplitude everywhere; flat when that is 0)."""
-    ecfg = OmegaConf.merge(cfg, {})
-    if float(cfg.eval.terrain_difficulty) > 0:
-        if getattr(ecfg.terrain.kind, "value", ecfg.terrain.kind) != "perlin":
-            from lunarexp.config import compose
-
-            ecfg.terrain = compose(["terrain=perlin_gentle"], validate_config=False).terrain
-        ecfg.terrain.difficulty = float(cfg.eval.terrain_difficulty)
-        ecfg.terrain.uniform_amplitude = True
-    return ecfg
-
-
-def scenario_commands(eval_cfg, speed_m_s: float, n: int, rng: np.random.Generator) -> np.ndarray:
-    vy = rng.uniform(-1, 1, n) * float(eval_cfg.side_fraction_max) * speed_m_s
-    yaw = rng.uniform(-1, 1, n) * float(eval_cfg.yaw_rate_max_rad_s)
-    return np.column_stack([np.full(n, speed_m_s), vy, yaw])
-
-
-def scenario_steps(cfg, scenario) -> int:
-    """Control steps of one traversal of ``scenario`` (its duration at this scale)."""
-    return max(1, int(round(float(scenario.duration_s) * float(cfg.scale.eval_duration_scale)
-                            * float(cfg.env.control_hz))))
-
-
-def scenario_draws(cfg, scenario, n: int, seed: int, interior_half_m: float):
-    """Commands (n, 3), start positions (n, 2) and headings (n,) of one scenario's traversals,
-    drawn from ``seed`` alone (so rigid and soft runs get the same), the paths kept
-    ``EDGE_MARGIN_M`` inside the square |x|, |y| <= ``interior_half_m``."""
-    rng = np.random.default_rng(seed)
-    commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
-    duration_s = scenario_steps(cfg, scenario) / float(cfg.env.control_hz)
-    start_xy, start_yaw = draw_start_poses(commands, duration_s, interior_half_m - EDGE_MARGIN_M, rng)
-    return commands, start_xy, start_yaw
-
-
-def scenario_env(cfg, scenario, n: int, seed: int):
-    """The environment of one scenario, reset at its traversals' start poses with their
-    commands and the evaluation friction; returns (env, commands, steps, observations).
-    run_scenario and a replay both start from it."""
-    from lunarexp.envs import make_env
-
-    ecfg = eval_config(cfg)
-    env = make_env(ecfg, num_envs=n, seed=seed, terrain_difficulty=float(ecfg.terrain.difficulty))
-    steps = scenario_steps(cfg, scenario)
-    env.max_episode_length = steps + 1  # no time-out inside a traversal
-    env.rewards.curriculum_factor = 1.0
-    commands, start_xy, start_yaw = scenario_draws(cfg, scenario, n, seed,
-                                                   env.terrain.interior_half_m)
-    env.set_start_poses(start_xy, start_yaw)
-    if not env.soft and cfg.eval.friction is not None:
-        env.set_friction(float(cfg.eval.friction))
-    env.set_commands(commands)
-    env.reset()
-    return env, commands, steps, env.get_observations()
-
-
 def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Trace:
     """Roll out ``n`` traversals of one scenario with a deterministic ``policy``."""
-    env, commands, steps, obs = scenario_env(cfg, scenario, n, seed)
+    sc = setup_scenario(cfg, scenario, n, seed)
+    env, steps = sc.env, sc.steps
     dt = env.control_dt
     sampling = getattr(cfg.eval.power_sampling, "value", cfg.eval.power_sampling)
     env.measure_physics_rate = sampling == "physics"
     step_end = JointIntervalMeans((n, 12))
 
-    soft = env.soft
     tr = Trace(
-        commands=commands,
+        commands=sc.commands,
         torque_nm=np.zeros((n, steps, 12)), qdot_rad_s=np.zeros((n, steps, 12)),
         joint_means={k: np.zeros((n, steps, 12)) for k in JOINT_MEAN_COLUMNS},
         power_sampling=sampling,
         base_xy_m=np.zeros((n, steps + 1, 2)), v_xy_base=np.zeros((n, steps, 2)),
         foot_pos_m=np.zeros((n, steps, 4, 3)), foot_force_n=np.zeros((n, steps, 4)),
         foot_contact=np.zeros((n, steps, 4), bool),
-        sinkage_m=np.zeros((n, steps, 4)) if soft else None,
+        sinkage_m=np.zeros((n, steps, 4)) if env.soft else None,
         bottomed=np.zeros((n, steps, 4), bool),
         slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
         diverged=np.zeros(n, bool), dt_s=dt,
@@ -170,44 +110,38 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     )
     tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
     alive = np.ones(n, bool)
-    with torch.inference_mode():
-        for t in range(steps):
-            actions = policy(obs)
-            obs, _, dones, extras = env.step(actions)
-            # Read the state the step produced (before any automatic reset) from the snapshot.
-            snap = env.last_snapshot
-            tr.torque_nm[:, t] = snap.torque_nm
-            tr.qdot_rad_s[:, t] = snap.qdot
-            if env.measure_physics_rate:
-                means = env.joint_interval.means()
-            else:  # the step-end reading as an interval of one sample
-                step_end.reset()
-                step_end.add(snap.torque_nm, snap.qdot)
-                means = step_end.means()
-            for key, value in means.items():
-                tr.joint_means[key][:, t] = value
-            tr.bottomed[:, t] = env.foot_bottomed
-            tr.v_xy_base[:, t] = snap.base_linvel_b[:, :2]
-            tr.foot_pos_m[:, t] = env.pre_reset_foot_pos_w
-            tr.base_xy_m[:, t + 1] = env.pre_reset_base_pos_w[:, :2]
-            tr.foot_force_n[:, t] = env.foot_normal_force_n
-            tr.slip_m_s[:, t] = env.pre_reset_foot_slip_m_s
-            if soft:
-                tr.sinkage_m[:, t] = env.foot_sinkage_m
-            terminated = dones.numpy().astype(bool) & ~extras["time_outs"].numpy().astype(bool)
-            newly = terminated & alive
-            tr.fell[newly] = True
-            tr.length[newly] = t + 1
-            alive &= ~newly
-            # This step's state is not physical: keep the samples before it only.
-            broke = extras["diverged"].numpy().astype(bool) & alive
-            tr.diverged[broke] = True
-            tr.length[broke] = t
-            alive &= ~broke
-            if progress is not None:
-                progress.update(1)
-            if not alive.any():
-                break
+    for t, rec in enumerate(drive(env, policy, sc.obs, steps)):
+        snap = rec.snapshot
+        tr.torque_nm[:, t] = snap.torque_nm
+        tr.qdot_rad_s[:, t] = snap.qdot
+        means = rec.joint_means
+        if means is None:  # the step-end reading as an interval of one sample
+            step_end.reset()
+            step_end.add(snap.torque_nm, snap.qdot)
+            means = step_end.means()
+        for key, value in means.items():
+            tr.joint_means[key][:, t] = value
+        tr.bottomed[:, t] = rec.foot_bottomed
+        tr.v_xy_base[:, t] = snap.base_linvel_b[:, :2]
+        tr.foot_pos_m[:, t] = rec.foot_pos_w
+        tr.base_xy_m[:, t + 1] = rec.base_pos_w[:, :2]
+        tr.foot_force_n[:, t] = rec.foot_normal_force_n
+        tr.slip_m_s[:, t] = rec.foot_slip_m_s
+        if rec.foot_sinkage_m is not None:
+            tr.sinkage_m[:, t] = rec.foot_sinkage_m
+        newly = rec.terminated & alive
+        tr.fell[newly] = True
+        tr.length[newly] = t + 1
+        alive &= ~newly
+        # This step's state is not physical: keep the samples before it only.
+        broke = rec.diverged & alive
+        tr.diverged[broke] = True
+        tr.length[broke] = t
+        alive &= ~broke
+        if progress is not None:
+            progress.update(1)
+        if not alive.any():
+            break
     # Stance needs the whole force trace (minimum phase durations): judged once, per traversal.
     rule = StanceRule.from_config(cfg.eval.stance)
     for i in range(n):

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from lunarexp.robot.model import JOINT_NAMES
 from lunarexp.stored_run import StoredRun, load_actor, load_run
@@ -110,32 +109,6 @@ def stored_rollout(engine, run_id: int, scenario: str, index: int) -> StoredRoll
                          steps=steps, fell=bool(row.fell), torque_nm=tau, qdot_rad_s=qd)
 
 
-class _PreResetState:
-    """Keeps env ``index``'s qpos from just before the env resets anything in a step.
-
-    The env overwrites a fallen traversal's state with its respawn before ``step``
-    returns (it keeps only base and foot positions from before); the frame of the fall
-    needs the whole state.
-    """
-
-    def __init__(self, env, index: int):
-        self.env, self.index = env, index
-        self.qpos: np.ndarray | None = None
-        self._reset_idx = env.reset_idx
-        env.reset_idx = self._hook
-
-    def _hook(self, env_ids) -> None:
-        if self.qpos is None:
-            self.qpos = self.env.qpos[self.index].copy()
-        self._reset_idx(env_ids)
-
-    def take(self) -> np.ndarray:
-        """The state the last step produced, and forget it."""
-        qpos = self.qpos if self.qpos is not None else self.env.qpos[self.index].copy()
-        self.qpos = None
-        return qpos
-
-
 def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, *,
                    max_steps: int | None = None, atol: float = DEFAULT_ATOL,
                    check: bool = True) -> Replay:
@@ -146,7 +119,8 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     by more than ``atol`` or the command differs.
     """
     from lunarexp.analysis.power import DT50M, motor_power
-    from lunarexp.evaluate.traversals import scenario_env
+    from lunarexp.analysis.gait import StanceRule, stance_from_force
+    from lunarexp.evaluate.driver import drive, setup_scenario
     from lunarexp.train.trainer import set_threads
 
     run = load_run(engine, run_id)
@@ -163,8 +137,9 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     set_threads(cfg)
     actor, _ = load_actor(run)
 
-    # The set-up of run_scenario, draw for draw.
-    env, commands, _, obs = scenario_env(cfg, scenarios[scenario], n, seed)
+    # The evaluation's own set-up and stepping (lunarexp.evaluate.driver), draw for draw.
+    sc = setup_scenario(cfg, scenarios[scenario], n, seed)
+    env, commands = sc.env, sc.commands
     steps = stored.steps if max_steps is None else min(stored.steps, int(max_steps))
     if check and not np.array_equal(commands[index], stored.command):
         raise ReplayMismatch(
@@ -172,31 +147,28 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
             f"{commands[index].tolist()}, the database holds {stored.command.tolist()}: the "
             f"command draws changed since the run (recorded with code {run.code_version})")
 
-    pre_reset = _PreResetState(env, index)
     qpos = np.zeros((steps, env.model.nq))
     tau = np.zeros((steps, 12))
     qd = np.zeros((steps, 12))
     linvel = np.zeros((steps, 3))
     yaw_rate = np.zeros(steps)
-    contact = np.zeros((steps, 4), bool)
-    threshold = float(cfg.contact.contact_force_threshold_n)
+    force = np.zeros((steps, 4))
     fell = False
-    with torch.inference_mode():
-        for t in range(steps):
-            obs, _, dones, extras = env.step(actor(obs))
-            snap = env.last_snapshot
-            qpos[t] = pre_reset.take()
-            tau[t] = snap.torque_nm[index]
-            qd[t] = snap.qdot[index]
-            linvel[t] = snap.base_linvel_b[index]
-            yaw_rate[t] = snap.base_angvel_b[index, 2]
-            contact[t] = env.foot_normal_force_n[index] > threshold
-            if bool(dones[index]) and not bool(extras["time_outs"][index]):
-                fell = True
-                steps = t + 1
-                break
-    qpos, tau, qd, linvel, yaw_rate, contact = (
-        a[:steps] for a in (qpos, tau, qd, linvel, yaw_rate, contact))
+    for t, rec in enumerate(drive(env, actor, sc.obs, steps)):
+        snap = rec.snapshot
+        qpos[t] = rec.qpos[index]  # before the reset of a traversal that fell this step
+        tau[t] = snap.torque_nm[index]
+        qd[t] = snap.qdot[index]
+        linvel[t] = snap.base_linvel_b[index]
+        yaw_rate[t] = snap.base_angvel_b[index, 2]
+        force[t] = rec.foot_normal_force_n[index]
+        if rec.terminated[index]:
+            fell = True
+            steps = t + 1
+            break
+    force = force[:steps]
+    contact = stance_from_force(force, env.control_dt, StanceRule.from_config(cfg.eval.stance))
+    qpos, tau, qd, linvel, yaw_rate = (a[:steps] for a in (qpos, tau, qd, linvel, yaw_rate))
     dev_tau = np.abs(tau - stored.torque_nm[:steps])
     dev_qd = np.abs(qd - stored.qdot_rad_s[:steps])
     replay = Replay(

@@ -16,13 +16,8 @@ from lunarexp.config import compose
 from lunarexp.db import Rollout, RunRegistry, open_db
 from lunarexp.envs.quadruped_env import TERRAIN_TILES
 from lunarexp.evaluate.start_poses import EDGE_MARGIN_M, commanded_path_xy
-from lunarexp.evaluate.traversals import (
-    eval_config,
-    evaluate_run,
-    scenario_draws,
-    scenario_env,
-    scenario_steps,
-)
+from lunarexp.evaluate.driver import eval_config, scenario_draws, scenario_steps, setup_scenario
+from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.terrain import Terrain
 
 SCALES = sorted(p.stem for p in (Path(__file__).parents[2] / "conf" / "scale").glob("*.yaml"))
@@ -84,9 +79,10 @@ def test_rigid_and_soft_traversals_with_the_same_index_start_alike():
     envs = {}
     for contact in ("rigid", "soft"):
         cfg = compose(["runtime.sim_threads=1", f"contact={contact}"])
-        envs[contact] = scenario_env(cfg, cfg.eval.scenarios[0], 3, seed=1005)
+        sc = setup_scenario(cfg, cfg.eval.scenarios[0], 3, seed=1005)
+        envs[contact] = sc.env, sc.commands
         scenario_of[contact] = cfg
-    (rigid, r_cmd, _, _), (soft, s_cmd, _, _) = envs["rigid"], envs["soft"]
+    (rigid, r_cmd), (soft, s_cmd) = envs["rigid"], envs["soft"]
     np.testing.assert_array_equal(r_cmd, s_cmd)
     np.testing.assert_array_equal(rigid.start_xy_m, soft.start_xy_m)
     np.testing.assert_array_equal(rigid.start_yaw_rad, soft.start_yaw_rad)
@@ -109,8 +105,8 @@ def test_rigid_and_soft_traversals_with_the_same_index_start_alike():
 
 def test_randomised_evaluation_friction_is_drawn_from_the_evaluation_seed():
     cfg = compose(["runtime.sim_threads=1", "contact=rigid", "eval.friction=null"])
-    a = scenario_env(cfg, cfg.eval.scenarios[0], 8, seed=1005)[0].friction
-    b = scenario_env(cfg, cfg.eval.scenarios[0], 8, seed=1005)[0].friction
+    a = setup_scenario(cfg, cfg.eval.scenarios[0], 8, seed=1005).env.friction
+    b = setup_scenario(cfg, cfg.eval.scenarios[0], 8, seed=1005).env.friction
     np.testing.assert_array_equal(a, b)
     assert np.unique(a).size == 8 and a.min() >= 0.1 and a.max() <= 1.1  # report's ranges
 
