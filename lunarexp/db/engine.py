@@ -59,7 +59,8 @@ def _add_rollout_moments(conn: Connection) -> None:
     names = ", ".join(columns)
     conn.execute(text(
         f"INSERT INTO rollout_moments (rollout_id, {names}) "
-        f"SELECT rollout_id, {names} FROM ({rollout_moments_sql('SELECT id FROM rollouts')}) m"
+        f"SELECT rollout_id, {names} FROM "
+        f"({rollout_moments_sql('SELECT id FROM rollouts', physics_columns=False)}) m"
     ))
 
 

@@ -36,17 +36,23 @@ def moments_sql(expr: str, prefix: str) -> str:
     )
 
 
-def rollout_moments_sql(rollout_ids: str) -> str:
+def rollout_moments_sql(rollout_ids: str, physics_columns: bool = True) -> str:
     """A SELECT of ``rollout_id`` and :data:`MOMENT_COLUMNS` from ``joint_samples``, one row
     per rollout in the subquery ``rollout_ids`` that has samples.
 
     The inner query groups by (rollout, step), the order of the table's primary key, so
     neither backend needs to sort; per-joint moments pass through the step level as
-    partial sums.
+    partial sums. ``physics_columns=False`` reads the step-end ``torque_nm`` only, for
+    databases older than schema 4 (which lack the physics-rate columns; for their rows
+    both forms give the same numbers).
     """
-    abs_mean = "COALESCE(js.torque_abs_mean_nm, ABS(js.torque_nm))"
-    sq_mean = "COALESCE(js.torque_sq_mean_nm2, js.torque_nm * js.torque_nm)"
-    abs_max = "COALESCE(js.torque_abs_max_nm, ABS(js.torque_nm))"
+    if physics_columns:
+        abs_mean = "COALESCE(js.torque_abs_mean_nm, ABS(js.torque_nm))"
+        sq_mean = "COALESCE(js.torque_sq_mean_nm2, js.torque_nm * js.torque_nm)"
+        abs_max = "COALESCE(js.torque_abs_max_nm, ABS(js.torque_nm))"
+    else:
+        abs_mean, sq_mean, abs_max = ("ABS(js.torque_nm)", "js.torque_nm * js.torque_nm",
+                                      "ABS(js.torque_nm)")
     return f"""
         SELECT rollout_id,
                CAST(SUM(tau_n) AS BIGINT) AS abs_torque_n, SUM(tau_s) AS abs_torque_s,
