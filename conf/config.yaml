@@ -5,6 +5,7 @@ defaults:
   - lunarexp_schema
   - robot: magnecko_like
   - contact: rigid
+  - physics: report
   - terrain: perlin_gentle
   - reward: report
   - curriculum: report

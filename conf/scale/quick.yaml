@@ -17,7 +17,12 @@
 #  - small base z-velocity and roll/pitch-rate penalties (not in the report) against hopping;
 #  - commands |vx|, |vy| <= 0.5 m/s and |yaw rate| <= 0.5 rad/s instead of 1.0 / 0.75: above
 #    ~0.5 m/s this leg length runs in lunar gravity (Froude ~0.5), and the evaluation asks
-#    for 0.2 and 0.4 m/s.
+#    for 0.2 and 0.4 m/s;
+#  - physics=fast (conf/physics/fast.yaml): collisions of the feet only, the same
+#    simulation while an episode runs (tests/envs/test_physics_equivalence.py), a few
+#    per cent cheaper.
+defaults:
+  - override /physics: fast
 scale:
   name: quick
   num_envs: 256

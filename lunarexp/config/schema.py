@@ -74,6 +74,37 @@ class PowerSampling(str, Enum):
     step_end = "step_end"
 
 
+class Solver(str, Enum):
+    """MuJoCo's constraint solver (``mjtSolver``): ``newton`` (MuJoCo's default, the
+    report's), ``cg`` (conjugate gradient) or ``pgs`` (projected Gauss-Seidel on the dual)."""
+
+    newton = "newton"
+    cg = "cg"
+    pgs = "pgs"
+
+
+class FrictionCone(str, Enum):
+    """MuJoCo's friction cone (``mjtCone``): ``pyramidal`` (MuJoCo's default, the report's)
+    or ``elliptic``."""
+
+    pyramidal = "pyramidal"
+    elliptic = "elliptic"
+
+
+class CollisionSet(str, Enum):
+    """Which robot geoms MuJoCo collides with the ground.
+
+    ``all`` (the report's): the base box, the thigh and shank capsules and the feet.
+    ``feet``: the feet only. The episode ends as soon as a base, thigh or shank geom is at or
+    below the surface (lunarexp.envs.termination, a geometric test that does not read
+    MuJoCo's contacts), so while an episode runs those geoms have no contacts to resolve and
+    the two sets give the same simulation; they differ only in the step an episode ends.
+    """
+
+    all = "all"
+    feet = "feet"
+
+
 @dataclass
 class RobotConfig:
     """Arachnid (hip-yaw) quadruped analogous to Magnecko, as in the report.
@@ -196,6 +227,26 @@ class ContactConfig:
     contact_force_threshold_n: float = 0.27
     """Gait analysis: a foot is in stance when its vertical ground force exceeds this
     (default 5 % of the per-foot static load 13.5 x 1.62 / 4 = 5.47 N)."""
+
+
+@dataclass
+class PhysicsConfig:
+    """MuJoCo solver settings and collision pairs, for both contact models (the physics
+    rate is ``contact.physics_hz``: each contact model has its own). Defaults are MuJoCo's,
+    which the report used; ``conf/physics/*.yaml`` names each departure's measured reason."""
+
+    name: str = "report"
+    solver: Solver = Solver.newton
+    """Constraint solver (see Solver)."""
+    iterations: int = 100
+    """Most solver iterations per physics step (MuJoCo ``opt.iterations``); the solver stops
+    earlier at MuJoCo's default tolerance 1e-8."""
+    ls_iterations: int = 50
+    """Most line-search iterations per solver iteration (newton, cg; ``opt.ls_iterations``)."""
+    cone: FrictionCone = FrictionCone.pyramidal
+    """Friction cone of the contacts (see FrictionCone)."""
+    collide: CollisionSet = CollisionSet.all
+    """Robot geoms that collide with the ground (see CollisionSet)."""
 
 
 @dataclass
@@ -452,6 +503,7 @@ class Config:
     """Artifact root (checkpoints, TensorBoard, plots); run-irrelevant."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)

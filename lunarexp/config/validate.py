@@ -104,6 +104,11 @@ def validate(cfg: DictConfig) -> None:
                 f"contact.physics_hz = {physics_hz}: must be a whole multiple of "
                 f"env.control_hz = {control_hz}")
 
+    # physics
+    for key in ("physics.iterations", "physics.ls_iterations"):
+        c.check(key, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
+                "an integer >= 1")
+
     # terrain
     c.positive("terrain.size_m", "terrain.resolution_m", "terrain.wavelength_m")
     c.nonneg("terrain.max_height_m")

@@ -110,7 +110,8 @@ class QuadrupedEnv(VecEnv):
         self.model, self.info = build_model(cfg.robot, cfg.contact.physics_hz,
                                             cfg.env.gravity_m_s2,
                                             lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
-                                            foot_visual_mesh=foot_visual)
+                                            foot_visual_mesh=foot_visual,
+                                            physics=cfg.physics)
         self.total_mass_kg = self.info.total_mass_kg
         self.rewards = RewardManager(cfg.reward, self.control_dt)
         self.soil_offset_m = float(cfg.contact.soil_depth_m) if self.soft else 0.0

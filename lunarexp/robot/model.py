@@ -17,7 +17,11 @@ limit): the PD runs inside each physics substep, in C.
 
 Collision: robot geoms have contype 1 / conaffinity 0 and the ground contype 0 /
 conaffinity 1, so the robot collides with the ground only, never with itself (parent-child
-filtering would not cover grandchildren).
+filtering would not cover grandchildren). ``physics.collide = feet`` leaves the base box and
+the thigh and shank capsules out of collision (contype 0), the feet alone meeting the ground.
+
+Solver settings (``physics``: solver, iterations, line-search iterations, friction cone) are
+written to the model's options; None keeps MuJoCo's defaults, which are the report's.
 """
 
 from __future__ import annotations
@@ -112,8 +116,9 @@ def _foot_site_quat(leg_angle_rad: float, pitch_plus_knee_rad: float) -> list[fl
     return inv.tolist()
 
 
-def _add_capsule_link(body, name, length_m, robot_cfg, collide: bool):
-    """Capsule along the body's local +x from 0 to length_m."""
+def _add_capsule_link(body, name, length_m, robot_cfg, collision: dict):
+    """Capsule along the body's local +x from 0 to length_m, with collision flags
+    ``collision`` (contype, conaffinity)."""
     geom = body.add_geom(
         name=name,
         type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -121,7 +126,7 @@ def _add_capsule_link(body, name, length_m, robot_cfg, collide: bool):
         size=[robot_cfg.link_radius_m, 0, 0],
         mass=robot_cfg.link_density_kg_m * length_m,
         rgba=[0.75, 0.75, 0.78, 1],
-        **(_ROBOT if collide else _NO_COLLISION),
+        **collision,
     )
     return geom
 
@@ -142,8 +147,21 @@ def _add_motor(body, name, robot_cfg, axis_local):
     )
 
 
+def _option_enum(value) -> str:
+    """A config enum's value (the typed config holds members, a plain dict strings)."""
+    return str(getattr(value, "value", value))
+
+
+def _set_solver_options(option, physics) -> None:
+    """Write ``physics`` (PhysicsConfig) solver settings to an MjSpec's option."""
+    option.solver = getattr(mujoco.mjtSolver, f"mjSOL_{_option_enum(physics.solver).upper()}")
+    option.iterations = int(physics.iterations)
+    option.ls_iterations = int(physics.ls_iterations)
+    option.cone = getattr(mujoco.mjtCone, f"mjCONE_{_option_enum(physics.cone).upper()}")
+
+
 def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
-               foot_visual_mesh=None) -> mujoco.MjSpec:
+               foot_visual_mesh=None, physics=None) -> mujoco.MjSpec:
     """MjSpec of the ground and the robot.
 
     ``add_ground(spec) -> geom``: adds the ground geom named "terrain" (e.g.
@@ -154,14 +172,22 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     ``foot_visual_mesh``: optional (vertices (V,3), faces (F,3)) of the RFT foot, added as a
     visual-only mesh on each foot body (the collision sphere stays: it meets the rigid
     fallback ground under the soil).
+
+    ``physics``: PhysicsConfig (solver settings, collision set); None = MuJoCo's defaults
+    and every collision geom.
     """
     rc = robot_cfg
+    body_collision = _ROBOT
+    if physics is not None and _option_enum(physics.collide) == "feet":
+        body_collision = _NO_COLLISION
     spec = mujoco.MjSpec()
     spec.modelname = "lunarexp_quadruped"
     spec.compiler.degree = False  # radians everywhere (MjSpec defaults to degrees)
     spec.option.timestep = 1.0 / float(physics_hz)
     spec.option.gravity = [0.0, 0.0, -float(gravity_m_s2)]
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    if physics is not None:
+        _set_solver_options(spec.option, physics)
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
 
@@ -181,7 +207,7 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     base.add_freejoint(name="root")
     hx, hy, hz = (0.5 * s for s in rc.base_size_m)
     base.add_geom(name="base", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz],
-                  mass=rc.base_mass_kg, rgba=[0.85, 0.55, 0.2, 1], **_ROBOT)
+                  mass=rc.base_mass_kg, rgba=[0.85, 0.55, 0.2, 1], **body_collision)
     base.add_site(name="base_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
                   size=[hx + 0.005, hy + 0.005, hz + 0.005], rgba=[0, 0, 0, 0])
     base.add_site(name="imu", pos=[0, 0, 0])
@@ -200,14 +226,14 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
                            range=[rc.q_min[0], rc.q_max[0]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                            armature=armature, damping=rc.joint_damping_nm_s_rad)
         _add_motor(yaw_body, f"{leg}_yaw_motor", rc, [0, 0, 1])
-        _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, collide=False)
+        _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, _NO_COLLISION)
 
         thigh = yaw_body.add_body(name=f"{leg}_thigh", pos=[rc.yaw_link_m, 0, 0])
         thigh.add_joint(name=f"{leg}_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
                         range=[rc.q_min[1], rc.q_max[1]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                         armature=armature, damping=rc.joint_damping_nm_s_rad)
         _add_motor(thigh, f"{leg}_pitch_motor", rc, [0, 1, 0])
-        _add_capsule_link(thigh, f"{leg}_thigh", rc.thigh_m, rc, collide=True)
+        _add_capsule_link(thigh, f"{leg}_thigh", rc.thigh_m, rc, body_collision)
         thigh.add_site(name=f"{leg}_thigh_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                        fromto=[0, 0, 0, rc.thigh_m, 0, 0], size=[rc.link_radius_m + 0.004, 0, 0],
                        rgba=[0, 0, 0, 0])
@@ -219,10 +245,10 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
         _add_motor(shank, f"{leg}_knee_motor", rc, [0, 1, 0])
         # The shank's collision capsule stops short of the foot so foot contacts stay foot contacts.
         shank_collide_m = max(rc.shank_m - 2.5 * rc.foot_radius_m, 0.01)
-        _add_capsule_link(shank, f"{leg}_shank", rc.shank_m, rc, collide=False)
+        _add_capsule_link(shank, f"{leg}_shank", rc.shank_m, rc, _NO_COLLISION)
         shank.add_geom(name=f"{leg}_shank_collision", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                        fromto=[0, 0, 0, shank_collide_m, 0, 0], size=[rc.link_radius_m, 0, 0],
-                       mass=0.0, rgba=[0, 0, 0, 0], group=3, **_ROBOT)
+                       mass=0.0, rgba=[0, 0, 0, 0], group=3, **body_collision)
         shank.add_site(name=f"{leg}_shank_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                        fromto=[0, 0, 0, shank_collide_m, 0, 0],
                        size=[rc.link_radius_m + 0.004, 0, 0], rgba=[0, 0, 0, 0])
@@ -306,13 +332,14 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
 
 
 def build_model(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
-                foot_visual_mesh=None) -> tuple[mujoco.MjModel, RobotInfo]:
+                foot_visual_mesh=None, physics=None) -> tuple[mujoco.MjModel, RobotInfo]:
     """Compile the model. Keyframe 0 ("default") is the default pose standing on z = 0.
 
     qpos0 stays the all-zero pose: MuJoCo measures hinge angles from qpos0, so moving it
     would shift the joint angle origin.
     """
-    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, add_ground, foot_visual_mesh)
+    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, add_ground, foot_visual_mesh,
+                      physics)
     model = spec.compile()
     info = robot_info(model, robot_cfg)
     qpos = model.qpos0.copy()
