@@ -1,4 +1,4 @@
-"""Report figures (plots.py) render to PNG without a display and carry the report's styling."""
+"""Report figures (lunarexp.analysis.plots) render to PNG without a display and carry the report's styling."""
 
 import numpy as np
 import pandas as pd
