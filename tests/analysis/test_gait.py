@@ -1,4 +1,4 @@
-"""Gait analysis (gait.py) on synthetic footfall patterns whose parameters are known."""
+"""Gait analysis (lunarexp.analysis.gait) on synthetic footfall patterns whose parameters are known."""
 
 import numpy as np
 import pytest

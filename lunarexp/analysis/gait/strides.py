@@ -1,0 +1,104 @@
+"""Per-foot gait parameters from stance flags: duty factor, stride, swing height, slip.
+
+Every function maps ``(..., T, F)`` stance flags (and ``(..., T, F, 3)`` positions in m
+or velocities in m/s, world frame, z up, where it needs them) to one value per foot,
+``(..., F)``. A *stride* runs from one touchdown of a foot to its next; a result that
+needs a stride or a completed swing (lift-off to touchdown) is NaN for a foot without
+one. "Horizontal" means x, y.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lunarexp.analysis.gait.events import _as_contact, _as_vectors, _check_dt, _per_foot, _swings, _touchdowns
+
+
+def duty_factor(contact: np.ndarray) -> np.ndarray:
+    """Fraction of samples each foot spends in stance, (..., F)."""
+    c = _as_contact(contact)
+    return c.mean(axis=-2)
+
+
+def stride_frequency_hz(contact: np.ndarray, dt_s: float) -> np.ndarray:
+    """Touchdowns per second of each foot, Hz, (..., F).
+
+    Computed as 1 / (mean time between successive touchdowns), i.e. (n - 1) strides over
+    the time from the first to the last of n touchdowns, so a periodic gait gives its
+    exact frequency whatever its phase at the start and end of the trace. NaN for a foot
+    with fewer than two touchdowns.
+    """
+    _check_dt(dt_s)
+
+    def per_foot(c: np.ndarray) -> float:
+        td = _touchdowns(c)
+        if len(td) < 2:
+            return np.nan
+        return (len(td) - 1) / ((td[-1] - td[0]) * dt_s)
+
+    return _per_foot(per_foot, contact)
+
+
+def stride_length_m(contact: np.ndarray, foot_pos_m: np.ndarray) -> np.ndarray:
+    """Mean horizontal distance between successive touchdown points of each foot, m, (..., F).
+
+    This is the displacement from one footfall to the next of the same foot (the usual
+    stride length), not the length of the swing arc. NaN with fewer than two touchdowns.
+
+    Args:
+        contact: (..., T, F) stance flags.
+        foot_pos_m: (..., T, F, 3) foot positions, world frame, m.
+    """
+
+    def per_foot(c: np.ndarray, pos: np.ndarray) -> float:
+        td = _touchdowns(c)
+        if len(td) < 2:
+            return np.nan
+        return float(np.linalg.norm(np.diff(pos[td, :2], axis=0), axis=-1).mean())
+
+    return _per_foot(per_foot, contact, _as_vectors(foot_pos_m, contact, "foot_pos_m"))
+
+
+def swing_height_m(contact: np.ndarray, foot_pos_m: np.ndarray) -> np.ndarray:
+    """Mean over completed swings of (highest foot z in the swing - z at the touchdown), m.
+
+    A completed swing runs from a lift-off to the next touchdown; the touchdown sample
+    gives the reference height, so the result does not depend on terrain height (or on
+    how deep a foot sinks into soft soil before the force threshold is reached).
+    NaN for a foot without a completed swing.
+
+    Args:
+        contact: (..., T, F) stance flags.
+        foot_pos_m: (..., T, F, 3) foot positions, world frame, m, z up.
+    """
+
+    def per_foot(c: np.ndarray, pos: np.ndarray) -> float:
+        heights = [pos[lo:td, 2].max() - pos[td, 2] for lo, td in _swings(c)]
+        return float(np.mean(heights)) if heights else np.nan
+
+    return _per_foot(per_foot, contact, _as_vectors(foot_pos_m, contact, "foot_pos_m"))
+
+
+def slip_m_s(contact: np.ndarray, foot_motion: np.ndarray) -> np.ndarray:
+    """Mean horizontal foot speed during stance, m/s, (..., F); NaN for a foot never in stance.
+
+    Args:
+        contact: (..., T, F) stance flags.
+        foot_motion: either (..., T, F, 3) (or 2) foot velocities, world frame, m/s, of
+            which the horizontal speed ||(vx, vy)|| is used; or (..., T, F) slip speeds,
+            m/s, used as they are.
+    """
+    c = _as_contact(contact)
+    motion = np.asarray(foot_motion, dtype=float)
+    if motion.ndim == c.ndim + 1 and motion.shape[:-1] == c.shape and motion.shape[-1] in (2, 3):
+        speed = np.linalg.norm(motion[..., :2], axis=-1)
+    elif motion.shape == c.shape:
+        speed = np.abs(motion)
+    else:
+        raise ValueError(
+            f"foot_motion must be (..., T, F) speeds or (..., T, F, 2|3) velocities "
+            f"matching contact {c.shape}, got {motion.shape}"
+        )
+    stance = c.sum(axis=-2)
+    total = np.where(c, speed, 0.0).sum(axis=-2)
+    return np.where(stance > 0, total / np.maximum(stance, 1), np.nan)
