@@ -66,7 +66,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from lunarexp.contact.rft_kernel import FacePack, RFTParams, rft_foot_wrenches_packed
+from lunarexp.contact.rft_kernel import (
+    FacePack,
+    RFTParams,
+    compile_kernel,
+    pack_faces,
+    rft_foot_wrenches_packed,
+)
 
 
 @njit(cache=False)
@@ -182,3 +188,19 @@ class RestState:
                  pos_w, linvel_w, soil_normal_w, self._probe_linvel_w, self._trial_w,
                  self._normal_sign, self._stuck, k, c, self.anchor_w, self.anchored)
         return force_out, torque_out, depth_out
+
+
+def compile_rest(notify=None) -> bool:
+    """Compile the RFT kernel and this module's per-foot passes now unless this process
+    already has (none is cached on disk); ``notify(message)`` is called first when it has
+    to. Returns whether it compiled."""
+    if _choose_probes.signatures and _resolve.signatures:
+        return compile_kernel()
+    if notify is not None:
+        notify("compiling the RFT kernel and the rest state (once per process; ~10 s on 2 cores)")
+    compile_kernel()
+    one, zero = np.ones((1, 3)), np.zeros((1, 3))
+    RestState(1).wrenches(pack_faces(zero, [[0.0, 0.0, -1.0]], [1.0]), one, np.eye(3)[None], one,
+                          one, zero, one, np.ones(1), RFTParams(), np.zeros((1, 3)),
+                          np.zeros((1, 3)), np.zeros(1))
+    return True

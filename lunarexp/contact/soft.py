@@ -9,13 +9,15 @@ at the foot's (x, y).
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
 
 from lunarexp.contact.foot_mesh import hemisphere_foot, load_foot_mesh, mesh_faces
-from lunarexp.contact.rest import RestState
-from lunarexp.contact.rft_kernel import RFTParams, compile_kernel, pack_faces
+from lunarexp.contact.model import ContactModel, ContactStep
+from lunarexp.contact.rest import RestState, compile_rest
+from lunarexp.contact.rft_kernel import RFTParams, pack_faces
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
@@ -35,13 +37,20 @@ def rft_params(contact_cfg) -> RFTParams:
     )
 
 
-class RFTContact:
-    """Holds the mesh faces, the feet's rest state and output buffers for N envs x 4 feet."""
+class RFTContact(ContactModel):
+    """Granular soil by RFT: holds the mesh faces, the feet's rest state, the stress
+    density per environment (``zeta``, redrawn on reset from ``contact.zeta_range``) and
+    output buffers for N envs x 4 feet. The ground under the soil carries the friction
+    (``contact.friction.soft_fallback``)."""
 
-    def __init__(self, contact_cfg, foot_radius_m: float, num_envs: int, num_feet: int = 4):
-        self.mesh = foot_mesh_from_config(contact_cfg, foot_radius_m)
+    kind = "rft"
+    granular = True
+
+    def __init__(self, contact_cfg, robot_cfg, num_envs: int, num_feet: int = 4):
+        super().__init__(contact_cfg, robot_cfg, num_envs)
+        self.mesh = foot_mesh_from_config(contact_cfg, float(robot_cfg.foot_radius_m))
         self.faces = pack_faces(*mesh_faces(self.mesh))
-        compile_kernel(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr, flush=True))
+        compile_rest(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr, flush=True))
         self.params = rft_params(contact_cfg)
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
@@ -54,10 +63,53 @@ class RFTContact:
         self.zeta_feet = np.zeros(b)
         self._soil_point = np.zeros((num_envs, num_feet, 3))
         self.rest = RestState(b)
+        self.zeta = np.full(num_envs, float(contact_cfg.zeta))
+        """(N,) stress density of each environment's soil, N/m^3."""
 
-    def reset(self, env_ids) -> None:
-        """Forget the stick anchors of these environments' feet (call on their reset)."""
+    @property
+    def soil_offset_m(self) -> float:
+        return self.soil_depth_m
+
+    @property
+    def foot_visual_mesh(self):
+        return self.mesh.vertices, self.mesh.faces
+
+    def initial_friction(self, rng: np.random.Generator) -> np.ndarray:
+        return np.full(self.num_envs, float(self.cfg.friction.soft_fallback))
+
+    def friction_geoms(self, info):
+        return info.ground_geoms, info.foot_geoms
+
+    def reset(self, env_ids, rng: np.random.Generator | None = None) -> None:
+        """Forget the stick anchors of these environments' feet; with ``rng``, redraw their
+        zeta log-uniformly from ``contact.zeta_range`` (when set)."""
         self.rest.anchored.reshape(self.shape)[env_ids] = False
+        if rng is not None and self.cfg.zeta_range is not None:
+            lo, hi = (float(v) for v in self.cfg.zeta_range)
+            self.zeta[env_ids] = np.exp(rng.uniform(math.log(lo), math.log(hi), len(env_ids)))
+
+    def step(self, view, substeps: int, measure: bool) -> ContactStep:
+        """Each substep: the wrench on every foot from the current state, then one substep
+        (so this model always steps one substep at a time)."""
+        n = self.num_envs
+        fz_sum = np.zeros((n, 4))
+        sink_max = np.zeros((n, 4))
+        bottomed = np.zeros((n, 4), bool)
+        for _ in range(substeps):
+            pos, rot, linvel, angvel = view.foot_state()
+            ground_z, ground_n = view.ground_under(pos)
+            wrench, depth = self.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
+                                          self.zeta)
+            view.apply_foot_wrench(wrench)
+            view.substep()
+            touch = view.foot_touch_n()
+            fz_sum += wrench[..., 2] + touch
+            np.maximum(sink_max, depth, out=sink_max)
+            # The foot went through the soil layer onto the rigid ground under it.
+            bottomed |= touch > 0.0
+        # Ground reaction per foot: mean over the control step of the RFT vertical force plus
+        # the fallback ground's normal force (touch sensor) where the foot went through the soil.
+        return ContactStep(fz_sum / substeps, sink_max, bottomed)
 
     def wrenches(self, foot_pos_w, foot_rotmat_w, foot_linvel_w, foot_angvel_w,
                  ground_z_m, ground_normal_w, zeta_n_m3):
