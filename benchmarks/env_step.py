@@ -5,13 +5,19 @@ Times, at N envs on T threads (MuJoCo Batch and numba alike):
       heightfield, ``physics_hz / control_hz`` substeps per call as the env does;
   (b) ``QuadrupedEnv.step`` with zero actions, rigid contact, flat ground;
   (c) the same with RFT (soft) contact;
-  (d) inside (c), the RFT kernel calls alone (``env.rft.wrenches`` wrapped with a timer).
+  (d) inside (c), the RFT kernel calls alone (``env.contact.wrenches`` wrapped with a timer);
+  (e) with ``--variant NAME=KEY=VALUE,...`` (repeatable): ``QuadrupedEnv.step`` with zero
+      actions, rigid contact on the Perlin heightfield, once under the config as given
+      (``rigid_hf``) and once per variant with its overrides (e.g.
+      ``--variant feet=physics.collide=feet``), each variant's speed-up over ``rigid_hf``
+      taken within a round as the other ratios are.
 The cases run interleaved (bare, rigid, soft, bare, rigid, soft, ...) for ``--rounds``
 rounds after a warm-up round; each ratio is taken within a round and reported as the
 median over rounds with its interquartile range (``*_iqr``). Prints a table, then as the
 last line a JSON object with the summary ratios.
 
     python benchmarks/env_step.py [--num-envs 256] [--threads 2] [--steps 20] [--rounds 9]
+        [--variant NAME=KEY=VALUE,KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -72,7 +78,16 @@ def main() -> None:
     ap.add_argument("--soft-steps", type=int, default=6, help="soft control steps per round")
     ap.add_argument("--settle-steps", type=int, default=100,
                     help="soft control steps run before timing, to come to rest")
+    ap.add_argument("--variant", action="append", default=[],
+                    help="NAME=KEY=VALUE,... : also time the rigid heightfield step under "
+                         "these overrides (repeatable)")
     args = ap.parse_args()
+    variants = {}
+    for text in args.variant:
+        name, _, overrides = text.partition("=")
+        if not name or not overrides:
+            ap.error(f"--variant {text!r}: expected NAME=KEY=VALUE[,...]")
+        variants[name] = overrides.split(",")
     n, threads = args.num_envs, args.threads
     numba.set_num_threads(threads)
     torch.set_num_threads(1)
@@ -82,7 +97,11 @@ def main() -> None:
     rigid = make_env(compose(common + ["contact=rigid", "terrain=flat"]), num_envs=n, seed=0)
     rigid_hf = make_env(compose(common + ["contact=rigid", "terrain=perlin_gentle"]), num_envs=n,
                         seed=0, terrain_difficulty=0.5)
-    for e in (rigid, rigid_hf):  # settle onto the ground so contacts are realistic
+    variant_envs = {
+        name: make_env(compose(common + ["contact=rigid", "terrain=perlin_gentle"] + overrides),
+                       num_envs=n, seed=0, terrain_difficulty=0.5)
+        for name, overrides in variants.items()}
+    for e in (rigid, rigid_hf, *variant_envs.values()):  # settle onto the ground
         env_s_per_step(e, 10, warmup=0)
     soft = make_env(compose(common + ["contact=soft", "terrain=flat"]), num_envs=n, seed=0)
     # Settle to rest in the soil (2 s of simulated time): the drop overshoots to ~37 mm and
@@ -90,7 +109,7 @@ def main() -> None:
     env_s_per_step(soft, args.settle_steps, warmup=0)
     depth_mm = 1e3 * float(soft.foot_sinkage_m.mean())
     kernel_s = [0.0]
-    wrenches = soft.rft.wrenches
+    wrenches = soft.contact.wrenches
 
     def timed(*a):
         t = time.perf_counter()
@@ -98,7 +117,7 @@ def main() -> None:
         kernel_s[0] += time.perf_counter() - t
         return out
 
-    soft.rft.wrenches = timed
+    soft.contact.wrenches = timed
     kernel_per_round: list[float] = []
 
     def soft_case() -> float:
@@ -113,6 +132,10 @@ def main() -> None:
         "bare_hf": lambda: bare_batch_s_per_substep(rigid_hf, threads, args.steps),
         "rigid_step": lambda: env_s_per_step(rigid, args.steps, warmup=0),
         "soft_step": soft_case,
+        **({"rigid_hf_step": lambda: env_s_per_step(rigid_hf, args.steps, warmup=0)}
+           if variants else {}),
+        **{f"variant_{name}": (lambda e=e: env_s_per_step(e, args.steps, warmup=0))
+           for name, e in variant_envs.items()},
     }, rounds=args.rounds, warmup_rounds=1)
     rft_sub = np.asarray(kernel_per_round[1:])  # the warm-up round dropped, as interleaved does
     rigid_sub = t["rigid_step"] / rigid.substeps
@@ -131,6 +154,14 @@ def main() -> None:
         (f"RFT kernel call ({4 * n} feet)", f"{1 / np.median(rft_sub):,.0f} calls/s",
          f"{np.median(rft_sub) * 1e3:.3f} ms"),
     ]
+    if variants:
+        rows.append(("rigid env step, heightfield", f"{1 / med['rigid_hf_step']:,.1f} steps/s",
+                     f"{med['rigid_hf_step'] / rigid_hf.substeps * 1e3:.3f} ms"))
+    for name, e in variant_envs.items():
+        speedup = float(np.median(t["rigid_hf_step"] / t[f"variant_{name}"]))
+        rows.append((f"  variant {name} (x{speedup:.2f})",
+                     f"{1 / med[f'variant_{name}']:,.1f} steps/s",
+                     f"{med[f'variant_{name}'] / e.substeps * 1e3:.3f} ms"))
     print(f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
           f"rounds={args.rounds} load average: start {load_start}, end {loadavg()}")
     print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm; medians over rounds")
@@ -145,6 +176,9 @@ def main() -> None:
     out.update(summary("rigid_overhead", rigid_sub / t["bare_flat"]))
     out.update(summary("soft_substep_over_rigid", soft_sub / rigid_sub))
     out.update(summary("rft_share", rft_sub / soft_sub))
+    for name in variant_envs:
+        out.update(summary(f"variant_{name}_speedup",
+                           t["rigid_hf_step"] / t[f"variant_{name}"], 3))
     print(json.dumps(out))
 
 

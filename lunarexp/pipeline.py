@@ -21,6 +21,7 @@ from lunarexp.config import compose, config_hash, to_container
 from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write
 from lunarexp.db.writes import delete_rollouts
 from lunarexp.db.models import Run
+from lunarexp.contact.model import is_granular
 from lunarexp.db.registry import RunRecord
 from lunarexp.preflight import preflight
 from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
@@ -29,7 +30,8 @@ from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
 
 
 def is_soft(cfg) -> bool:
-    return getattr(cfg.contact.kind, "value", cfg.contact.kind) == "rft"
+    """A run on granular contact (it starts from its rigid twin)."""
+    return is_granular(cfg)
 
 
 def twin_config(cfg: DictConfig) -> DictConfig:

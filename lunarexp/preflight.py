@@ -18,6 +18,7 @@ from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 
 from lunarexp.config import ConfigError, config_hash, validate
+from lunarexp.contact.model import is_granular
 
 
 class InputError(ConfigError):
@@ -63,7 +64,7 @@ def check_foot_mesh(cfg) -> None:
     from lunarexp.contact.foot_mesh import FootMeshError
     from lunarexp.contact.soft import foot_mesh_from_config
 
-    if not _is_granular(cfg) or not cfg.contact.foot_mesh:
+    if not is_granular(cfg) or not cfg.contact.foot_mesh:
         return
     try:
         foot_mesh_from_config(cfg.contact, float(cfg.robot.foot_radius_m))
@@ -103,7 +104,3 @@ def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:
     if twin_cfg is not None:
         check_twin_checkpoint(cfg, twin_cfg, engine)
     return engine
-
-
-def _is_granular(cfg) -> bool:
-    return getattr(cfg.contact.kind, "value", cfg.contact.kind) != "rigid"

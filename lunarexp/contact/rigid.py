@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lunarexp.contact.model import ContactModel, ContactStep
+
 
 def friction_per_env(friction_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
     """(n,) MuJoCo sliding friction coefficients following the report's randomization."""
@@ -25,3 +27,26 @@ def friction_per_env(friction_cfg, n: int, rng: np.random.Generator) -> np.ndarr
     if mapping == "mean":
         return 0.5 * (mu_s + mu_d)
     return mu_d
+
+
+class RigidContact(ContactModel):
+    """MuJoCo's own contact of the foot spheres with the ground; sliding friction per
+    environment from :func:`friction_per_env`."""
+
+    kind = "rigid"
+
+    def initial_friction(self, rng: np.random.Generator) -> np.ndarray:
+        return friction_per_env(self.cfg.friction, self.num_envs, rng)
+
+    def step(self, view, substeps: int, measure: bool) -> ContactStep:
+        bottomed = np.zeros((self.num_envs, 4), bool)
+        if not measure:
+            view.advance(substeps)  # all substeps in one C call
+            return ContactStep(view.foot_touch_n().copy(), None, bottomed)
+        touch_sum = np.zeros((self.num_envs, 4))
+        for _ in range(substeps):
+            view.substep()
+            touch_sum += view.foot_touch_n()
+        # Mean over the step, as on soil: the stance rule reads both models alike (one
+        # reading at the step's end catches a foot mid-bounce).
+        return ContactStep(touch_sum / substeps, None, bottomed)

@@ -40,7 +40,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from lunarexp.analysis.power import JointIntervalMeans
-from lunarexp.contact.rigid import friction_per_env
+from lunarexp.contact.model import make_contact
 from lunarexp.envs.commands import sample_commands
 from lunarexp.envs.step_record import StepRecord
 from lunarexp.envs.termination import surface_gaps_m, surface_probes
@@ -88,8 +88,6 @@ class QuadrupedEnv(VecEnv):
         self.num_actions = NUM_ACTIONS
         self.seed = int(cfg.seed if seed is None else seed)
         self.rng = np.random.default_rng(self.seed)
-        self.soft = cfg.contact.kind.value == "rft" if hasattr(cfg.contact.kind, "value") \
-            else str(cfg.contact.kind) == "rft"
 
         self.control_dt = 1.0 / float(cfg.env.control_hz)
         self.substeps = int(round(float(cfg.contact.physics_hz) / float(cfg.env.control_hz)))
@@ -100,21 +98,15 @@ class QuadrupedEnv(VecEnv):
                                            cols=TERRAIN_TILES)
         self.difficulty = float(cfg.terrain.difficulty if terrain_difficulty is None
                                 else terrain_difficulty)
-        self.rft = None
-        foot_visual = None
-        if self.soft:
-            from lunarexp.contact.soft import RFTContact
-
-            self.rft = RFTContact(cfg.contact, cfg.robot.foot_radius_m, self.num_envs)
-            foot_visual = (self.rft.mesh.vertices, self.rft.mesh.faces)
+        self.contact = make_contact(cfg, self.num_envs)
         self.model, self.info = build_model(cfg.robot, cfg.contact.physics_hz,
                                             cfg.env.gravity_m_s2,
                                             lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
-                                            foot_visual_mesh=foot_visual,
+                                            foot_visual_mesh=self.contact.foot_visual_mesh,
                                             physics=cfg.physics)
         self.total_mass_kg = self.info.total_mass_kg
         self.rewards = RewardManager(cfg.reward, self.control_dt)
-        self.soil_offset_m = float(cfg.contact.soil_depth_m) if self.soft else 0.0
+        self.soil_offset_m = self.contact.soil_offset_m
 
         n = self.num_envs
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
@@ -128,8 +120,7 @@ class QuadrupedEnv(VecEnv):
         self.foot_air_time_s = np.zeros((n, 4))
         self.prev_foot_vel = np.zeros((n, 4, 3))
         self.foot_normal_force_n = np.zeros((n, 4))
-        self.foot_sinkage_m = np.zeros((n, 4))
-        self.zeta = np.full(n, float(cfg.contact.zeta))
+        self.foot_sinkage_m: np.ndarray | None = None  # (N, 4) with a soil layer
         self.start_xy_m: np.ndarray | None = None  # set_start_poses: fixed reset poses
         self.start_yaw_rad: np.ndarray | None = None
         ug = self.info.undesired_geoms
@@ -166,9 +157,7 @@ class QuadrupedEnv(VecEnv):
         self.actuator_force = self.batch.bind("actuator_force")
         self._warnings_seen = self._instability_warnings()
         if not hasattr(self, "friction"):
-            self.friction = (
-                np.full(self.num_envs, float(self.cfg.contact.friction.soft_fallback)) if self.soft
-                else friction_per_env(self.cfg.contact.friction, self.num_envs, self.rng))
+            self.friction = self.contact.initial_friction(self.rng)
         self._apply_friction()
         if state is not None:
             qpos, qvel, ctrl = state
@@ -181,9 +170,7 @@ class QuadrupedEnv(VecEnv):
         # MuJoCo takes the larger coefficient of a geom pair: the one that carries the value
         # (feet in rigid, the ground under the soil in soft) gets it, the other side 0.
         fr = self.batch.expand("geom_friction")
-        carrier, other = self.info.foot_geoms, self.info.ground_geoms
-        if self.soft:
-            carrier, other = other, carrier
+        carrier, other = self.contact.friction_geoms(self.info)
         fr[:, carrier, 0] = self.friction[:, None]
         fr[:, other, 0] = 0.0
 
@@ -218,7 +205,8 @@ class QuadrupedEnv(VecEnv):
         """(N,) running count of INSTABILITY_WARNINGS per simulation (reset with its data)."""
         return np.asarray(self.batch.warning)[:, INSTABILITY_WARNINGS, 1].sum(axis=1)
 
-    def _foot_state(self):
+    # The contact model's view of the simulation (lunarexp.contact.model.PhysicsView).
+    def foot_state(self):
         sd = self.sensordata
         pos = self.site_xpos[:, self.info.foot_sites]
         rot = self.site_xmat[:, self.info.foot_sites].reshape(self.num_envs, 4, 3, 3)
@@ -226,59 +214,41 @@ class QuadrupedEnv(VecEnv):
         angvel = sd[:, self.info.sensor_foot_angvel]
         return pos, rot, linvel, angvel
 
-    def _ground_under(self, xy: np.ndarray):
+    def ground_under(self, xy: np.ndarray):
         z, normal = self.terrain.height_and_normal(xy[..., 0], xy[..., 1], self.difficulty)
         return z, normal
 
-    def _sample_substep(self) -> None:
-        """Add the substep just taken to ``joint_interval`` (torque applied during it,
-        joint velocity after it)."""
-        self.joint_interval.add(self.actuator_force, self.qvel[:, self.info.qvel_joints])
+    def apply_foot_wrench(self, wrench: np.ndarray) -> None:
+        self.xfrc[:, self.info.foot_bodies] = wrench
+
+    def substep(self) -> None:
+        """One physics substep; with ``measure_physics_rate``, add it to ``joint_interval``
+        (torque applied during it, joint velocity after it)."""
+        self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
+        if self.measure_physics_rate:
+            self.joint_interval.add(self.actuator_force, self.qvel[:, self.info.qvel_joints])
+
+    def advance(self, substeps: int) -> None:
+        self.batch.step(nstep=substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
+
+    def foot_touch_n(self) -> np.ndarray:
+        return self.sensordata[:, self.info.sensor_foot_touch]
+
+    @property
+    def soft(self) -> bool:
+        """Whether the contact model has a soil layer (granular)."""
+        return self.contact.granular
 
     def _physics_step(self) -> None:
-        """One control step of physics. With ``measure_physics_rate`` the joint readings
-        are taken after every substep; the trajectory is the same either way (a loop of
-        single substeps and one call of many give bit-identical states)."""
-        measure = self.measure_physics_rate
-        if measure:
+        """One control step of physics, by the contact model. With ``measure_physics_rate``
+        the joint readings are taken after every substep; the trajectory is the same either
+        way (a loop of single substeps and one call of many give bit-identical states)."""
+        if self.measure_physics_rate:
             self.joint_interval.reset()
-        if not self.soft:
-            if measure:
-                touch_sum = np.zeros((self.num_envs, 4))
-                for _ in range(self.substeps):
-                    self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
-                    self._sample_substep()
-                    touch_sum += self.sensordata[:, self.info.sensor_foot_touch]
-                # Mean over the step, as on soil: the stance rule reads both models alike
-                # (one reading at the step's end catches a foot mid-bounce).
-                self.foot_normal_force_n = touch_sum / self.substeps
-            else:
-                self.batch.step(nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-                self.foot_normal_force_n = self.sensordata[:, self.info.sensor_foot_touch].copy()
-            return
-        fz_sum = np.zeros((self.num_envs, 4))
-        sink_max = np.zeros((self.num_envs, 4))
-        bottomed = self.foot_bottomed
-        bottomed.fill(False)
-        bodies = self.info.foot_bodies
-        for _ in range(self.substeps):
-            pos, rot, linvel, angvel = self._foot_state()
-            ground_z, ground_n = self._ground_under(pos)
-            wrench, depth = self.rft.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
-                                              self.zeta)
-            self.xfrc[:, bodies] = wrench
-            self.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
-            if measure:
-                self._sample_substep()
-            touch = self.sensordata[:, self.info.sensor_foot_touch]
-            fz_sum += wrench[..., 2] + touch
-            np.maximum(sink_max, depth, out=sink_max)
-            # The foot went through the soil layer onto the rigid ground under it.
-            bottomed |= touch > 0.0
-        # Ground reaction per foot: mean over the control step of the RFT vertical force plus
-        # the fallback ground's normal force (touch sensor) where the foot went through the soil.
-        self.foot_normal_force_n = fz_sum / self.substeps
-        self.foot_sinkage_m = sink_max
+        out = self.contact.step(self, self.substeps, self.measure_physics_rate)
+        self.foot_normal_force_n = out.foot_normal_force_n
+        self.foot_sinkage_m = out.foot_sinkage_m
+        self.foot_bottomed = out.foot_bottomed
 
     # ------------------------------------------------------------------ state and observations
     def _compute_state(self) -> None:
@@ -326,7 +296,7 @@ class QuadrupedEnv(VecEnv):
             xy = self.start_xy_m[env_ids]
         else:
             xy = self.terrain.spawn_xy(env_ids)
-        z, _ = self._ground_under(xy)
+        z, _ = self.ground_under(xy)
         pos = np.column_stack([xy, z + self.info.stand_height_m + self.soil_offset_m + 0.005])
         if self.start_yaw_rad is not None:
             yaw = self.start_yaw_rad[env_ids]
@@ -348,12 +318,8 @@ class QuadrupedEnv(VecEnv):
         self.qvel[env_ids] = 0.0
         self.ctrl[env_ids] = self.info.default_q
         self.xfrc[env_ids] = 0.0
-        if self.rft is not None:
-            self.rft.reset(env_ids)  # the respawned feet lose their stick anchors
+        self.contact.reset(env_ids, self.rng)
         self.batch.forward(env_ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        if self.cfg.contact.zeta_range is not None and self.soft:
-            lo, hi = (float(v) for v in self.cfg.contact.zeta_range)
-            self.zeta[env_ids] = np.exp(self.rng.uniform(math.log(lo), math.log(hi), len(env_ids)))
         self.episode_length_buf[torch.as_tensor(env_ids)] = 0
         self.actions[env_ids] = 0.0
         self.last_actions[env_ids] = 0.0
@@ -417,7 +383,7 @@ class QuadrupedEnv(VecEnv):
         reward = np.where(diverged, 0.0, reward)
         done = terminated | time_out
 
-        _, _, foot_linvel, _ = self._foot_state()
+        _, _, foot_linvel, _ = self.foot_state()
         self.prev_foot_vel = foot_linvel.copy()
         self.prev_foot_contact = foot_contact
         self.prev_qdot = self.qdot.copy()
@@ -441,7 +407,7 @@ class QuadrupedEnv(VecEnv):
                 foot_pos_w=self.foot_positions_w(),
                 foot_slip_m_s=np.linalg.norm(foot_linvel[..., :2], axis=-1),
                 foot_normal_force_n=self.foot_normal_force_n.copy(),
-                foot_sinkage_m=self.foot_sinkage_m.copy() if self.soft else None,
+                foot_sinkage_m=None if self.foot_sinkage_m is None else self.foot_sinkage_m.copy(),
                 foot_bottomed=self.foot_bottomed.copy(),
                 joint_means=self.joint_interval.means() if self.measure_physics_rate else None,
                 terminated=terminated, time_out=time_out, diverged=diverged,
@@ -470,7 +436,7 @@ class QuadrupedEnv(VecEnv):
     def _fell(self) -> np.ndarray:
         upright_cos = -self.projected_gravity_b[:, 2]
         tilted = upright_cos < math.cos(float(self.cfg.env.fall_tilt_rad))
-        ground_z, _ = self._ground_under(self.base_pos_w[:, :2])
+        ground_z, _ = self.ground_under(self.base_pos_w[:, :2])
         surface_z = ground_z + self.soil_offset_m
         low = self.base_pos_w[:, 2] - surface_z < float(self.cfg.env.fall_height_m)
         return tilted | low
@@ -480,7 +446,7 @@ class QuadrupedEnv(VecEnv):
         to the surface the robot stands on (terrain, or soil surface in soft); <= 0: touch."""
         ug = self.info.undesired_geoms
         return surface_gaps_m(self.undesired_probes, self.geom_xpos[:, ug], self.geom_xmat[:, ug],
-                              self._ground_under, self.soil_offset_m)
+                              self.ground_under, self.soil_offset_m)
 
     # ------------------------------------------------------------------ helpers for analysis
     def foot_positions_w(self) -> np.ndarray:
@@ -488,7 +454,7 @@ class QuadrupedEnv(VecEnv):
 
     def foot_slip_speed(self) -> np.ndarray:
         """(N, 4) horizontal foot speed, m/s."""
-        _, _, linvel, _ = self._foot_state()
+        _, _, linvel, _ = self.foot_state()
         return np.linalg.norm(linvel[..., :2], axis=-1)
 
     @property

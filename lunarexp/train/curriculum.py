@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lunarexp.contact.model import is_granular
+
 
 @dataclass(frozen=True)
 class Schedule:
@@ -43,7 +45,7 @@ def schedule_from_config(cfg) -> Schedule:
     cur = cfg.curriculum
     total = int(cfg.scale.iterations)
     factor = total / float(cur.reference_iterations)
-    soft = getattr(cfg.contact.kind, "value", cfg.contact.kind) == "rft"
+    soft = is_granular(cfg)
     perlin = getattr(cfg.terrain.kind, "value", cfg.terrain.kind) == "perlin"
     start = cur.terrain_start_soft if soft else cur.terrain_start_rigid
     transfer = cfg.scale.transfer_iteration

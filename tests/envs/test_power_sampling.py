@@ -52,8 +52,7 @@ class Reference:
         self.env = env
         self.m = env.batch.get_model(0)
         self.d = env.batch.get_data(0)
-        self.rft = (RFTContact(env.cfg.contact, env.cfg.robot.foot_radius_m, 1)
-                    if env.soft else None)
+        self.rft = RFTContact(env.cfg.contact, env.cfg.robot, 1) if env.soft else None
 
     def control_step(self, t: int) -> dict[str, np.ndarray]:
         env, m, d, info = self.env, self.m, self.d, self.env.info
@@ -89,7 +88,7 @@ class Reference:
         ground_z, ground_n = env.terrain.height_and_normal(pos[..., 0], pos[..., 1],
                                                           env.difficulty)
         wrench, _ = self.rft.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
-                                      env.zeta[:1])
+                                      env.contact.zeta[:1])
         d.xfrc_applied[info.foot_bodies] = wrench[0]
 
 

@@ -140,8 +140,8 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
 
     rft_work_j = np.zeros(2)
     dt = env.model.opt.timestep
-    if env.rft is not None:
-        kernel = env.rft.wrenches
+    if env.soft:
+        kernel = env.contact.wrenches
 
         def work_recording(pos, rot, linvel, angvel, ground_z, ground_n, zeta):
             nonlocal rft_work_j
@@ -152,7 +152,7 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
             assert (rft_work_j <= 1e-3).all(), "the soil returned more work than it absorbed"
             return wrench, depth
 
-        env.rft.wrenches = work_recording
+        env.contact.wrenches = work_recording
 
     e0 = np.array([_energy_j(env, i) for i in range(2)])
     energies = []
@@ -165,7 +165,7 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
     assert (energies <= e0 + 1e-3).all(), (energies - e0).max(axis=0)
     # It did land and dissipate (at least the drop's potential energy, 1.09 J).
     assert (energies[-1] < e0 - 1.0).all()
-    if env.rft is not None:
+    if env.soft:
         assert (rft_work_j < 0).all()  # the soil absorbed energy
 
 
@@ -182,14 +182,14 @@ def test_environment_applies_the_single_foot_wrench():
     for _ in range(6):  # walk the joints about so the feet move, tilt and sink unevenly
         env.step(torch.as_tensor(rng.uniform(-1, 1, (3, env.num_actions)), dtype=torch.float32))
     calls = []
-    kernel = env.rft.wrenches
+    kernel = env.contact.wrenches
 
     def recording(pos, rot, linvel, angvel, *rest):
         wrench, depth = kernel(pos, rot, linvel, angvel, *rest)
         calls.append([a.copy() for a in (pos, rot, linvel, angvel, wrench)])
         return wrench, depth
 
-    env.rft.wrenches = recording
+    env.contact.wrenches = recording
     env.step(torch.zeros(3, env.num_actions))
     pos, rot, linvel, angvel, wrench = calls[-1]
     np.testing.assert_array_equal(env.xfrc[:, env.info.foot_bodies], wrench)  # last substep's
@@ -199,8 +199,8 @@ def test_environment_applies_the_single_foot_wrench():
         for k in range(4):
             mujoco.mju_mat2Quat(quat, rot[i, k].ravel())
             force, torque = wrench_on_flat_ground(
-                env.rft.mesh, pos[i, k], quat, linvel[i, k], angvel[i, k], env.zeta[i],
-                soil_surface_z=SOIL_M, params=env.rft.params)
+                env.contact.mesh, pos[i, k], quat, linvel[i, k], angvel[i, k], env.contact.zeta[i],
+                soil_surface_z=SOIL_M, params=env.contact.params)
             scale = max(np.linalg.norm(force), 1e-9)
             np.testing.assert_allclose(wrench[i, k, :3], force, atol=5e-5 * scale)
             np.testing.assert_allclose(wrench[i, k, 3:], torque, atol=5e-5 * scale * R)

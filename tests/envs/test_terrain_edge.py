@@ -30,7 +30,7 @@ def test_past_the_border_mujoco_and_the_height_query_both_give_flat_ground_at_ze
         assert geom[0] in env.info.ground_geoms  # a ground geom is there (none used to be)
         assert 5.0 - dist == pytest.approx(0.0, abs=1e-9)
         np.testing.assert_allclose(normal, [0.0, 0.0, 1.0], atol=1e-12)
-    z, normal = env._ground_under(PAST_XY)
+    z, normal = env.ground_under(PAST_XY)
     np.testing.assert_array_equal(z, 0.0)
     np.testing.assert_array_equal(normal, [[0.0, 0.0, 1.0]] * len(PAST_XY))
     # The field reaches the ring at its height: its border vertices are all 0.

@@ -43,7 +43,7 @@ def _ray_heights_on_model(model, xy):
 
 def test_ground_under_matches_mj_ray_on_the_env_model(env):
     xy = _points()
-    z, n = env._ground_under(xy)
+    z, n = env.ground_under(xy)
     ray_z, ray_n = _ray_heights_on_model(env.model, xy)
     hit = np.isfinite(ray_z)
     assert hit.mean() > 0.95
@@ -56,7 +56,7 @@ def test_ground_under_matches_mj_ray_on_the_env_model(env):
 def test_ground_under_matches_the_batch_after_a_difficulty_update(env):
     env.set_terrain_difficulty(0.9)
     xy = _points(seed=2)
-    z, _ = env._ground_under(xy)
+    z, _ = env.ground_under(xy)
     ray_z, _ = _ray_heights_on_model(env.model, xy)
     hit = np.isfinite(ray_z)
     np.testing.assert_allclose(z[hit], ray_z[hit], atol=1e-5)

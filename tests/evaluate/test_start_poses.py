@@ -93,7 +93,7 @@ def test_rigid_and_soft_traversals_with_the_same_index_start_alike():
         yaw = np.arctan2(env.base_rot[:, 1, 0], env.base_rot[:, 0, 0])
         np.testing.assert_allclose(yaw, env.start_yaw_rad, atol=1e-12)
         # Spawned 5 mm above the surface it stands on (soil surface 5 cm up in soft).
-        ground_z, _ = env._ground_under(env.start_xy_m)
+        ground_z, _ = env.ground_under(env.start_xy_m)
         np.testing.assert_allclose(env.base_pos_w[:, 2] - ground_z - env.soil_offset_m,
                                    env.info.stand_height_m + 0.005, atol=1e-12)
     # Rigid feet slide at eval.friction = 0.3, as soft's ground under the soil does.

@@ -1,0 +1,122 @@
+"""The interface every foot-ground contact model gives the environment, and the one place
+that chooses the model from ``contact.kind``.
+
+A contact model advances the physics by one control step (it may apply forces between
+substeps), reports the per-foot vertical ground force, sinkage and whether a foot reached
+the rigid ground under a soil layer, says which geoms carry the sliding friction, and is
+told when environments reset. The env never asks which model it holds. A new model is one
+module with a :class:`ContactModel` subclass, an entry in :data:`CONTACT_MODELS` and a
+preset in ``conf/contact/``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+CONTACT_MODELS: dict[str, str] = {
+    "rigid": "lunarexp.contact.rigid:RigidContact",
+    "rft": "lunarexp.contact.soft:RFTContact",
+}
+"""``contact.kind`` -> the class implementing it (imported on first use: the RFT model
+compiles its kernel when built)."""
+
+
+class PhysicsView(Protocol):
+    """What a contact model may do to the simulation (the env implements it)."""
+
+    num_envs: int
+
+    def foot_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Foot positions (N, 4, 3), rotations (N, 4, 3, 3), linear and angular velocities
+        (N, 4, 3), world frame."""
+
+    def ground_under(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Terrain height (...,) and unit normal (..., 3) under world (x, y) points."""
+
+    def apply_foot_wrench(self, wrench: np.ndarray) -> None:
+        """Set the external (N, 4, 6) force and torque on the feet for the next substeps."""
+
+    def substep(self) -> None:
+        """Advance one physics substep (and sample the joints when measuring)."""
+
+    def advance(self, substeps: int) -> None:
+        """Advance several substeps in one call (no sampling between them)."""
+
+    def foot_touch_n(self) -> np.ndarray:
+        """(N, 4) normal force of each foot on MuJoCo's rigid ground, N."""
+
+
+@dataclass
+class ContactStep:
+    """What one control step of contact produced, per env and foot."""
+
+    foot_normal_force_n: np.ndarray
+    """(N, 4) vertical ground force, N, averaged over the substeps where measured."""
+    foot_sinkage_m: np.ndarray | None
+    """(N, 4) deepest penetration into the soil, m; None without a soil layer."""
+    foot_bottomed: np.ndarray
+    """(N, 4) the foot touched the rigid ground under the soil layer."""
+
+
+class ContactModel:
+    """Base class: rigid-ground defaults (no soil, friction on the feet)."""
+
+    kind = "rigid"
+    granular = False
+    """True for a model with a soil layer (sinkage defined, soil surface above terrain)."""
+
+    def __init__(self, contact_cfg, robot_cfg, num_envs: int) -> None:
+        self.cfg = contact_cfg
+        self.num_envs = int(num_envs)
+
+    @property
+    def soil_offset_m(self) -> float:
+        """Height of the surface the robot stands on above the terrain (the rigid ground)."""
+        return 0.0
+
+    @property
+    def foot_visual_mesh(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(vertices, faces) drawn as the foot, or None for the collision sphere."""
+        return None
+
+    def initial_friction(self, rng: np.random.Generator) -> np.ndarray:
+        """(N,) sliding friction of each environment at start-up."""
+        raise NotImplementedError
+
+    def friction_geoms(self, info) -> tuple[np.ndarray, np.ndarray]:
+        """(geoms that carry the friction, the other side of the pair). MuJoCo takes the
+        larger coefficient of a pair, so the other side is set to 0."""
+        return info.foot_geoms, info.ground_geoms
+
+    def reset(self, env_ids: np.ndarray, rng: np.random.Generator) -> None:
+        """These environments were reset (forget per-foot state, redraw parameters)."""
+
+    def step(self, view: PhysicsView, substeps: int, measure: bool) -> ContactStep:
+        """Advance ``substeps`` physics substeps; ``measure``: one substep at a time, so the
+        joints are sampled after each (evaluation)."""
+        raise NotImplementedError
+
+
+def contact_class(kind) -> type[ContactModel]:
+    """The class of ``contact.kind`` (an enum member or its value)."""
+    key = str(getattr(kind, "value", kind))
+    if key not in CONTACT_MODELS:
+        raise KeyError(f"contact.kind {key!r}: no such contact model (known: "
+                       f"{', '.join(CONTACT_MODELS)})")
+    module, _, name = CONTACT_MODELS[key].partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def is_granular(cfg) -> bool:
+    """Whether the config's contact model has a soil layer (soft runs train from a rigid
+    twin, start the terrain curriculum later, record sinkage)."""
+    return contact_class(cfg.contact.kind).granular
+
+
+def make_contact(cfg, num_envs: int) -> ContactModel:
+    """The contact model of a composed config, for ``num_envs`` environments."""
+    return contact_class(cfg.contact.kind)(cfg.contact, cfg.robot, num_envs)
