@@ -7,8 +7,9 @@
 #   Earth -> Moon gravity: x 1.62 / 9.81 = 0.165 (frictional media scale with rho g).
 #   Poppy seeds (580 kg/m^3) -> JSC-1A lunar simulant (1500 kg/m^3): x 1500 / 580.
 #   zeta = 0.488 x 1e6 x 0.165 x 1500 / 580 = 2.08e5 N/m^3.
-# For a 3 cm hemisphere carrying a quarter of the lunar weight (5.47 N) this rests at about
-# 20 mm depth.
+# For a 3 cm hemisphere carrying a quarter of the lunar weight (5.47 N) the intrusion force
+# equals the load at about 20 mm depth (a landing foot stays deeper, where the soil stopped
+# it: docs/rft.md, "Soil at rest").
 #
 # soil_depth_m: 0.12 m, so that dynamic loads stand on the soil, not on the ground under it.
 #   Vertical RFT force on the R = 3 cm hemisphere with its lowest point D deep (Li's
