@@ -26,6 +26,8 @@ import json
 import time
 
 import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
+
+# isort: split
 import numpy as np
 import torch
 

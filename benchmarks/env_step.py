@@ -28,6 +28,8 @@ import os
 import time
 
 import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
+
+# isort: split
 import mujoco
 import mujoco.batch
 import numba

@@ -18,11 +18,11 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
 from lunarexp.config import compose, config_hash, to_container
-from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write
-from lunarexp.db.writes import delete_rollouts
-from lunarexp.db.models import Run
 from lunarexp.contact.model import is_granular
+from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write
+from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
+from lunarexp.db.writes import delete_rollouts
 from lunarexp.preflight import preflight
 from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
 from lunarexp.train.curriculum import schedule_from_config

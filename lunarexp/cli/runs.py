@@ -16,9 +16,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
 import pandas as pd
 
 from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, open_record, print_stdout
+
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lunarexp-runs", description=__doc__.split("\n")[0],

@@ -65,6 +65,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> None:
     args = parser().parse_args(argv)
+    import optuna
     from hydra.errors import HydraException
 
     from lunarexp.config import ConfigError
@@ -73,8 +74,6 @@ def main(argv: list[str] | None = None) -> None:
     from lunarexp.tune.settings import TuneError
     from lunarexp.tune.space import SpaceError
     from lunarexp.tune.workers import best_line, run_study
-
-    import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the progress lines say it
     settings = TuneSettings(

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Optional
+from typing import Any
 
 from omegaconf import MISSING
 
@@ -199,14 +199,14 @@ class ContactConfig:
     """RFT stress density, N/m^3: alpha_z of the medium for a horizontal plate pushed
     straight down, i.e. vertical stress (Pa) per metre of depth. See conf/contact/*.yaml for
     the derivation of each preset. Must be > 0 and finite (unused for rigid)."""
-    zeta_range: Optional[list[float]] = None
+    zeta_range: list[float] | None = None
     """If set, [lo, hi]: zeta drawn log-uniformly per environment at each reset."""
     soil_depth_m: float = 0.05
     """Depth of the RFT soil layer above the rigid fallback ground (report 0.05 m). Each soft
     preset sets a depth its zeta carries dynamic loads in (derivations in
     conf/contact/*.yaml: 0.12 m at 2.08e5, 0.05 m at 2.15e7); a foot that reaches the ground
     under it is flagged ``bottomed`` in evaluation."""
-    foot_mesh: Optional[str] = None
+    foot_mesh: str | None = None
     """Path of a foot mesh file (any format trimesh reads), foot frame with its origin at
     the foot centre; None = built-in hemisphere of robot.foot_radius_m."""
     foot_faces: int = 688
@@ -382,7 +382,7 @@ class ScaleConfig:
     """Traversals per evaluation scenario (report: 100)."""
     eval_duration_scale: float = 1.0
     """Multiplies each scenario's duration (and so its distance); 1 = the report's."""
-    transfer_iteration: Optional[int] = None
+    transfer_iteration: int | None = None
     """Absolute override of the scaled curriculum.transfer_iteration."""
 
 
@@ -428,7 +428,7 @@ class EvalConfig:
     seed_offset: int = 1000
     """Evaluation RNG seed = run seed + this (commands, start poses and terrain: traversal i
     of a rigid run and of its soft twin get the same ones)."""
-    friction: Optional[float] = 0.3
+    friction: float | None = 0.3
     """Sliding friction of the feet on rigid ground in every rigid traversal (the report
     compares the models at 0.3; under the soil, soft keeps contact.friction.soft_fallback,
     also 0.3). null: training's randomisation (contact.friction), drawn from the evaluation

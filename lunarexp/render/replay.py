@@ -118,8 +118,8 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     exact). Raises ReplayMismatch when ``check`` and the replay leaves the stored samples
     by more than ``atol`` or the command differs.
     """
-    from lunarexp.analysis.power import DT50M, motor_power
     from lunarexp.analysis.gait import StanceRule, stance_from_force
+    from lunarexp.analysis.power import DT50M, motor_power
     from lunarexp.evaluate.driver import drive, setup_scenario
     from lunarexp.train.trainer import set_threads
 

@@ -20,7 +20,11 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Boolean, Connection, text
 
-from lunarexp.db.models import SAMPLE_METRICS, Rollout, Run
+from lunarexp.db.models import (
+    SAMPLE_METRICS,  # noqa: F401  (re-exported: the docstrings name it)
+    Rollout,
+    Run,
+)
 from lunarexp.db.moments import MOMENT_COLUMNS, moments_sql, rollout_moments_sql
 
 _EXCLUDED_COLUMNS = {"config", "package_versions"}  # JSON documents: not comparable in SQL

@@ -42,13 +42,11 @@ Frames and conventions (world frame, z up, metres):
 
 from __future__ import annotations
 
-from typing import Optional
-
 import mujoco
 import numba
 import numpy as np
 
-from lunarexp.terrain.perlin import quintic_fade, perlin_heightmap
+from lunarexp.terrain.perlin import perlin_heightmap, quintic_fade
 
 #: hfield size[2] used for an all-zero field (MuJoCo needs a positive top).
 Z_TOP_EPS_M: float = 1e-6
@@ -86,8 +84,8 @@ class Terrain:
         size_m: float,
         rows: int,
         cols: int,
-        unit_heights_m: Optional[np.ndarray],
-        interior_half_m: Optional[float] = None,
+        unit_heights_m: np.ndarray | None,
+        interior_half_m: float | None = None,
     ) -> None:
         if kind not in ("flat", "perlin"):
             raise ValueError(f"kind must be 'flat' or 'perlin', got {kind!r}")
@@ -122,7 +120,7 @@ class Terrain:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def flat(cls, size_m: float = 24.0, rows: int = 1, cols: int = 1) -> "Terrain":
+    def flat(cls, size_m: float = 24.0, rows: int = 1, cols: int = 1) -> Terrain:
         """Flat ground at z = 0; ``size_m``, ``rows``, ``cols`` only place the spawn points."""
         return cls("flat", size_m, rows, cols, None)
 
@@ -133,10 +131,10 @@ class Terrain:
         seed: int = 0,
         rows: int = 1,
         cols: int = 1,
-        blend_m: Optional[float] = None,
-        edge_flat_m: Optional[float] = None,
-        edge_fade_m: Optional[float] = None,
-    ) -> "Terrain":
+        blend_m: float | None = None,
+        edge_flat_m: float | None = None,
+        edge_fade_m: float | None = None,
+    ) -> Terrain:
         """Terrain from a ``TerrainConfig`` (kind flat or perlin).
 
         The noise generator is seeded with ``terrain_cfg.seed + seed`` (the run seed offsets
@@ -315,7 +313,7 @@ class Terrain:
         )
 
 
-def row_amplitude_map(y_m: np.ndarray, size_m: float, rows: int, blend_m: Optional[float] = None):
+def row_amplitude_map(y_m: np.ndarray, size_m: float, rows: int, blend_m: float | None = None):
     """Amplitude factor a(y) of the tile rows at world y (m), field centred at y = 0.
 
     Row r (from -y) has factor (r + 1) / rows in its interior; across each interior border the

@@ -27,7 +27,12 @@ import numpy as np
 import torch
 
 from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
-from lunarexp.train.curriculum import Schedule, reward_factor, schedule_from_config, terrain_difficulty
+from lunarexp.train.curriculum import (
+    Schedule,
+    reward_factor,
+    schedule_from_config,
+    terrain_difficulty,
+)
 from lunarexp.train.ppo_config import rsl_rl_train_cfg
 from lunarexp.train.signals import RunInterrupted, StopTraining
 from lunarexp.train.sinks import EpisodeStats, IterationRecord, ProgressSink, Sink, TensorBoardSink

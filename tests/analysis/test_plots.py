@@ -7,7 +7,12 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.image import imread
 
-from lunarexp.analysis.plots import plot_distributions, plot_footfall, plot_joint_torques, plot_power
+from lunarexp.analysis.plots import (
+    plot_distributions,
+    plot_footfall,
+    plot_joint_torques,
+    plot_power,
+)
 
 DT = 0.02
 T_S = np.arange(250) * DT

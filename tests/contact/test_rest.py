@@ -12,7 +12,12 @@ import pytest
 
 from lunarexp.contact.foot_mesh import mesh_faces
 from lunarexp.contact.rest import RestState
-from lunarexp.contact.rft import RFTParams, hemisphere_foot, rft_foot_wrenches, rft_foot_wrenches_numpy
+from lunarexp.contact.rft import (
+    RFTParams,
+    hemisphere_foot,
+    rft_foot_wrenches,
+    rft_foot_wrenches_numpy,
+)
 from lunarexp.contact.rft_kernel import pack_faces
 
 from test_rft_wrench import F32_REL, _random_states, sphere_cap_lift_n

@@ -11,7 +11,6 @@ from datetime import timedelta
 import pytest
 from sqlalchemy import func, select, update
 
-from db_procs import read_message, start
 from lunarexp.db import (
     Heartbeat,
     LostClaimError,
@@ -23,6 +22,8 @@ from lunarexp.db import (
     write_iteration,
 )
 from lunarexp.db.models import JointSample, utc_now
+
+from db_procs import read_message, start
 from db_workers import joint_arrays
 
 CONFIG = {"contact": "rigid", "ppo": {"lr": 3e-4}}

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from sqlalchemy import func, select, text
 
-from db_procs import read_message, start
 from lunarexp.db import (
     FootSample,
     JointSample,
@@ -23,6 +22,8 @@ from lunarexp.db import (
     store_rollout,
     write_iteration,
 )
+
+from db_procs import read_message, start
 from db_workers import joint_arrays
 
 

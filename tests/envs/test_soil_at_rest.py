@@ -10,7 +10,6 @@ soft contact creeps slowly. The old rest regularisation (drag proportional to sp
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
 

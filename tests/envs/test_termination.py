@@ -8,7 +8,6 @@ import math
 
 import mujoco
 import numpy as np
-import pytest
 import torch
 
 from lunarexp.envs import make_env

@@ -15,8 +15,8 @@ from sqlalchemy.orm import Session
 from lunarexp.config import compose
 from lunarexp.db import Rollout, RunRegistry, open_db
 from lunarexp.envs.quadruped_env import TERRAIN_TILES
-from lunarexp.evaluate.start_poses import EDGE_MARGIN_M, commanded_path_xy
 from lunarexp.evaluate.driver import eval_config, scenario_draws, scenario_steps, setup_scenario
+from lunarexp.evaluate.start_poses import EDGE_MARGIN_M, commanded_path_xy
 from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.terrain import Terrain
 

@@ -15,8 +15,8 @@ TINY = ["contact=rigid", "scale.num_envs=4", "scale.iterations=1", "ppo.num_step
 def trained(tmp_path_factory):
     """(database URL, run id, actor, recorded observations (N, 66), its actions (N, 12))."""
     from lunarexp.config import compose
-    from lunarexp.envs import make_env
     from lunarexp.db import open_db
+    from lunarexp.envs import make_env
     from lunarexp.pipeline import run_experiment
     from lunarexp.stored_run import load_actor, load_run
 

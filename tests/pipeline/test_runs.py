@@ -3,7 +3,6 @@ resume, SIGTERM, transfer from a rigid twin, and two soft jobs sharing one twin.
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys

@@ -9,7 +9,12 @@ import pytest
 from sqlalchemy import text
 
 from lunarexp.report import build_report
-from lunarexp.report.queries import FilterError, parse_filter, rollout_power_partials, select_rollouts
+from lunarexp.report.queries import (
+    FilterError,
+    parse_filter,
+    rollout_power_partials,
+    select_rollouts,
+)
 from lunarexp.report.tables import welch_interval
 
 

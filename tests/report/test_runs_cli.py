@@ -7,7 +7,7 @@ import io
 import json
 import subprocess
 import sys
-from datetime import datetime, timedelta, timezone
+from datetime import UTC, datetime, timedelta
 
 import pytest
 from sqlalchemy import update
@@ -31,7 +31,7 @@ def test_table_lists_every_run_with_iterations_parent_and_first_error_line(gait_
 
 def test_json_gives_wall_time_from_start_to_finish(gait_db, capsys):
     url, engine = gait_db
-    start = datetime(2026, 1, 2, 3, 4, 5, tzinfo=timezone.utc)
+    start = datetime(2026, 1, 2, 3, 4, 5, tzinfo=UTC)
     with engine.begin() as conn:
         conn.execute(update(Run).where(Run.id == 1).values(
             started_at=start, finished_at=start + timedelta(minutes=13, seconds=4)))

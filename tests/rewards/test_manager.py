@@ -8,6 +8,7 @@ from omegaconf import OmegaConf
 
 from lunarexp.config import compose
 from lunarexp.rewards import RewardManager
+
 from .reward_snapshots import snapshot
 
 DT = 0.02  # 50 Hz control period (report)

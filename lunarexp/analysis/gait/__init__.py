@@ -32,7 +32,12 @@ here.
 """
 
 from lunarexp.analysis.gait.events import FEET
-from lunarexp.analysis.gait.phase import GAIT_TEMPLATES, classify_gait, phase_coherence, phase_offsets
+from lunarexp.analysis.gait.phase import (
+    GAIT_TEMPLATES,
+    classify_gait,
+    phase_coherence,
+    phase_offsets,
+)
 from lunarexp.analysis.gait.stance import (
     MIN_STANCE_S,
     MIN_SWING_S,

@@ -11,7 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from lunarexp.analysis.gait.events import _as_contact, _as_vectors, _check_dt, _per_foot, _swings, _touchdowns
+from lunarexp.analysis.gait.events import (
+    _as_contact,
+    _as_vectors,
+    _check_dt,
+    _per_foot,
+    _swings,
+    _touchdowns,
+)
 
 
 def duty_factor(contact: np.ndarray) -> np.ndarray:

@@ -16,9 +16,21 @@ gets), ``display`` the formatted table (what markdown and LaTeX get). One module
 Every name is importable from here.
 """
 
-from lunarexp.report.tables.common import REFERENCE_CONTACT, ReportTable, contact_order, fmt, scenario_order
+from lunarexp.report.tables.common import (
+    REFERENCE_CONTACT,
+    ReportTable,
+    contact_order,
+    fmt,
+    scenario_order,
+)
 from lunarexp.report.tables.formats import FILE_SUFFIXES, render
-from lunarexp.report.tables.gait import FOOT_NAMES, GAIT_COLUMNS, gait_table, rollout_gait, rollout_stance
+from lunarexp.report.tables.gait import (
+    FOOT_NAMES,
+    GAIT_COLUMNS,
+    gait_table,
+    rollout_gait,
+    rollout_stance,
+)
 from lunarexp.report.tables.outliers import MAD_TO_SD, OUTLIER_MADS, OUTLIER_METRICS, outliers_table
 from lunarexp.report.tables.seeds import SEED_METRICS, per_run_means, seeds_table
 from lunarexp.report.tables.stats import (

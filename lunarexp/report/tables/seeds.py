@@ -12,7 +12,13 @@ import math
 
 import pandas as pd
 
-from lunarexp.report.tables.common import REFERENCE_CONTACT, ReportTable, contact_order, fmt, scenario_order
+from lunarexp.report.tables.common import (
+    REFERENCE_CONTACT,
+    ReportTable,
+    contact_order,
+    fmt,
+    scenario_order,
+)
 from lunarexp.report.tables.stats import welch_interval
 
 SEED_METRICS = {
