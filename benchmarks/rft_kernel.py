@@ -59,19 +59,20 @@ def main() -> None:
     faces = mesh_faces(hemisphere_foot(RADIUS_M))
     rng = np.random.default_rng(0)
     rows = []
+    kernel_calls = 10
     for n_envs in args.envs:
         state, depth_m = standing_state(4 * n_envs, faces[0], rng)
         outs = (np.empty((4 * n_envs, 3)), np.empty((4 * n_envs, 3)), np.empty(4 * n_envs))
-        kernel_calls = 10
 
-        def kernel():
+        # state and outs bound as defaults: each case keeps this iteration's arrays.
+        def kernel(state=state, outs=outs):
             t0 = time.perf_counter()
             for _ in range(kernel_calls):
                 rft_foot_wrenches(*faces, *state, force_out=outs[0], torque_out=outs[1],
                                   depth_out=outs[2])
             return (time.perf_counter() - t0) / kernel_calls
 
-        def reference() -> None:
+        def reference(state=state) -> None:
             rft_foot_wrenches_numpy(*faces, *state)
 
         t = interleaved({"kernel": kernel, "numpy": reference}, rounds=args.rounds)
@@ -80,7 +81,7 @@ def main() -> None:
         speedup, speedup_iqr = median_iqr(t["numpy"] / t["kernel"])
         got = rft_foot_wrenches(*faces, *state)
         ref = rft_foot_wrenches_numpy(*faces, *state)
-        err = max(float(np.max(np.abs(g - r))) for g, r in zip(got, ref))
+        err = max(float(np.max(np.abs(g - r))) for g, r in zip(got, ref, strict=True))
         rows.append(
             {
                 "envs": n_envs,

@@ -48,8 +48,9 @@ def main() -> None:
     for n in args.points:
         x = rng.uniform(-12.0, 12.0, n)
         y = rng.uniform(-12.0, 12.0, n)
-        seconds, iqr_s = time_call(lambda: terrain.height_and_normal(x, y, 0.5), args.repeats,
-                                   args.rounds)
+        # time_call calls the lambda now, inside this iteration: no late binding
+        seconds, iqr_s = time_call(lambda: terrain.height_and_normal(x, y, 0.5),  # noqa: B023
+                                   args.repeats, args.rounds)
         per_call_us = seconds * 1e6
         results.append({"points": n, "us_per_call": per_call_us, "us_per_call_iqr": iqr_s * 1e6,
                         "us_per_1000": per_call_us * 1000 / n})

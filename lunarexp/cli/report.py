@@ -78,9 +78,9 @@ def open_record(db: str, fail: Callable[[str, int], int]) -> Engine | int:
         url = make_url(db)
     except ArgumentError:
         return fail(f"not a database URL: {db!r}", EXIT_BAD_INPUT)
-    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
-        if not Path(url.database).expanduser().is_file():
-            return fail(f"no database file {url.database!r} (from --db {db})", EXIT_BAD_INPUT)
+    if (url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:")
+            and not Path(url.database).expanduser().is_file()):
+        return fail(f"no database file {url.database!r} (from --db {db})", EXIT_BAD_INPUT)
     try:
         return open_db(db)
     except (ValueError, SchemaError, SQLAlchemyError) as exc:

@@ -367,7 +367,8 @@ class RunRegistry:
                 return row.status
             reason = self._dead_reason(row, utc_now(), stale_after_s)
             if reason is not None:
-                with_retry(lambda: self._mark_failed_tx(row, reason))
+                # with_retry calls the lambda now, inside this iteration: no late binding
+                with_retry(lambda: self._mark_failed_tx(row, reason))  # noqa: B023
                 continue
             if deadline is not None and time.monotonic() > deadline:
                 raise TimeoutError(f"run {run_id} still running after {timeout_s} s")

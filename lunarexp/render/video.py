@@ -118,7 +118,7 @@ def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
             for step in shown:
                 t0 = time.perf_counter()
                 panels = []
-                for r, fr in zip(replays, renderers):
+                for r, fr in zip(replays, renderers, strict=True):
                     s = min(int(step), r.steps - 1)
                     img = fr.render(r.qpos[s], r.foot_contact[s])
                     panels.append(draw_overlay(img, overlay_lines(r, s)))
@@ -160,7 +160,7 @@ def render_comparison(engine, run_ids: list[int], path: str | Path, *, scenario:
     from lunarexp.stored_run import load_run
 
     stored = [stored_rollout(engine, rid, scenario, index) for rid in run_ids]
-    for rid, s in zip(run_ids[1:], stored[1:]):
+    for rid, s in zip(run_ids[1:], stored[1:], strict=True):
         if not np.array_equal(s.command, stored[0].command):
             raise ReplayMismatch(
                 f"{scenario}/{index}: run {run_ids[0]} was commanded {stored[0].command.tolist()}"

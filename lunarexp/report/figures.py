@@ -347,7 +347,7 @@ def _window_text(window: Window, dt_s: float, traces: list[Traces]) -> str:
     sds = [sd for sd in window.stride_period_sd_s]
     if sds and all(np.isfinite(sds)):
         spread = ", ".join(f"{t.rollout['contact']} {sd:.3f} s"
-                           for t, sd in zip([t for t in traces if t.stance is not None], sds))
+                           for t, sd in zip([t for t in traces if t.stance is not None], sds, strict=True))
         text_ += (f", where stride periods vary least after the first {WINDOW_SKIP_S:g} s "
                   f"(sd of stride period: {spread}).")
     else:

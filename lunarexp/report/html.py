@@ -84,7 +84,7 @@ def table_html(frame: pd.DataFrame, caption: str | None = None, raw_columns: Seq
     head = "".join(f"<th>{esc(c)}</th>" for c in frame.columns)
     rows = []
     for values in frame.itertuples(index=False):
-        cells = "".join(f"<td>{v if c in raw_columns else esc(v)}</td>" for c, v in zip(frame.columns, values))
+        cells = "".join(f"<td>{v if c in raw_columns else esc(v)}</td>" for c, v in zip(frame.columns, values, strict=True))
         rows.append(f"<tr>{cells}</tr>")
     cap = f'<p class="caption">{esc(caption)}</p>' if caption else ""
     return (f'{cap}<div class="scroll"><table class="{css_class}"><thead><tr>{head}</tr></thead>'
@@ -130,11 +130,11 @@ def provenance_section(page: PageInput) -> Section:
     body = ['<dl class="facts">' + "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in facts) + "</dl>",
             table_html(listing, "Runs: iterations done / planned, wall time from start to finish, "
                                 "parent = the rigid twin a soft run started from")]
-    diffs = config_differences(dict(zip(runs["id"], runs["config"])))
+    diffs = config_differences(dict(zip(runs["id"], runs["config"], strict=True)))
     if len(runs) > 1:
         body.append(table_html(diffs, "Config keys whose values differ between the runs") if len(diffs)
                     else '<p>The runs have identical configs.</p>')
-    packages = package_differences(dict(zip(runs["id"], runs["package_versions"])))
+    packages = package_differences(dict(zip(runs["id"], runs["package_versions"], strict=True)))
     if len(packages):
         body.append(table_html(packages, "Package versions recorded with each run"))
     return Section("provenance", "Runs and provenance", "".join(body))
@@ -173,7 +173,7 @@ def outliers_section(page: PageInput) -> Section | None:
                 for r in table.data.itertuples(index=False)]
     display = table.display.reset_index()
     display["replay"] = [f'<code id="replay-{int(rid)}">{esc(c)}</code>'
-                         for rid, c in zip(table.data["rollout_id"], commands)]
+                         for rid, c in zip(table.data["rollout_id"], commands, strict=True)]
     shown = ReportTable(table.name, table.title, display, table.data, table.notes)
     note = ""
     if page.shown_url != page.db_url:

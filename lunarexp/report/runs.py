@@ -80,10 +80,10 @@ def listing_display(runs: pd.DataFrame) -> pd.DataFrame:
         "seed": runs["seed"].astype(int).astype(str),
         "status": runs["status"],
         "iterations": [f"{d}/{'?' if p is None else p}"
-                       for d, p in zip(runs["iterations_done"], runs["iterations_planned"])],
+                       for d, p in zip(runs["iterations_done"], runs["iterations_planned"], strict=True)],
         "wall time": runs["wall_time_s"].map(format_duration),
         "parent": runs["parent_run_id"].map(_id_or_blank),
-        "study/trial": [_study_trial(s, t) for s, t in zip(runs["study_name"], runs["trial_number"])],
+        "study/trial": [_study_trial(s, t) for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)],
         "created (UTC)": runs["created_at"].map(_utc_text),
         "error": runs["error"].map(first_line),
     })
@@ -117,7 +117,7 @@ def config_differences(configs: Mapping[int, Mapping[str, Any]]) -> pd.DataFrame
                   for f in flat.values()]
         if len(set(values)) > 1:
             rows[key] = {f"run {rid}": "(absent)" if v is None else v.strip('"')
-                         for rid, v in zip(flat, values)}
+                         for rid, v in zip(flat, values, strict=True)}
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=[f"run {rid}" for rid in flat])
     frame.index.name = "config key"
     return frame

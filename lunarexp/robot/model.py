@@ -271,7 +271,7 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
                           meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
                           rgba=[0.3, 0.3, 0.35, 1], **_NO_COLLISION)
 
-        for kind, joint_idx in zip(JOINT_KINDS, range(3)):
+        for kind in JOINT_KINDS:
             act = spec.add_actuator(name=f"{leg}_{kind}", target=f"{leg}_{kind}",
                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_position(kp=rc.kp_nm_rad, kv=rc.kd_nm_s_rad)

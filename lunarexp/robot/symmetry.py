@@ -124,7 +124,7 @@ def augmentation(mirrors: tuple[str, ...]):
             parts = {"policy": mirror_policy_obs, "critic": mirror_critic_obs}
             obs_out = TensorDict(
                 {key: torch.cat([_apply(parts[key], obs[key], g) for g in group])
-                 for key in obs.keys()},
+                 for key in obs.keys()},  # noqa: SIM118  (iterating a TensorDict yields rows)
                 batch_size=[obs.batch_size[0] * len(group)],
             )
         act_out = None

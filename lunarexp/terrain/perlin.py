@@ -66,8 +66,9 @@ def perlin_noise(
         du = u - u0
         dv = v - v0
 
+        # corner() is called only below, in this octave's iteration: no late binding.
         def corner(di: int, dj: int) -> np.ndarray:
-            return grad_u[iv + dj, iu + di] * (du - di) + grad_v[iv + dj, iu + di] * (dv - dj)
+            return grad_u[iv + dj, iu + di] * (du - di) + grad_v[iv + dj, iu + di] * (dv - dj)  # noqa: B023
 
         fu, fv = quintic_fade(du), quintic_fade(dv)
         bottom = corner(0, 0) + fu * (corner(1, 0) - corner(0, 0))

@@ -146,9 +146,9 @@ class Trainer:
                     self._save(runner, it, infos)
                 if self.on_iteration is not None:
                     self.on_iteration(it, rec.row())
-        except (KeyboardInterrupt, RunInterrupted):
+        except (KeyboardInterrupt, RunInterrupted) as exc:
             self._save(runner, it, infos)
-            raise RunInterrupted(f"interrupted after {it} iterations; checkpoint saved")
+            raise RunInterrupted(f"interrupted after {it} iterations; checkpoint saved") from exc
         finally:
             for sink in self.sinks:
                 sink.close()

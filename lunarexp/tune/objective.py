@@ -82,7 +82,7 @@ class Objective:
         trial.set_user_attr("run_id_rigid", rigid.id)
         rows = run_iterations(self.engine, rigid.id)
         if reporter.reported == 0:  # served from the database: replay its curve
-            for i, row in enumerate(rows, start=1):
+            for i in range(1, len(rows) + 1):
                 reporter.report(i, rows[:i])
         score_rigid = convergence_score(rows, spec)
         trial.set_user_attr("score_rigid", score_rigid)

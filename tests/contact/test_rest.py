@@ -115,5 +115,5 @@ def test_normal_probe_is_rft_for_a_translation_along_the_soil_normal():
     scale = np.linalg.norm(ref, axis=1, keepdims=True)
     assert np.all(np.abs(probe - ref) <= F32_REL * scale)
     alone = rft_foot_wrenches(*FACES, pos, rot, v, w, point, normal, zeta)
-    for a, b in zip(got, alone):
+    for a, b in zip(got, alone, strict=True):
         assert np.array_equal(a, b)

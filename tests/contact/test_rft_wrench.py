@@ -166,7 +166,7 @@ def test_kernel_gives_identical_results_with_one_thread():
         one = rft_foot_wrenches(*FACES, *state)
     finally:
         numba.set_num_threads(threads)
-    for a, b in zip(many, one):
+    for a, b in zip(many, one, strict=True):
         assert np.array_equal(a, b)
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from sqlalchemy import func, select, text
+from sqlalchemy.exc import IntegrityError
 
 from lunarexp.db import (
     FootSample,
@@ -112,7 +113,7 @@ def test_duplicate_rollout_leaves_no_samples_behind(engine, tmp_path):
     run_id = new_run(engine, tmp_path)
     key = {"run_id": run_id, "scenario": "slow", "index": 0}
     store_rollout(engine, key, joint_arrays(10))
-    with pytest.raises(Exception):
+    with pytest.raises(IntegrityError):
         store_rollout(engine, key, joint_arrays(20))
     assert rows(engine, "SELECT count(*) FROM joint_samples") == [(120,)]
 

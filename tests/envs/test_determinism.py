@@ -28,7 +28,7 @@ def rollout(contact, seed, steps):
 def test_same_seed_same_actions_give_identical_observations(contact, steps):
     a = rollout(contact, seed=7, steps=steps)
     b = rollout(contact, seed=7, steps=steps)
-    for t, (x, y) in enumerate(zip(a, b)):
+    for t, (x, y) in enumerate(zip(a, b, strict=True)):
         assert torch.equal(x, y), f"step {t}"
 
 

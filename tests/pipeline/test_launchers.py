@@ -40,7 +40,7 @@ def test_joblib_sweep_of_contact_and_seed_trains_each_rigid_twin_once(tmp_path):
         if r[1] == "soft":
             assert r[4] == rigid[r[2]]  # transferred from the twin with its own seed
     # a twin trained twice would have rewritten its rows; "starting" would appear twice
-    for seed, run_id in rigid.items():
+    for run_id in rigid.values():
         assert iterations[run_id] == 2
         assert proc.stdout.count(f"starting run {run_id} (rigid") == 1
 

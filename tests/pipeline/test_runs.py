@@ -50,7 +50,7 @@ def test_smoke_run_stores_training_and_every_rollout_sample(tmp_path):
     assert its == [1, 2]
     rollouts = _q(tmp_path, "select id, scenario, duration_s, dt_s from rollouts order by scenario")
     assert [r[1] for r in rollouts] == ["fast", "slow"]
-    for rid, scenario, duration_s, dt_s in rollouts:
+    for rid, _, duration_s, dt_s in rollouts:
         steps = round(duration_s / dt_s)
         (n,), = _q(tmp_path, "select count(*) from joint_samples where rollout_id = :r", r=rid)
         assert n == 12 * steps  # every control step of every joint

@@ -174,7 +174,7 @@ def _flip_short_runs(trace: np.ndarray, value: bool, min_len: int) -> None:
     edges = np.flatnonzero(trace[1:] != trace[:-1]) + 1
     starts = np.concatenate([[0], edges])
     ends = np.concatenate([edges, [len(trace)]])
-    for a, b in zip(starts, ends):
+    for a, b in zip(starts, ends, strict=True):
         if trace[a] == value and b - a < min_len:
             trace[a:b] = not value
 

@@ -98,7 +98,7 @@ def plot_metric_overlay(
     colors = contact_colors([str(g) for g in groups])
     fig = _figure((4.6 * len(shown), 3.8))
     axes = fig.subplots(1, len(shown), squeeze=False)[0]
-    for ax, metric in zip(axes, shown):
+    for ax, metric in zip(axes, shown, strict=True):
         values = df[metric].astype(float)
         finite = values[np.isfinite(values)]
         marked = dict((marks or {}).get(metric, {}))

@@ -56,11 +56,11 @@ def plot_footfall(
 def _draw_footfall(ax, t: np.ndarray, c: np.ndarray, feet: Sequence[str]) -> None:
     """Stance bars of (T, F) ``c`` against ``t`` on ``ax``, first foot on top."""
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    for row, name in enumerate(feet):
+    for row in range(len(feet)):
         padded = np.concatenate([[False], c[:, row], [False]])
         edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
         starts, stops = edges[::2], edges[1::2]
-        bars = [(t[a], t[b - 1] + dt - t[a]) for a, b in zip(starts, stops)]
+        bars = [(t[a], t[b - 1] + dt - t[a]) for a, b in zip(starts, stops, strict=True)]
         y = len(feet) - 1 - row
         ax.broken_barh(bars, (y - 0.4, 0.8), facecolors="0.2")
     ax.set_yticks(range(len(feet)), labels=list(reversed(feet)))
@@ -88,7 +88,7 @@ def plot_footfall_stack(
         raise ValueError("plot_footfall_stack needs at least one row")
     fig = _figure((10, (0.45 * len(feet) + 0.9) * len(rows) + 0.6))
     axes = fig.subplots(len(rows), 1, sharex=True, squeeze=False)[:, 0]
-    for ax, (label, (t, contact)) in zip(axes, rows.items()):
+    for ax, (label, (t, contact)) in zip(axes, rows.items(), strict=True):
         t = _as_time(t)
         c = np.asarray(contact)
         if c.dtype != bool or c.shape != (len(t), len(feet)):

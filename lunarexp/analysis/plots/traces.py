@@ -68,7 +68,7 @@ def plot_joint_torques(
     fig = _figure((10, 4.5))
     ax = fig.add_subplot()
     seen = dict.fromkeys(JOINT_KIND_COLORS, 0)
-    for j, (kind, name) in enumerate(zip(joint_kinds, joint_names)):
+    for j, (kind, name) in enumerate(zip(joint_kinds, joint_names, strict=True)):
         style = _LEG_LINESTYLES[seen[kind] % len(_LEG_LINESTYLES)]
         seen[kind] += 1
         ax.plot(t, torque[:, j], color=JOINT_KIND_COLORS[kind], linestyle=style, linewidth=0.9, label=name)
@@ -169,7 +169,7 @@ def plot_joints_by_leg(
             ax.set_title(label)
             if col == 0:
                 ax.legend(loc="upper left", fontsize="small", title="per robot")
-        for j, (name, kind) in enumerate(zip(joint_names, kinds)):
+        for j, (name, kind) in enumerate(zip(joint_names, kinds, strict=True)):
             ax = axes[top + legs.index(name.rpartition("_")[0]), col]
             ax.plot(t, values[:, j], color=JOINT_KIND_COLORS[kind], linewidth=1.0)
         if not robot_power:

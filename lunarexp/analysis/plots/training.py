@@ -96,7 +96,7 @@ def plot_reward_terms(
     nrows = -(-len(terms) // ncols)
     fig = _figure((3.6 * ncols, 2.3 * nrows + 0.8))
     axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
-    for ax, term in zip(axes.flat, terms):
+    for ax, term in zip(axes.flat, terms, strict=False):  # the grid's surplus axes are hidden below
         sub = df[df["term"] == term]
         for (g, _), run in sub.groupby([by, line], sort=True):
             ax.plot(run["iteration"], run["value"], color=colors[str(g)], linewidth=1.0)

@@ -29,7 +29,7 @@ def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
     keys = ["run_id", "contact", "seed", "scenario", "traversal_index", "eval_seed", "rollout_id"]
     frame = rollouts.merge(power_partials[["rollout_id", "total_power_max"]], on="rollout_id", how="left")
     found = []
-    for (contact, scenario), grp in frame.groupby(["contact", "scenario"], sort=True):
+    for _, grp in frame.groupby(["contact", "scenario"], sort=True):
         for metric in OUTLIER_METRICS:
             values = grp[metric].astype(float)
             median = values.median()
