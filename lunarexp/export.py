@@ -58,4 +58,5 @@ def _onnx_module(actor) -> torch.nn.Module:
 
 
 def default_export_path(run: StoredRun, fmt: str) -> Path:
+    """Default export file: ``<artifact_dir>/export/policy_run<ID>.onnx``, or ``.pt`` for jit."""
     return run.artifact_dir / "export" / f"policy_run{run.id}{SUFFIX[fmt]}"

@@ -48,6 +48,7 @@ def _needs_twin(cfg) -> bool:
 
 
 def artifact_root(cfg) -> Path:
+    """The folder of the runs' artifact folders: ``<results_dir>/runs``."""
     return Path(str(cfg.results_dir)) / "runs"
 
 

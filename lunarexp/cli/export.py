@@ -24,6 +24,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lunarexp-export``; exit status 0 written, 4 run or checkpoint missing."""
     args = _parser().parse_args(argv)
     from lunarexp.db import open_db
     from lunarexp.export import default_export_path, export_actor

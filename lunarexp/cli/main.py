@@ -46,6 +46,7 @@ def _want_traceback() -> bool:
 
 
 def main() -> None:
+    """Entry point of ``lunarexp``: Hydra's app, one run per job (exit status: module docstring)."""
     _app()
 
 

@@ -88,6 +88,7 @@ def open_record(db: str, fail: Callable[[str, int], int]) -> Engine | int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lunarexp-report``; returns the exit status (module docstring)."""
     args = _parser().parse_args(argv)
 
     from lunarexp.report import EmptyReport, FilterError, build_report, parse_filter, render

@@ -60,6 +60,7 @@ def render_listing(runs: pd.DataFrame, fmt: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lunarexp-runs``; returns the exit status (module docstring)."""
     args = _parser().parse_args(argv)
 
     from lunarexp.report import FilterError, parse_filter

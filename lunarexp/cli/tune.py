@@ -23,6 +23,7 @@ _EXIT_INTERRUPTED = 130
 
 
 def parser() -> argparse.ArgumentParser:
+    """The ``lunarexp-tune`` argument parser, with the defaults of :class:`TuneSettings`."""
     d = TuneSettings(db_url="", study="")
     p = argparse.ArgumentParser(
         prog="lunarexp-tune", description=__doc__.split("\n\n")[0],
@@ -64,6 +65,8 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Entry point of ``lunarexp-tune``: run or resume the study and/or export its best weights;
+    exits 2 on a bad setting, 130 when interrupted."""
     args = parser().parse_args(argv)
     import optuna
     from hydra.errors import HydraException

@@ -35,6 +35,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lunarexp-video``; returns the exit status (module docstring)."""
     args = _parser().parse_args(argv)
     # Before anything imports mujoco: the GL platform is fixed at its first import.
     from lunarexp.render.renderer import RenderUnavailable, select_gl_backend

@@ -26,6 +26,7 @@ _KEY_Q, _KEY_E, _KEY_SPACE = 81, 69, 32
 
 
 def has_display() -> bool:
+    """Whether a display is set (DISPLAY or WAYLAND_DISPLAY), so the viewer can open a window."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
@@ -95,6 +96,7 @@ def _run_viewer(engine, run_id: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lunarexp-view``; exit status 0 closed, 2 no display, 4 run missing."""
     p = argparse.ArgumentParser(prog="lunarexp-view", description=__doc__.split("\n")[0])
     p.add_argument("--db", required=True, help="database URL, e.g. sqlite:////path/runs.db")
     p.add_argument("--run", type=int, required=True, help="run id")

@@ -28,6 +28,8 @@ def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
 
 
 def rft_params(contact_cfg) -> RFTParams:
+    """The kernel's :class:`RFTParams` from a ``contact`` config node (soil depth m, force cap N,
+    rest speed m/s, stick N/m and N s/m)."""
     return RFTParams(
         soil_depth_m=float(contact_cfg.soil_depth_m),
         max_force_n=float(contact_cfg.max_force_n),

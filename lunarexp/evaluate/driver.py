@@ -37,6 +37,8 @@ def eval_config(cfg):
 
 
 def scenario_commands(eval_cfg, speed_m_s: float, n: int, rng: np.random.Generator) -> np.ndarray:
+    """(n, 3) base-frame commands: vx = ``speed_m_s``; vy (m/s) and yaw rate (rad/s) uniform within
+    the ``eval`` limits."""
     vy = rng.uniform(-1, 1, n) * float(eval_cfg.side_fraction_max) * speed_m_s
     yaw = rng.uniform(-1, 1, n) * float(eval_cfg.yaw_rate_max_rad_s)
     return np.column_stack([np.full(n, speed_m_s), vy, yaw])

@@ -40,6 +40,8 @@ def frame_steps(steps: int, dt_s: float, fps: int) -> np.ndarray:
 
 
 def overlay_lines(replay: Replay, step: int) -> list[str]:
+    """Text on frame ``step``: run, time (s), commanded and actual base velocity (m/s; yaw rate
+    rad/s), total power (W)."""
     c = replay.command
     v = replay.base_linvel_b[step]
     return [

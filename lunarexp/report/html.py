@@ -72,6 +72,7 @@ SectionBuilder = Callable[[PageInput], "Section | None"]
 # --- HTML pieces -------------------------------------------------------------------------
 
 def esc(value: object) -> str:
+    """``value`` as HTML-escaped text; None as the empty string."""
     return html.escape("" if value is None else str(value))
 
 
@@ -92,6 +93,8 @@ def table_html(frame: pd.DataFrame, caption: str | None = None, raw_columns: Seq
 
 
 def report_table_html(table: ReportTable, raw_columns: Sequence[str] = ()) -> str:
+    """A report table as an HTML block: its display table captioned by its title (the title alone
+    when empty), then its notes."""
     notes = "".join(f'<p class="note">{esc(n)}</p>' for n in table.notes)
     body = table_html(table.display, table.title, raw_columns) if len(table.display) else (
         f'<p class="caption">{esc(table.title)}</p>')
@@ -110,6 +113,8 @@ def figure_html(figure: ReportFigure, number: int) -> str:
 # --- sections ----------------------------------------------------------------------------
 
 def provenance_section(page: PageInput) -> Section:
+    """Runs and provenance: database, filter, the runs listed, and the configs and package versions
+    that differ."""
     runs = page.runs
     traversals = page.report.rollouts.groupby("run_id").size()
     listing = listing_display(runs)
@@ -141,6 +146,7 @@ def provenance_section(page: PageInput) -> Section:
 
 
 def traversal_section(page: PageInput) -> Section | None:
+    """The traversal statistics tables (``traversal_*``) in one section; None without any."""
     tables = [t for t in page.report.tables if t.name.startswith("traversal_")]
     if not tables:
         return None
@@ -148,11 +154,13 @@ def traversal_section(page: PageInput) -> Section | None:
 
 
 def gait_section(page: PageInput) -> Section | None:
+    """The gait table's section; None when the report has no gait table."""
     table = page.table("gait")
     return None if table is None else Section("gait", "Gait", report_table_html(table))
 
 
 def seeds_section(page: PageInput) -> Section | None:
+    """The across-seeds table's section; None when the report has no seeds table."""
     table = page.table("seeds")
     return None if table is None else Section("seeds", "Across seeds", report_table_html(table))
 
@@ -164,6 +172,8 @@ def replay_command(db_url: str, run_id: int, scenario: str, index: int, rollout_
 
 
 def outliers_section(page: PageInput) -> Section | None:
+    """The outliers table's section, each outlier with the ``lunarexp-video`` command that replays
+    it; None without it."""
     table = page.table("outliers")
     if table is None:
         return None

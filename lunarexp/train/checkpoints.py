@@ -16,6 +16,8 @@ _PATTERN = re.compile(r"^model_(\d+)\.pt$")
 
 
 def checkpoint_path(folder: str | Path, iteration: int) -> Path:
+    """``<folder>/checkpoints/model_<iteration>.pt``: the checkpoint after ``iteration`` completed
+    iterations."""
     return Path(folder) / "checkpoints" / f"model_{iteration}.pt"
 
 
@@ -33,6 +35,7 @@ def save_checkpoint(runner, folder: str | Path, iteration: int, infos: dict) -> 
 
 
 def list_checkpoints(folder: str | Path) -> dict[int, Path]:
+    """The checkpoints under ``folder``, keyed by completed iterations; {} when there are none."""
     d = Path(folder) / "checkpoints"
     if not d.is_dir():
         return {}
@@ -45,6 +48,8 @@ def list_checkpoints(folder: str | Path) -> dict[int, Path]:
 
 
 def latest_checkpoint(folder: str | Path) -> tuple[int, Path] | None:
+    """(iterations, path) of the checkpoint under ``folder`` with the most completed iterations;
+    None without any."""
     found = list_checkpoints(folder)
     if not found:
         return None

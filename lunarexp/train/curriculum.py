@@ -42,6 +42,8 @@ def _scaled(n: int, factor: float) -> int:
 
 
 def schedule_from_config(cfg) -> Schedule:
+    """The run's :class:`Schedule`: the curriculum's report-scale counts scaled to
+    ``scale.iterations`` (module docstring)."""
     cur = cfg.curriculum
     total = int(cfg.scale.iterations)
     factor = total / float(cur.reference_iterations)

@@ -7,6 +7,8 @@ from lunarexp.robot.symmetry import augmentation
 
 
 def rsl_rl_train_cfg(cfg) -> dict:
+    """A fresh rsl-rl train config (runner, PPO, actor and critic MLPs, symmetry augmentation) from
+    ``cfg.ppo``."""
     p = cfg.ppo
     model = {
         "class_name": "MLPModel",

@@ -19,6 +19,8 @@ class StopTraining(Exception):
 
 @contextlib.contextmanager
 def sigterm_raises():
+    """Context in which SIGTERM raises :class:`RunInterrupted` (main thread only; elsewhere it
+    changes nothing)."""
     def handler(signum, frame):
         raise RunInterrupted(f"received signal {signal.Signals(signum).name}")
 

@@ -58,6 +58,7 @@ class TrainResult:
 
 
 def set_threads(cfg) -> None:
+    """Set torch's intra-op threads to ``runtime.torch_threads`` (0: all cores)."""
     n = int(cfg.runtime.torch_threads) or (os.cpu_count() or 1)
     torch.set_num_threads(n)
 
