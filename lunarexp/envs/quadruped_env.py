@@ -57,7 +57,8 @@ POLICY_OBS_DIM = 3 * HISTORY + 3 + 3 + 3 + 3 * NUM_ACTIONS
 velocity, projected gravity, command, then q, qdot and the last action per joint."""
 #: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
 #: defaults (bad qpos/qvel/qacc): divergences, though the state they leave is finite.
-INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQVEL),
+INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS),
+                        int(mujoco.mjtWarning.mjWARN_BADQVEL),
                         int(mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
@@ -99,11 +100,7 @@ class QuadrupedEnv(VecEnv):
         self.difficulty = float(cfg.terrain.difficulty if terrain_difficulty is None
                                 else terrain_difficulty)
         self.contact = make_contact(cfg, self.num_envs)
-        self.model, self.info = build_model(cfg.robot, cfg.contact.physics_hz,
-                                            cfg.env.gravity_m_s2,
-                                            lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
-                                            foot_visual_mesh=self.contact.foot_visual_mesh,
-                                            physics=cfg.physics)
+        self.model, self.info = self._build_model()
         self.total_mass_kg = self.info.total_mass_kg
         self.rewards = RewardManager(cfg.reward, self.control_dt)
         self.soil_offset_m = self.contact.soil_offset_m
@@ -187,10 +184,20 @@ class QuadrupedEnv(VecEnv):
         self.start_xy_m = np.array(xy_m, dtype=float).reshape(self.num_envs, 2)
         self.start_yaw_rad = np.array(yaw_rad, dtype=float).reshape(self.num_envs)
 
+    def _build_model(self):
+        cfg = self.cfg
+        return build_model(
+            cfg.robot, cfg.contact.physics_hz, cfg.env.gravity_m_s2,
+            lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
+            foot_visual_mesh=self.contact.foot_visual_mesh, physics=cfg.physics)
+
     def set_terrain_difficulty(self, difficulty: float) -> None:
         """Regenerate the heightfield at a new difficulty (keeps every env's state).
 
-        Batch copies its model, so the batch is rebuilt around the updated model.
+        The model is compiled afresh and the batch rebuilt around it: patching a compiled
+        model's hfield data leaves MuJoCo's derived collision data (the hfield geom's size,
+        the world's bounding-volume hierarchy) at the old heights, and feet sank up to 2 cm
+        into a 0.2 heightfield made from a flat one.
         """
         difficulty = float(np.clip(difficulty, 0.0, 1.0))
         if difficulty == self.difficulty or self.terrain.kind != "perlin":
@@ -198,7 +205,7 @@ class QuadrupedEnv(VecEnv):
             return
         self.difficulty = difficulty
         state = (self.qpos.copy(), self.qvel.copy(), self.ctrl.copy())
-        self.terrain.update_model(self.model, difficulty)
+        self.model, self.info = self._build_model()
         self._make_batch(state)
 
     def _instability_warnings(self) -> np.ndarray:

@@ -256,37 +256,6 @@ class Terrain:
             )
         return field
 
-    def update_model(self, model: mujoco.MjModel, difficulty: float, name: str = "terrain") -> None:
-        """Rewrite hfield ``name`` of a compiled ``model`` in place for a new difficulty.
-
-        Writes ``hfield_data`` (heights / z_top) and ``hfield_size[:, 2]`` (z_top), and the
-        bounding box ``geom_aabb`` and radius ``geom_rbound`` of the geoms using that hfield,
-        to the values a fresh compile would give. MjData made from ``model`` sees the change at
-        its next step. The caller must still push the model wherever copies of it live:
-        ``mujoco.batch.Batch`` holds its own models (call ``Batch.set_models`` or rebuild it),
-        and a viewer must re-upload the hfield (``mjr_uploadHField``). No-op for flat terrain.
-        """
-        difficulty = _check_difficulty(difficulty)
-        if self.kind == "flat":
-            return
-        hid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, name)
-        if hid < 0:
-            raise KeyError(f"model has no hfield named {name!r}")
-        if (model.hfield_nrow[hid], model.hfield_ncol[hid]) != (self.ny, self.nx):
-            raise ValueError("model hfield grid does not match this terrain")
-        heights = self.heights_m(difficulty)
-        z_top = self.z_top_m(heights)
-        adr = model.hfield_adr[hid]
-        model.hfield_data[adr : adr + heights.size] = (heights / z_top).ravel()
-        model.hfield_size[hid, 2] = z_top
-        half_x, half_y, _, base = model.hfield_size[hid]
-        for gid in np.flatnonzero(
-            (model.geom_type == mujoco.mjtGeom.mjGEOM_HFIELD) & (model.geom_dataid == hid)
-        ):
-            model.geom_aabb[gid] = [0.0, 0.0, 0.5 * (z_top - base), half_x, half_y, 0.5 * (z_top + base)]
-            model.geom_rbound[gid] = np.sqrt(half_x**2 + half_y**2 + max(z_top, base) ** 2)
-
-    # ------------------------------------------------------------------ query
     def height_and_normal(self, x_m, y_m, difficulty: float) -> tuple[np.ndarray, np.ndarray]:
         """Ground height (m) and unit upward normal at world points (x_m, y_m).
 

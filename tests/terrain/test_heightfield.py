@@ -111,7 +111,8 @@ def test_row_amplitude_map_is_continuous_and_flat_at_row_centres():
     # Quintic smoothstep of height 1/rows over blend: max slope (15/8) / (rows * blend).
     assert np.abs(np.diff(a)).max() <= 15 / 8 / (rows * blend) * step * (1 + 1e-9)
     centres = -6.0 + (np.arange(rows) + 0.5) * size / rows
-    np.testing.assert_allclose(row_amplitude_map(centres, size, rows, blend), (np.arange(rows) + 1) / rows)
+    np.testing.assert_allclose(row_amplitude_map(centres, size, rows, blend),
+                               (np.arange(rows) + 1) / rows)
     # Plateau: +-(row depth - blend) / 2 around each centre keeps the row's factor.
     np.testing.assert_allclose(
         row_amplitude_map(centres + 1.1, size, rows, blend), (np.arange(rows) + 1) / rows
@@ -127,7 +128,8 @@ def test_spawn_points_are_tile_centres_cycling_over_tiles(terrain):
     np.testing.assert_allclose(xy[5], [4.0, -1.5])
     np.testing.assert_allclose(xy[11], [4.0, 4.5])
     np.testing.assert_allclose(xy[12], xy[0])
-    np.testing.assert_allclose(terrain.tile_difficulty_factor(ids[:12]), np.repeat([0.25, 0.5, 0.75, 1.0], 3))
+    np.testing.assert_allclose(terrain.tile_difficulty_factor(ids[:12]),
+                               np.repeat([0.25, 0.5, 0.75, 1.0], 3))
 
 
 def test_query_is_exact_at_vertices_and_linear_along_edges(terrain):
@@ -152,8 +154,9 @@ def test_normal_is_unit_upward_and_matches_height_finite_differences(terrain):
     y = -6.0 + 0.1 * (cell[keep, 1] + t[keep])
     z, n = terrain.height_and_normal(x, y, 1.0)
     d = 1e-4
-    gx = (terrain.height_and_normal(x + d, y, 1.0)[0] - terrain.height_and_normal(x - d, y, 1.0)[0]) / (2 * d)
-    gy = (terrain.height_and_normal(x, y + d, 1.0)[0] - terrain.height_and_normal(x, y - d, 1.0)[0]) / (2 * d)
+    h = terrain.height_and_normal
+    gx = (h(x + d, y, 1.0)[0] - h(x - d, y, 1.0)[0]) / (2 * d)
+    gy = (h(x, y + d, 1.0)[0] - h(x, y - d, 1.0)[0]) / (2 * d)
     expected = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
     expected /= np.linalg.norm(expected, axis=-1, keepdims=True)
     np.testing.assert_allclose(n, expected, atol=1e-9)
@@ -171,8 +174,10 @@ def test_query_broadcasts_over_any_shape(terrain):
 
 
 def test_query_outside_the_field_clamps_to_the_border(terrain):
-    z_out, n_out = terrain.height_and_normal(np.array([9.0, -2.0, -50.0]), np.array([1.3, 7.0, -50.0]), 1.0)
-    z_in, n_in = terrain.height_and_normal(np.array([6.0, -2.0, -6.0]), np.array([1.3, 6.0, -6.0]), 1.0)
+    z_out, n_out = terrain.height_and_normal(np.array([9.0, -2.0, -50.0]),
+                                             np.array([1.3, 7.0, -50.0]), 1.0)
+    z_in, n_in = terrain.height_and_normal(np.array([6.0, -2.0, -6.0]),
+                                           np.array([1.3, 6.0, -6.0]), 1.0)
     np.testing.assert_array_equal(z_out, z_in)
     np.testing.assert_array_equal(n_out, n_in)
 
@@ -193,3 +198,29 @@ def test_terrain_is_immutable_and_rejects_bad_difficulty(terrain):
         terrain._unit_m[0, 0] = 1.0
     with pytest.raises(ValueError):
         terrain.heights_m(1.5)
+
+
+def test_a_difficulty_change_gives_the_model_a_fresh_compile_would():
+    # Regression: patching hfield data in place left MuJoCo's derived collision data (geom
+    # size, BVH) at the old heights; standing feet sank ~2 cm into the raised field.
+    import torch
+
+    from lunarexp.config import compose
+    from lunarexp.envs import make_env
+
+    cfg = compose(["terrain=perlin_gentle", "runtime.sim_threads=1"])
+    fresh = make_env(cfg, num_envs=4, seed=0, terrain_difficulty=0.2)
+    raised = make_env(cfg, num_envs=4, seed=0, terrain_difficulty=0.0)
+    raised.set_terrain_difficulty(0.2)
+    for name in ("hfield_data", "hfield_size", "geom_size", "geom_aabb", "bvh_aabb"):
+        np.testing.assert_array_equal(getattr(raised.model, name), getattr(fresh.model, name),
+                                      err_msg=name)
+    heights = []
+    for env in (fresh, raised):
+        env.reset()
+        for _ in range(30):
+            env.step(torch.zeros(4, 12))
+        ground_z, _ = env.ground_under(env.foot_positions_w()[..., :2])
+        heights.append(env.foot_positions_w()[..., 2] - ground_z)  # ~ the 3 cm foot radius
+    np.testing.assert_allclose(heights[1], heights[0], atol=1e-9)
+    assert (np.abs(heights[0] - 0.03) < 0.005).all()

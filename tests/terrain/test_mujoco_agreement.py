@@ -113,23 +113,6 @@ def test_mujoco_stores_data_scaled_by_the_field_maximum(perlin_terrain):
     )
 
 
-@pytest.mark.parametrize("start, new", [(0.2, 0.9), (0.0, 1.0), (0.8, 0.0)])
-def test_update_model_moves_the_collision_surface(perlin_terrain, start, new):
-    model, data = compile_ground(perlin_terrain, start)
-    perlin_terrain.update_model(model, new)
-    mujoco.mj_forward(model, data)
-    x, y, _, _ = grid_points(perlin_terrain, np.random.default_rng(9), 300)
-    z_ray, _ = ray_down(model, data, x, y)
-    z_new, _ = perlin_terrain.height_and_normal(x, y, new)
-    np.testing.assert_allclose(z_ray, z_new, atol=1e-6)
-    # Everything a fresh compile at the new difficulty would hold.
-    fresh, _ = compile_ground(perlin_terrain, new)
-    np.testing.assert_allclose(model.hfield_data, fresh.hfield_data, atol=1e-7)
-    np.testing.assert_allclose(model.hfield_size, fresh.hfield_size)
-    np.testing.assert_allclose(model.geom_aabb, fresh.geom_aabb)
-    np.testing.assert_allclose(model.geom_rbound, fresh.geom_rbound)
-
-
 def triangle_centroids(terrain, rng, n):
     """Centroids of random triangles, (s, t) = (2/3, 1/3) or (1/3, 2/3) of their cell."""
     i = rng.integers(0, terrain.nx - 1, n)
@@ -148,7 +131,8 @@ def add_probe_sphere(radius_m, margin_m=0.0, slide_only=False, **geom):
         else:
             body.add_freejoint()
         body.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], margin=margin_m, condim=1, **geom
+            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], margin=margin_m, condim=1,
+            **geom,
         )
 
     return extra
@@ -212,4 +196,3 @@ def test_flat_terrain_is_a_plane_at_zero(perlin_terrain):
     np.testing.assert_allclose(z_ray, 0.0, atol=1e-12)
     z, n = flat.height_and_normal(x, x[::-1], 0.0)
     np.testing.assert_allclose(n, n_ray, atol=1e-12)
-    flat.update_model(model, 0.7)  # no-op: nothing to rewrite
