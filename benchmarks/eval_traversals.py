@@ -73,10 +73,12 @@ def main() -> None:
     print(f"{args.contact}: {args.traversals} traversals x {len(cfg.eval.scenarios)} scenarios, "
           f"{timings['steps']} traversal-steps recorded")
     print(f"  simulate {timings['simulate_s']:.1f} s, store {timings['store_s']:.1f} s "
-          f"({timings['rows'] / max(timings['store_s'], 1e-9):.0f} rows/s), wall {wall:.1f} s, load {load}")
-    print(json.dumps({"contact": args.contact, "traversals": args.traversals, "wall_s": round(wall, 2),
-                      "simulate_s": round(timings["simulate_s"], 2), "store_s": round(timings["store_s"], 2),
-                      "traversal_steps": timings["steps"], "rows": timings["rows"], "loadavg": load}))
+          f"({timings['rows'] / max(timings['store_s'], 1e-9):.0f} rows/s), wall {wall:.1f} s, "
+          f"load {load}")
+    print(json.dumps({"contact": args.contact, "traversals": args.traversals,
+                      "wall_s": round(wall, 2), "simulate_s": round(timings["simulate_s"], 2),
+                      "store_s": round(timings["store_s"], 2), "traversal_steps": timings["steps"],
+                      "rows": timings["rows"], "loadavg": load}))
 
 
 if __name__ == "__main__":

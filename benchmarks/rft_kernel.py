@@ -38,12 +38,14 @@ def standing_state(n_feet: int, centroid_b, rng):
     depth_m = heights[int(SUBMERGED_SHARE * len(heights))] - heights[0]
     tilt = np.deg2rad(rng.uniform(0, 20, n_feet))
     azimuth = rng.uniform(0, 2 * np.pi, n_feet)
-    normal = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)])
+    normal = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth),
+                              np.cos(tilt)])
     point = np.zeros((n_feet, 3))
     # Foot origin on the soil normal through the soil point, lowest face centroid depth_m down.
     pos = normal * (-heights[0] - depth_m)
     yaw = rng.uniform(0, 2 * np.pi, n_feet)
-    rot = rotmat_from_quat_wxyz(np.column_stack([np.cos(yaw / 2), np.zeros((n_feet, 2)), np.sin(yaw / 2)]))
+    rot = rotmat_from_quat_wxyz(
+        np.column_stack([np.cos(yaw / 2), np.zeros((n_feet, 2)), np.sin(yaw / 2)]))
     linvel = rng.normal(size=(n_feet, 3)) * 0.05
     angvel = rng.normal(size=(n_feet, 3)) * 0.5
     zeta = np.full(n_feet, 2.15e7)
@@ -96,12 +98,15 @@ def main() -> None:
                 "max_abs_diff": err,
             }
         )
-    print(f"numba threads: {numba.get_num_threads()}  (medians of {args.rounds} interleaved rounds)")
-    print(f"{'envs':>5} {'feet':>5} {'depth mm':>8} {'kernel ms':>10} {'numpy ms':>9} {'speedup':>8} {'max |diff|':>11}")
+    print(f"numba threads: {numba.get_num_threads()}  "
+          f"(medians of {args.rounds} interleaved rounds)")
+    print(f"{'envs':>5} {'feet':>5} {'depth mm':>8} {'kernel ms':>10} {'numpy ms':>9} "
+          f"{'speedup':>8} {'max |diff|':>11}")
     for r in rows:
-        print(f"{r['envs']:>5} {r['feet']:>5} {r['depth_mm']:>8} {r['kernel_ms']:>10} {r['numpy_ms']:>9} "
-              f"{r['speedup']:>8} {r['max_abs_diff']:>11.2e}")
-    print(json.dumps({"benchmark": "rft_kernel", "threads": numba.get_num_threads(), "results": rows}))
+        print(f"{r['envs']:>5} {r['feet']:>5} {r['depth_mm']:>8} {r['kernel_ms']:>10} "
+              f"{r['numpy_ms']:>9} {r['speedup']:>8} {r['max_abs_diff']:>11.2e}")
+    print(json.dumps({"benchmark": "rft_kernel", "threads": numba.get_num_threads(),
+                      "results": rows}))
 
 
 if __name__ == "__main__":

@@ -96,7 +96,8 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
         for sub in ("checkpoints", "tensorboard"):
             shutil.rmtree(Path(run.artifact_dir) / sub, ignore_errors=True)
     verb = "resuming" if res.action == "resume" else "starting"
-    _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) -> {run.artifact_dir}")
+    _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
+         f"-> {run.artifact_dir}")
     try:
         with sigterm_raises(), Heartbeat(registry, run.id):
             _train_and_evaluate(cfg, engine, registry, run, on_iteration)
@@ -130,14 +131,15 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
         init_ckpt = checkpoint_path(twin.artifact_dir, transfer_it)
         if not init_ckpt.is_file():
             raise FileNotFoundError(
-                f"rigid twin run {twin.id} has no checkpoint at iteration {transfer_it} ({init_ckpt})")
+                f"rigid twin run {twin.id} has no checkpoint at iteration {transfer_it} "
+                f"({init_ckpt})")
         init_it = schedule.start_iteration
         with begin_write(engine) as conn:
             conn.execute(update(Run).where(Run.id == run.id).values(parent_run_id=twin.id))
         own = latest_checkpoint(run.artifact_dir)
         if own is None:
-            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration {transfer_it}, "
-                 f"counting on from iteration {init_it}")
+            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration "
+                 f"{transfer_it}, counting on from iteration {init_it}")
         else:
             _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
                  f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})")

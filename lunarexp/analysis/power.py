@@ -91,11 +91,11 @@ DT50M = MotorParams(
 draws its electronics power whether or not the joint moves, so a 12-joint robot pays
 12 x 0.748 = 8.98 W just to keep its drives powered.
 
-The report's result tables use the same per-joint/per-robot split (docs/conventions.md, "Power-table semantics":
-"Power Loss" is per joint, "Mechanical"/"Total Power" per robot, 2.27 + 12 x 0.474 =
-7.96 W) but they cannot contain this constant draw: every loss term is non-negative, so
-a per-joint mean loss is at least P_elec = 0.748 W > 0.474 W. The tables are reproduced
-by :data:`DT50M_AS_TABULATED` (P_elec = 0); see its docstring for the check.
+The report's result tables use the same per-joint/per-robot split (docs/conventions.md,
+"Power-table semantics": "Power Loss" is per joint, "Mechanical"/"Total Power" per robot,
+2.27 + 12 x 0.474 = 7.96 W) but they cannot contain this constant draw: every loss term is
+non-negative, so a per-joint mean loss is at least P_elec = 0.748 W > 0.474 W. The tables
+are reproduced by :data:`DT50M_AS_TABULATED` (P_elec = 0); see its docstring for the check.
 """
 
 DT50M_AS_TABULATED = replace(DT50M, p_elec_w=0.0)

@@ -79,7 +79,8 @@ def steady_window(
     if not contacts:
         raise ValueError("steady_window needs at least one trace")
     if not (dt_s > 0 and window_s > 0 and skip_s >= 0):
-        raise ValueError(f"need dt_s > 0, window_s > 0, skip_s >= 0; got {dt_s}, {window_s}, {skip_s}")
+        raise ValueError(
+            f"need dt_s > 0, window_s > 0, skip_s >= 0; got {dt_s}, {window_s}, {skip_s}")
     n_steps = min(len(c) for c in contacts)
     width = max(int(round(window_s / dt_s)), 1)
     if n_steps <= width:

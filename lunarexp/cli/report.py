@@ -34,7 +34,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("results/report"),
                         help="folder for the table files and PNGs (default results/report)")
     parser.add_argument("--where", default=None,
-                        help="filter on runs/rollouts columns, e.g. \"seed < 3 AND scenario = 'slow'\"")
+                        help="filter on runs/rollouts columns, "
+                             "e.g. \"seed < 3 AND scenario = 'slow'\"")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
     parser.add_argument("--html", action="store_true",
                         help="also write --out/report.html: one self-contained page (figures "
@@ -95,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     from lunarexp.report.tables import FILE_SUFFIXES
 
     if args.window is not None and not args.window > 0:
-        return _fail(f"--window {args.window}: must be a positive number of seconds", EXIT_BAD_INPUT)
+        return _fail(f"--window {args.window}: must be a positive number of seconds",
+                     EXIT_BAD_INPUT)
     try:
         flt = parse_filter(args.where)
     except FilterError as exc:
@@ -108,13 +110,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.rollout:
             missing = sorted(set(args.rollout) - set(report.rollouts["rollout_id"]))
             if missing:
-                return _fail(f"--rollout {missing}: no such rollout among the selected ones", EXIT_BAD_INPUT)
+                return _fail(f"--rollout {missing}: no such rollout among the selected ones",
+                             EXIT_BAD_INPUT)
         args.out.mkdir(parents=True, exist_ok=True)
         texts = []
         for table in report.tables:
             text_ = render(table, args.format)
             (args.out / f"{table.name}{FILE_SUFFIXES[args.format]}").write_text(text_)
-            texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv" else text_)
+            texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv"
+                         else text_)
         figures = []
         page = None
         if args.html or not args.no_plots:

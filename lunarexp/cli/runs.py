@@ -28,7 +28,8 @@ def _parser() -> argparse.ArgumentParser:
                                      epilog=__doc__.split("\n", 2)[2])
     parser.add_argument("--db", required=True, help="database URL, e.g. sqlite:///results/lunarexp.db")
     parser.add_argument("--where", default=None,
-                        help="filter on runs/rollouts columns, e.g. \"status = 'failed' OR seed > 2\"")
+                        help="filter on runs/rollouts columns, "
+                             "e.g. \"status = 'failed' OR seed > 2\"")
     parser.add_argument("--format", choices=("table", "csv", "json"), default="table",
                         help="terminal table (default), CSV or JSON ({\"runs\": [...]})")
     return parser
@@ -56,7 +57,8 @@ def render_listing(runs: pd.DataFrame, fmt: str) -> str:
         return "no runs"
     if not display["error"].astype(bool).any():
         display = display.drop(columns="error")
-    return tabulate(display, headers="keys", tablefmt="simple", showindex=False, disable_numparse=True)
+    return tabulate(display, headers="keys", tablefmt="simple", showindex=False,
+                    disable_numparse=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -56,7 +56,8 @@ def parser() -> argparse.ArgumentParser:
                    help="fraction of the last iterations a score averages over")
     p.add_argument("--fall-penalty", type=float, default=d.fall_penalty,
                    help="score lost per fall per full-length episode (capped at one)")
-    p.add_argument("--seed", type=int, default=None, help="sampler seed (mixed with the worker index and the trials done)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="sampler seed (mixed with the worker index and the trials done)")
     p.add_argument("--export", action="store_true",
                    help="after the trials, write the best weights to "
                         "conf/reward/tuned_<study>.yaml")

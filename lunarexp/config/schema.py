@@ -32,10 +32,10 @@ class TerrainKind(str, Enum):
 class FrictionMapping(str, Enum):
     """How the report's static/dynamic Coulomb pair maps onto MuJoCo's single coefficient.
 
-    MuJoCo's soft-constraint contact has one sliding coefficient per contact (docs/conventions.md, "Friction mapping").
-    ``dynamic``: use mu_dynamic = factor x mu_static (floored at ``dynamic_min``) — the
-    coefficient that governs a sliding foot, which is what slips on regolith;
-    ``static``: use mu_static; ``mean``: their mean.
+    MuJoCo's soft-constraint contact has one sliding coefficient per contact
+    (docs/conventions.md, "Friction mapping"). ``dynamic``: use mu_dynamic = factor x
+    mu_static (floored at ``dynamic_min``) — the coefficient that governs a sliding foot,
+    which is what slips on regolith; ``static``: use mu_static; ``mean``: their mean.
     """
 
     dynamic = "dynamic"

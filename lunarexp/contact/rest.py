@@ -142,7 +142,8 @@ def _resolve(force_w, torque_w, normal_force_w, depth_m, pos_w, linvel_w,
                 force_w[b, i] = normal_sign[b] * carried_n * s_i + t_scale * tangential
                 torque_w[b, i] = 0.0
         for i in range(3):
-            anchor_w[b, i] = pos_w[b, i] + (force_w[b, i] + damping_n_s_m * linvel_w[b, i]) / stiffness_n_m
+            anchor_w[b, i] = (pos_w[b, i]
+                              + (force_w[b, i] + damping_n_s_m * linvel_w[b, i]) / stiffness_n_m)
         anchored[b] = True
 
 

@@ -28,9 +28,10 @@ along the normal: alpha_x = 0 then, so the choice is immaterial); y = z x x. Wit
 (n_x, n_z) and (v_x, v_z) the face normal and the velocity in that frame,
 beta = atan2(n_x, -n_z) (0 = horizontal face pressing down, +pi/4 = face looking forward-
 down) and gamma = atan2(-v_z, v_x) (+pi/2 = straight down), which reproduce the hand-checked
-values of the generic fit (tests/contact/test_rft_alpha.py). Since v_x >= 0 by the choice of x, gamma stays in [-pi/2, pi/2]; the kernel uses
-cos/sin of 2 beta and of gamma from the vectors. The stress is alpha_z along +z (lift)
-and alpha_x along -x (drag opposes the motion).
+values of the generic fit (tests/contact/test_rft_alpha.py). Since v_x >= 0 by the choice of
+x, gamma stays in [-pi/2, pi/2]; the kernel uses cos/sin of 2 beta and of gamma from the
+vectors. The stress is alpha_z along +z (lift) and alpha_x along -x (drag opposes the
+motion).
 
 **Out-of-plane motion.** Li's model is planar. The plane is the one spanned by the soil
 normal and the segment's velocity, so the velocity has no y part by construction and the
@@ -52,7 +53,8 @@ are Li's model alone; the environment adds the rest state.
 resultant force is capped at ``max_force_n`` by scaling its whole wrench. Default cap: 10
 x the robot's lunar weight (13.5 kg x 1.62 m/s^2 = 21.9 N), 218.7 N on one foot: several
 times a dynamic gait's per-foot peak, while with the report's zeta (2.15e7) a fully
-buried 3 cm foot would otherwise see ~2.5 kN (zeta D 2 pi R^2 (0.128 + 0.872/3)), enough to launch the robot in one substep.
+buried 3 cm foot would otherwise see ~2.5 kN (zeta D 2 pi R^2 (0.128 + 0.872/3)), enough to
+launch the robot in one substep.
 """
 
 from __future__ import annotations
@@ -240,5 +242,6 @@ def rft_foot_wrenches_numpy(
     force = seg.sum(axis=1)
     torque = np.cross(r, seg).sum(axis=1)
     magnitude = np.linalg.norm(force, axis=-1)
-    scale = np.where(magnitude > params.max_force_n, params.max_force_n / np.maximum(magnitude, 1e-300), 1.0)
+    scale = np.where(magnitude > params.max_force_n,
+                     params.max_force_n / np.maximum(magnitude, 1e-300), 1.0)
     return force * scale[:, None], torque * scale[:, None], np.max(np.maximum(depth, 0.0), axis=1)

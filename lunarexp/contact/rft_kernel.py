@@ -412,7 +412,8 @@ def rft_foot_wrenches_packed(
     Deterministic: each foot is summed by one thread in a fixed order, so the result does
     not depend on the number of numba threads.
     """
-    if faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m)) or faces.soa.dtype != np.float32:
+    if (faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m))
+            or faces.soa.dtype != np.float32):
         raise ValueError("faces must come from pack_faces")
     n_feet = np.shape(pos_w)[0]
     pos_w = _as_f64("pos_w", pos_w, (n_feet, 3))

@@ -3,10 +3,10 @@
 The report samples a static coefficient mu_s ~ U[0.3, 1.0] and a dynamic one
 mu_d = max(f mu_s, 0.1), f ~ U[0.3, 1.1], per environment. MuJoCo's soft-constraint
 contact has a single sliding coefficient (its pyramidal/elliptic cone does not distinguish
-stick from slip), so one of them must be chosen (docs/conventions.md, "Friction mapping"): ``friction.mapping`` =
-dynamic (default: a sliding foot is what slips on regolith), static, or their mean.
-The ground geom's own friction is set to 0 and MuJoCo takes the larger of a geom pair's
-coefficients, so a foot contact uses exactly the foot's sampled value.
+stick from slip), so one of them must be chosen (docs/conventions.md, "Friction mapping"):
+``friction.mapping`` = dynamic (default: a sliding foot is what slips on regolith), static,
+or their mean. The ground geom's own friction is set to 0 and MuJoCo takes the larger of a
+geom pair's coefficients, so a foot contact uses exactly the foot's sampled value.
 """
 
 from __future__ import annotations

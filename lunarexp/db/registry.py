@@ -193,7 +193,8 @@ class RunRegistry:
             if row is None:
                 run_id = conn.execute(
                     insert(_runs).returning(_runs.c.id),
-                    [{**claim, **self._owner(now), "config_hash": config_hash, "status": "running"}],
+                    [{**claim, **self._owner(now), "config_hash": config_hash,
+                      "status": "running"}],
                 ).scalar_one()
                 artifact_dir = artifact_root / f"run_{run_id:05d}_{config_hash[:10]}"
                 conn.execute(
@@ -380,7 +381,8 @@ class RunRegistry:
 
     @staticmethod
     def _find(conn: Connection, config_hash: str) -> RunRecord | None:
-        row = conn.execute(select(_runs).where(_runs.c.config_hash == config_hash)).mappings().first()
+        row = conn.execute(
+            select(_runs).where(_runs.c.config_hash == config_hash)).mappings().first()
         return None if row is None else _record(row)
 
     @staticmethod

@@ -225,11 +225,13 @@ def bulk_insert(
     try:
         if full:
             cursor.executemany(
-                f"INSERT INTO {table} ({names}) VALUES " + ", ".join([row_sql] * ROWS_PER_STATEMENT),
+                f"INSERT INTO {table} ({names}) VALUES "
+                + ", ".join([row_sql] * ROWS_PER_STATEMENT),
                 matrix[:full].reshape(-1, ROWS_PER_STATEMENT * len(spec)).tolist(),
             )
         if full < n:
-            cursor.executemany(f"INSERT INTO {table} ({names}) VALUES {row_sql}", matrix[full:].tolist())
+            cursor.executemany(f"INSERT INTO {table} ({names}) VALUES {row_sql}",
+                               matrix[full:].tolist())
     finally:
         cursor.close()
 

@@ -40,7 +40,8 @@ def surface_probes(geom_type: np.ndarray, geom_size: np.ndarray) -> SurfaceProbe
     lattice = np.stack(np.meshgrid(*[[-1.0, 0.0, 1.0]] * 3, indexing="ij"), -1).reshape(-1, 3)
     axis = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     geom, local, radius, start = [], [], [], []
-    for k, (kind, size) in enumerate(zip(np.asarray(geom_type), np.asarray(geom_size, float), strict=True)):
+    for k, (kind, size) in enumerate(zip(np.asarray(geom_type), np.asarray(geom_size, float),
+                                         strict=True)):
         start.append(len(geom))
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             pts, r = lattice * size, 0.0

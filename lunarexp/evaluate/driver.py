@@ -57,7 +57,8 @@ def scenario_draws(cfg, scenario, n: int, seed: int, interior_half_m: float):
     rng = np.random.default_rng(seed)
     commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
     duration_s = scenario_steps(cfg, scenario) / float(cfg.env.control_hz)
-    start_xy, start_yaw = draw_start_poses(commands, duration_s, interior_half_m - EDGE_MARGIN_M, rng)
+    start_xy, start_yaw = draw_start_poses(commands, duration_s, interior_half_m - EDGE_MARGIN_M,
+                                           rng)
     return commands, start_xy, start_yaw
 
 

@@ -205,7 +205,8 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     return metrics, joints, feet, T
 
 
-def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: bool = True) -> list[int]:
+def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float,
+                 progress: bool = True) -> list[int]:
     """All scenarios of ``cfg.eval``; returns the stored rollout ids."""
     n = int(cfg.scale.eval_traversals)
     if n == 0:
@@ -232,7 +233,8 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float, progress: boo
                     "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
                     "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
                     "diverged": bool(tr.diverged[i]), "power_sampling": tr.power_sampling,
-                    "start_x_m": float(tr.start_xy_m[i, 0]), "start_y_m": float(tr.start_xy_m[i, 1]),
+                    "start_x_m": float(tr.start_xy_m[i, 0]),
+                    "start_y_m": float(tr.start_xy_m[i, 1]),
                     "start_yaw_rad": float(tr.start_yaw_rad[i]), "friction": float(tr.friction[i]),
                     **{key: float(v) for key, v in metrics.items()},
                 }

@@ -59,9 +59,11 @@ def gait_per_rollout(conn, rollouts: pd.DataFrame) -> pd.DataFrame:
     for r in rollouts.itertuples(index=False):
         summary = rollout_gait(foot_series(conn, r.rollout_id), float(r.dt_s))
         if summary is not None:
-            rows.append({"rollout_id": r.rollout_id, "contact": r.contact, "scenario": r.scenario, **summary})
-    return pd.DataFrame(rows, columns=["rollout_id", "contact", "scenario", "duty_factor", "stride_length_m",
-                                       "stride_frequency_hz", "swing_height_m", "slip_m_s", "gait"])
+            rows.append({"rollout_id": r.rollout_id, "contact": r.contact,
+                         "scenario": r.scenario, **summary})
+    return pd.DataFrame(rows, columns=["rollout_id", "contact", "scenario", "duty_factor",
+                                       "stride_length_m", "stride_frequency_hz", "swing_height_m",
+                                       "slip_m_s", "gait"])
 
 
 def build_report(engine: Engine, where: str | Filter | None = None, gait: bool = True) -> Report:
@@ -79,7 +81,8 @@ def build_report(engine: Engine, where: str | Filter | None = None, gait: bool =
         per_traversal = traversal_partials(conn, flt)
         gaits = gait_per_rollout(conn, rollouts) if gait else None
     stats = traversal_stats(per_traversal, rollouts, partials)
-    tables = [traversal_table(stats, s, per_traversal) for s in scenario_order(rollouts["scenario"])]
+    tables = [traversal_table(stats, s, per_traversal)
+              for s in scenario_order(rollouts["scenario"])]
     if gaits is not None and not gaits.empty:
         tables.append(gait_table(gaits))
     tables.append(seeds_table(per_run_means(rollouts, partials)))

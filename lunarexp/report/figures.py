@@ -114,7 +114,8 @@ class Traces:
         return f"{self.rollout['contact']} (run {self.rollout['run_id']})"
 
 
-def paired_traversals(rollouts: pd.DataFrame, rollout_ids: list[int] | None = None) -> list[pd.DataFrame]:
+def paired_traversals(rollouts: pd.DataFrame,
+                      rollout_ids: list[int] | None = None) -> list[pd.DataFrame]:
     """Traversals to trace, each as one row per contact model (reference contact first)
     sharing scenario, seed and index (the lowest run id per contact).
 
@@ -129,11 +130,13 @@ def paired_traversals(rollouts: pd.DataFrame, rollout_ids: list[int] | None = No
         wanted = list(dict.fromkeys(map(tuple, chosen[keys].to_numpy().tolist())))
     else:
         n_contacts = frame["contact"].nunique()
-        ended = frame["fell"].fillna(False).astype(bool) | frame["diverged"].fillna(False).astype(bool)
+        ended = (frame["fell"].fillna(False).astype(bool)
+                 | frame["diverged"].fillna(False).astype(bool))
         summary = frame.assign(ended=ended).groupby(keys).agg(
             contacts=("contact", "nunique"), ended=("ended", "any")).reset_index()
         summary["incomplete"] = summary["contacts"] < n_contacts
-        best = summary.sort_values(["incomplete", "ended", "seed", "traversal_index"]).groupby("scenario").head(1)
+        best = (summary.sort_values(["incomplete", "ended", "seed", "traversal_index"])
+                .groupby("scenario").head(1))
         order = scenario_order(frame["scenario"])
         wanted = sorted(map(tuple, best[keys].to_numpy().tolist()), key=lambda k: order.index(k[0]))
     pairs = []
@@ -185,7 +188,8 @@ def shared_window(traces: list[Traces], window_s: float = DEFAULT_WINDOW_S) -> W
     return Window(start, start + width, ())
 
 
-def trace_figures(conn: Connection, pair: pd.DataFrame, window_s: float = DEFAULT_WINDOW_S) -> list[ReportFigure]:
+def trace_figures(conn: Connection, pair: pd.DataFrame,
+                  window_s: float = DEFAULT_WINDOW_S) -> list[ReportFigure]:
     """Torque, power and footfall figures of one paired traversal (:func:`paired_traversals`)."""
     traces = [load_traces(conn, row) for _, row in pair.iterrows()]
     window = shared_window(traces, window_s)
@@ -211,7 +215,8 @@ def trace_figures(conn: Connection, pair: pd.DataFrame, window_s: float = DEFAUL
             "traces"))
         power = {t.label: _cut(t.power_w, window, dt_s, names) for t in with_joints}
         robot = {t.label: (_cut(t.robot_mech_w.to_frame(), window, dt_s)[1][:, 0],
-                           _cut(t.robot_total_w.to_frame(), window, dt_s)[1][:, 0]) for t in with_joints}
+                           _cut(t.robot_total_w.to_frame(), window, dt_s)[1][:, 0])
+                 for t in with_joints}
         figures.append(ReportFigure(
             f"power_{stem}",
             f"Power, {what}. Top row: per robot, mechanical (blue, sum over joints of "
@@ -227,7 +232,8 @@ def trace_figures(conn: Connection, pair: pd.DataFrame, window_s: float = DEFAUL
             steps, flags = _cut(t.stance, window, dt_s)
             gait = t.gait or {}
             duty = gait.get("duty_factor", float("nan"))
-            rows[f"{t.label}: duty factor {duty:.2f}, {gait.get('gait', 'n/a')}"] = (steps, flags.astype(bool))
+            label = f"{t.label}: duty factor {duty:.2f}, {gait.get('gait', 'n/a')}"
+            rows[label] = (steps, flags.astype(bool))
         figures.append(ReportFigure(
             f"footfall_{stem}",
             f"Footfall (bar = stance), {what.replace('left to right', 'top to bottom')}. "
@@ -252,7 +258,8 @@ def distribution_figures(rollouts: pd.DataFrame) -> list[ReportFigure]:
             continue
         duration_s = float(grp["duration_s"].astype(float).median())
         published = PUBLISHED_SCENARIOS.get(scenario)
-        comparable = published is not None and abs(duration_s - published.duration_s) <= 0.05 * published.duration_s
+        comparable = (published is not None
+                      and abs(duration_s - published.duration_s) <= 0.05 * published.duration_s)
         marks = {m: published_means(scenario, m) for m in metrics if comparable or m == "mcot"}
         counts = ", ".join(f"{n} {c}" for c, n in grp["contact"].value_counts().items())
         note = ""
@@ -347,7 +354,8 @@ def _window_text(window: Window, dt_s: float, traces: list[Traces]) -> str:
     sds = [sd for sd in window.stride_period_sd_s]
     if sds and all(np.isfinite(sds)):
         spread = ", ".join(f"{t.rollout['contact']} {sd:.3f} s"
-                           for t, sd in zip([t for t in traces if t.stance is not None], sds, strict=True))
+                           for t, sd in zip([t for t in traces if t.stance is not None], sds,
+                                            strict=True))
         text_ += (f", where stride periods vary least after the first {WINDOW_SKIP_S:g} s "
                   f"(sd of stride period: {spread}).")
     else:
@@ -362,7 +370,8 @@ def _sampling_text(traces: list[Traces]) -> str:
     kinds = {t.power_sampling or "step_end" for t in traces}
     if len(kinds) == 1:
         return how.get(kinds.pop(), "sampled as recorded")
-    return "; ".join(f"{t.rollout['contact']} {how.get(t.power_sampling or 'step_end', t.power_sampling)}"
+    return "; ".join(f"{t.rollout['contact']} "
+                     f"{how.get(t.power_sampling or 'step_end', t.power_sampling)}"
                      for t in traces)
 
 

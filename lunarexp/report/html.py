@@ -85,7 +85,8 @@ def table_html(frame: pd.DataFrame, caption: str | None = None, raw_columns: Seq
     head = "".join(f"<th>{esc(c)}</th>" for c in frame.columns)
     rows = []
     for values in frame.itertuples(index=False):
-        cells = "".join(f"<td>{v if c in raw_columns else esc(v)}</td>" for c, v in zip(frame.columns, values, strict=True))
+        cells = "".join(f"<td>{v if c in raw_columns else esc(v)}</td>"
+                        for c, v in zip(frame.columns, values, strict=True))
         rows.append(f"<tr>{cells}</tr>")
     cap = f'<p class="caption">{esc(caption)}</p>' if caption else ""
     return (f'{cap}<div class="scroll"><table class="{css_class}"><thead><tr>{head}</tr></thead>'
@@ -128,17 +129,19 @@ def provenance_section(page: PageInput) -> Section:
         ("database", page.shown_url),
         ("filter", page.where or "none (every rollout)"),
         ("runs", f"{len(runs)}; seeds {', '.join(map(str, sorted(runs['seed'].unique())))}"),
-        ("traversals", ", ".join(f"{s}: {n}" for s, n in rollouts.groupby("scenario").size().items())),
+        ("traversals", ", ".join(f"{s}: {n}"
+                                 for s, n in rollouts.groupby("scenario").size().items())),
         ("page written", f"{page.generated_at:%Y-%m-%d %H:%M:%S} UTC by lunarexp "
                          f"{code_version_label(*code_version()) or '(not in a git checkout)'}"),
     ]
-    body = ['<dl class="facts">' + "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in facts) + "</dl>",
+    facts_html = "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in facts)
+    body = [f'<dl class="facts">{facts_html}</dl>',
             table_html(listing, "Runs: iterations done / planned, wall time from start to finish, "
                                 "parent = the rigid twin a soft run started from")]
     diffs = config_differences(dict(zip(runs["id"], runs["config"], strict=True)))
     if len(runs) > 1:
-        body.append(table_html(diffs, "Config keys whose values differ between the runs") if len(diffs)
-                    else '<p>The runs have identical configs.</p>')
+        body.append(table_html(diffs, "Config keys whose values differ between the runs")
+                    if len(diffs) else '<p>The runs have identical configs.</p>')
     packages = package_differences(dict(zip(runs["id"], runs["package_versions"], strict=True)))
     if len(packages):
         body.append(table_html(packages, "Package versions recorded with each run"))
@@ -150,7 +153,8 @@ def traversal_section(page: PageInput) -> Section | None:
     tables = [t for t in page.report.tables if t.name.startswith("traversal_")]
     if not tables:
         return None
-    return Section("traversals", "Traversal statistics", "".join(report_table_html(t) for t in tables))
+    return Section("traversals", "Traversal statistics",
+                   "".join(report_table_html(t) for t in tables))
 
 
 def gait_section(page: PageInput) -> Section | None:
@@ -167,8 +171,9 @@ def seeds_section(page: PageInput) -> Section | None:
 
 def replay_command(db_url: str, run_id: int, scenario: str, index: int, rollout_id: int) -> str:
     """The ``lunarexp-video`` command that replays one traversal into an MP4."""
-    return shlex.join(["lunarexp-video", "--db", db_url, "--run", str(int(run_id)), "--scenario",
-                       str(scenario), "--index", str(int(index)), "--out", f"rollout{int(rollout_id)}.mp4"])
+    return shlex.join(["lunarexp-video", "--db", db_url, "--run", str(int(run_id)),
+                       "--scenario", str(scenario), "--index", str(int(index)),
+                       "--out", f"rollout{int(rollout_id)}.mp4"])
 
 
 def outliers_section(page: PageInput) -> Section | None:
@@ -179,7 +184,8 @@ def outliers_section(page: PageInput) -> Section | None:
         return None
     if not len(table.data):
         return Section("outliers", "Outliers", report_table_html(table))
-    commands = [replay_command(page.shown_url, r.run_id, r.scenario, r.traversal_index, r.rollout_id)
+    commands = [replay_command(page.shown_url, r.run_id, r.scenario, r.traversal_index,
+                               r.rollout_id)
                 for r in table.data.itertuples(index=False)]
     display = table.display.reset_index()
     display["replay"] = [f'<code id="replay-{int(rid)}">{esc(c)}</code>'
@@ -187,7 +193,8 @@ def outliers_section(page: PageInput) -> Section | None:
     shown = ReportTable(table.name, table.title, display, table.data, table.notes)
     note = ""
     if page.shown_url != page.db_url:
-        note = '<p class="note">The password in the database URL is masked (***): put it back to replay.</p>'
+        note = ('<p class="note">The password in the database URL is masked (***): put it back '
+                'to replay.</p>')
     return Section("outliers", "Outliers", report_table_html(shown, raw_columns=("replay",)) + note)
 
 
@@ -204,8 +211,10 @@ def _figures_section(kind: str, id_: str, title: str) -> SectionBuilder:
 
 
 training_section = _figures_section("training", "training", "Training")
-traces_section = _figures_section("traces", "traces", "Torque, power and footfall of paired traversals")
-distributions_section = _figures_section("distributions", "distributions", "Distributions over traversals")
+traces_section = _figures_section("traces", "traces",
+                                  "Torque, power and footfall of paired traversals")
+distributions_section = _figures_section("distributions", "distributions",
+                                         "Distributions over traversals")
 
 SECTIONS: tuple[SectionBuilder, ...] = (
     provenance_section,
@@ -224,13 +233,15 @@ _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 0 auto; max-width: 1250px; padding: 1em 2em;
        color: #222; line-height: 1.4; }
 h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
-nav ol { columns: 2; } dl.facts { display: grid; grid-template-columns: max-content auto; gap: 0.2em 1em; }
+nav ol { columns: 2; }
+dl.facts { display: grid; grid-template-columns: max-content auto; gap: 0.2em 1em; }
 dt { font-weight: 600; } dd { margin: 0; }
 .scroll { overflow-x: auto; margin: 0.3em 0 1.2em; }
 table.report { border-collapse: collapse; font-size: 0.85em; }
 table.report th, table.report td { border: 1px solid #ccc; padding: 0.2em 0.5em; text-align: left;
                                    vertical-align: top; }
-table.report thead th { background: #f0f0f0; } table.report tbody tr:nth-child(even) { background: #fafafa; }
+table.report thead th { background: #f0f0f0; }
+table.report tbody tr:nth-child(even) { background: #fafafa; }
 code { font-size: 0.9em; background: #f4f4f4; padding: 0 0.2em; word-break: break-all; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: 0.9em; } .note, .caption { font-size: 0.9em; font-style: italic; }
@@ -241,7 +252,8 @@ def build_page(page: PageInput, sections: Sequence[SectionBuilder] = SECTIONS) -
     """The whole page as one HTML document."""
     built = [s for s in (builder(page) for builder in sections) if s is not None]
     nav = "".join(f'<li><a href="#{esc(s.id)}">{esc(s.title)}</a></li>' for s in built)
-    body = "".join(f'<section id="{esc(s.id)}"><h2>{esc(s.title)}</h2>{s.body}</section>' for s in built)
+    body = "".join(f'<section id="{esc(s.id)}"><h2>{esc(s.title)}</h2>{s.body}</section>'
+                   for s in built)
     contacts = ", ".join(sorted(page.report.rollouts["contact"].unique()))
     return (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"

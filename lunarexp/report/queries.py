@@ -83,7 +83,8 @@ def _tokenize(source: str) -> list[_Token]:
     while pos < len(source):
         match = _TOKEN.match(source, pos)
         if match is None:
-            raise FilterError(f"--where: character {source[pos]!r} at position {pos} is not allowed")
+            raise FilterError(
+                f"--where: character {source[pos]!r} at position {pos} is not allowed")
         kind, value = match.lastgroup, match.group()
         if kind == "comment":
             raise FilterError(f"--where: comments ({value!r} at position {pos}) are not allowed")

@@ -31,7 +31,8 @@ _LISTING_TYPES = {
 }
 
 
-def run_listing(conn: Connection, flt: Filter = Filter(), run_ids: Iterable[int] | None = None) -> pd.DataFrame:
+def run_listing(conn: Connection, flt: Filter = Filter(),
+                run_ids: Iterable[int] | None = None) -> pd.DataFrame:
     """One row per selected run (``flt``, and among ``run_ids`` when given), ordered by id.
 
     Columns: the runs columns id, contact, seed, status, config (dict), package_versions
@@ -80,10 +81,12 @@ def listing_display(runs: pd.DataFrame) -> pd.DataFrame:
         "seed": runs["seed"].astype(int).astype(str),
         "status": runs["status"],
         "iterations": [f"{d}/{'?' if p is None else p}"
-                       for d, p in zip(runs["iterations_done"], runs["iterations_planned"], strict=True)],
+                       for d, p in zip(runs["iterations_done"], runs["iterations_planned"],
+                                       strict=True)],
         "wall time": runs["wall_time_s"].map(format_duration),
         "parent": runs["parent_run_id"].map(_id_or_blank),
-        "study/trial": [_study_trial(s, t) for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)],
+        "study/trial": [_study_trial(s, t)
+                        for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)],
         "created (UTC)": runs["created_at"].map(_utc_text),
         "error": runs["error"].map(first_line),
     })
@@ -97,7 +100,8 @@ def listing_records(runs: pd.DataFrame) -> list[dict[str, Any]]:
             "id": int(r.id), "contact": r.contact, "seed": int(r.seed), "status": r.status,
             "iterations_done": int(r.iterations_done), "iterations_planned": r.iterations_planned,
             "wall_time_s": None if math.isnan(r.wall_time_s) else round(float(r.wall_time_s), 3),
-            "parent_run_id": _int_or_none(r.parent_run_id), "study_name": _str_or_none(r.study_name),
+            "parent_run_id": _int_or_none(r.parent_run_id),
+            "study_name": _str_or_none(r.study_name),
             "trial_number": _int_or_none(r.trial_number),
             "created_at": r.created_at.isoformat() if _present(r.created_at) else None,
             "code_version": _str_or_none(r.code_version), "rollouts": int(r.rollouts),
@@ -132,7 +136,8 @@ def package_differences(versions: Mapping[int, Mapping[str, Any] | None]) -> pd.
         for rid, v in versions.items():
             used.setdefault(str((v or {}).get(package)), []).append(rid)
         text_ = "; ".join(
-            f"{version} ({'all runs' if len(rids) == len(versions) else 'runs ' + ', '.join(map(str, rids))})"
+            f"{version} ("
+            f"{'all runs' if len(rids) == len(versions) else 'runs ' + ', '.join(map(str, rids))})"
             for version, rids in used.items())
         rows.append({"package": package, "version (runs)": text_})
     return pd.DataFrame(rows, columns=["package", "version (runs)"])
@@ -148,7 +153,8 @@ def training_curves(conn: Connection, run_ids: Iterable[int]) -> pd.DataFrame:
         SELECT run_id, iteration, {", ".join(TRAINING_COLUMNS)}
         FROM train_iterations WHERE run_id IN :run_ids ORDER BY run_id, iteration
     """).bindparams(bindparam("run_ids", expanding=True))
-    typed = sql.columns(run_id=Integer(), iteration=Integer(), **{c: Float() for c in TRAINING_COLUMNS})
+    typed = sql.columns(run_id=Integer(), iteration=Integer(),
+                        **{c: Float() for c in TRAINING_COLUMNS})
     rows = conn.execute(typed, {"run_ids": [int(i) for i in run_ids] or [-1]}).mappings().all()
     return pd.DataFrame([dict(r) for r in rows], columns=["run_id", "iteration", *TRAINING_COLUMNS])
 
@@ -189,7 +195,8 @@ def _as_dict(value: Any) -> dict[str, Any]:
 
 
 def _planned_iterations(config: Mapping[str, Any]) -> int | None:
-    value = config.get("scale", {}).get("iterations") if isinstance(config.get("scale"), Mapping) else None
+    scale = config.get("scale")
+    value = scale.get("iterations") if isinstance(scale, Mapping) else None
     return int(value) if isinstance(value, (int, float)) else None
 
 

@@ -18,7 +18,8 @@ class RewardManager:
     """
 
     def __init__(self, reward_cfg, control_dt_s: float):
-        unknown = [n for n in list(reward_cfg.weights) + list(reward_cfg.smoothing) if n not in TERMS]
+        unknown = [n for n in list(reward_cfg.weights) + list(reward_cfg.smoothing)
+                   if n not in TERMS]
         if unknown:
             raise KeyError(f"unknown reward terms {unknown}; known: {sorted(TERMS)}")
         self.weights = {n: float(w) for n, w in reward_cfg.weights.items() if float(w) != 0.0}

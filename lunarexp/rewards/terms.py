@@ -3,11 +3,11 @@
 A term maps ``(snapshot, **params) -> (N,)`` float64, one value per environment, *before*
 its weight. A term's parameters are its keyword-only arguments, with their defaults; the
 config sets them as ``reward.params.<term>.<name>``, checked against the signature (and
-the term's declared ``checks``) at start-up. Conventions: base frame = the robot base's body frame (x forward, z up);
-commands are base-frame (vx, vy, yaw rate). Sign and scale come only from the weight in
-``conf/reward/*.yaml``; ``lunarexp.rewards.RewardManager`` multiplies by the weight, by
-the control period when ``reward.scale_by_dt``, and by the curriculum factor for the
-smoothing group.
+the term's declared ``checks``) at start-up. Conventions: base frame = the robot base's body
+frame (x forward, z up); commands are base-frame (vx, vy, yaw rate). Sign and scale come
+only from the weight in ``conf/reward/*.yaml``; ``lunarexp.rewards.RewardManager``
+multiplies by the weight, by the control period when ``reward.scale_by_dt``, and by the
+curriculum factor for the smoothing group.
 """
 
 from __future__ import annotations
@@ -188,8 +188,9 @@ def total_power(s: StepSnapshot) -> np.ndarray:
 def lin_vel_progress(s: StepSnapshot) -> np.ndarray:
     """Planar velocity along the command direction over the command speed, clipped to
     [-1, 1]; 0 for commands slower than 0.05 m/s. Not in the report: a Gaussian tracking
-    kernel pays a robot that stands still under a slow command (docs/conventions.md, "Tracking width"), this term
-    pays nothing for standing and full marks for moving at least as fast as asked."""
+    kernel pays a robot that stands still under a slow command (docs/conventions.md,
+    "Tracking width"), this term pays nothing for standing and full marks for moving at
+    least as fast as asked."""
     cmd = s.cmd[:, :2]
     speed = np.linalg.norm(cmd, axis=1)
     along = np.sum(s.base_linvel_b[:, :2] * cmd, axis=1) / np.maximum(speed, 1e-9) ** 2

@@ -223,7 +223,8 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
         yaw_body = base.add_body(name=f"{leg}_hip", pos=hip_pos,
                                  quat=_axis_angle_quat([0, 0, 1], phi))
         yaw_body.add_joint(name=f"{leg}_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                           range=[rc.q_min[0], rc.q_max[0]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                           range=[rc.q_min[0], rc.q_max[0]],
+                           limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                            armature=armature, damping=rc.joint_damping_nm_s_rad)
         _add_motor(yaw_body, f"{leg}_yaw_motor", rc, [0, 0, 1])
         _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, _NO_COLLISION)
@@ -265,7 +266,8 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
                       size=[rc.foot_radius_m + 0.005, 0, 0], rgba=[0, 0, 0, 0])
         if foot_visual_mesh is not None:
             verts, faces = foot_visual_mesh
-            spec.add_mesh(name=f"{leg}_foot_mesh", uservert=np.asarray(verts, float).ravel().tolist(),
+            spec.add_mesh(name=f"{leg}_foot_mesh",
+                          uservert=np.asarray(verts, float).ravel().tolist(),
                           userface=np.asarray(faces, int).ravel().tolist())
             foot.add_geom(name=f"{leg}_foot_visual", type=mujoco.mjtGeom.mjGEOM_MESH,
                           meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
@@ -322,7 +324,8 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
         sensor_foot_touch=np.array([sensor_slice(f"{leg}_foot_touch")[0] for leg in LEGS]),
         sensor_undesired_touch=np.array(
             [sensor_slice(f"{b}_touch")[0] for b in UNDESIRED_CONTACT_BODIES]),
-        undesired_geoms=np.array([model.geom(_collision_geom(b)).id for b in UNDESIRED_CONTACT_BODIES]),
+        undesired_geoms=np.array(
+            [model.geom(_collision_geom(b)).id for b in UNDESIRED_CONTACT_BODIES]),
         default_q=np.tile(np.asarray(robot_cfg.default_q, float), len(LEGS)),
         q_min=np.tile(np.asarray(robot_cfg.q_min, float), len(LEGS)),
         q_max=np.tile(np.asarray(robot_cfg.q_max, float), len(LEGS)),

@@ -61,7 +61,8 @@ def schedule_from_config(cfg) -> Schedule:
         smoothing_ramp=max(_scaled(cur.smoothing_ramp_iterations, factor), 1),
         terrain_start=_scaled(start, factor) if perlin else None,
         terrain_update_every=max(_scaled(cur.terrain_update_every, factor), 1),
-        terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor) if factor > 0 else 0.0,
+        terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor
+                                    if factor > 0 else 0.0),
         transfer_iteration=transfer,
         start_iteration=transfer if soft and continues and total > 0 else 0,
     )

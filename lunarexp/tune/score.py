@@ -52,7 +52,8 @@ class IterationStats:
     @classmethod
     def from_row(cls, terms: Mapping[str, float] | None, extra: Mapping[str, Any] | None):
         extra = extra or {}
-        failures = float(extra.get("terminations", 0.0)) + float(extra.get("divergence_resets", 0.0))
+        failures = (float(extra.get("terminations", 0.0))
+                    + float(extra.get("divergence_resets", 0.0)))
         return cls(terms=dict(terms or {}), failures=failures)
 
 

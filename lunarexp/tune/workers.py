@@ -36,8 +36,8 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, worker: int | None = 
     """One line for a finished trial: number, state, scores, best so far."""
     who = "" if worker is None else f"worker {worker} "
     a = trial.user_attrs
-    scores = ", ".join(f"{k.removeprefix('score_')} {a[k]:.3f}" for k in ("score_rigid", "score_soft")
-                       if k in a)
+    scores = ", ".join(f"{k.removeprefix('score_')} {a[k]:.3f}"
+                       for k in ("score_rigid", "score_soft") if k in a)
     if trial.state == TrialState.COMPLETE:
         values = "/".join(f"{v:.3f}" for v in trial.values)
         what = f"score {values} ({scores})"

@@ -119,7 +119,8 @@ def test_energy_batches_and_rejects_bad_dt():
 
 
 def test_mcot_notes_slip6_example():
-    # docs/conventions.md, "Power-table semantics": 2.27 W x 50 s / (13.5 kg x 1.62 m/s^2 x 10.6 m) = 0.49.
+    # docs/conventions.md, "Power-table semantics":
+    # 2.27 W x 50 s / (13.5 kg x 1.62 m/s^2 x 10.6 m) = 0.49.
     assert mcot(2.27 * 50, 13.5, 1.62, 10.6) == pytest.approx(113.5 / 231.822, rel=1e-6)
     assert mcot(2.27 * 50, 13.5, 1.62, 10.6) == pytest.approx(0.49, abs=0.005)
 

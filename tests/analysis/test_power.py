@@ -19,7 +19,8 @@ from lunarexp.analysis.power import (
 
 # Motor current per joint torque of the DT50M: 1 / (eta_gear N k_tau) = 1 / (0.95 x 18 x 0.105).
 I_PER_TAU = 1.0 / (0.95 * 18 * 0.105)
-# Winding loss per squared joint torque: 3 R_s i^2 / tau^2 = 3 x 0.748 x I_PER_TAU^2 ~ 0.696 W/(N m)^2.
+# Winding loss per squared joint torque:
+# 3 R_s i^2 / tau^2 = 3 x 0.748 x I_PER_TAU^2 ~ 0.696 W/(N m)^2.
 WINDING_PER_TAU_SQ = 3 * 0.748 * I_PER_TAU**2
 
 
@@ -93,7 +94,8 @@ def test_invalid_motor_params_raise(bad):
 
 
 def test_notes_slip6_per_joint_loss_and_per_robot_total():
-    # docs/conventions.md, "Power-table semantics": robot mechanical 2.27 W + 12 joints x 0.474 W per-joint loss = 7.96 W.
+    # docs/conventions.md, "Power-table semantics": robot mechanical 2.27 W + 12 joints
+    # x 0.474 W per-joint loss = 7.96 W.
     # Build 12 joints each with P_mech = 2.27/12 W whose loss is 0.474 W, pick tau to match.
     motor = DT50M_AS_TABULATED
     mech_joint = 2.27 / 12
@@ -119,7 +121,8 @@ def test_report_tables_match_loss_model_without_p_elec(
     abs_tau_mean, abs_tau_std, mech_robot_w, loss_joint_w
 ):
     # The mean loss is linear in P_mech and in tau^2, so the tables' pooled moments fix it:
-    # E[loss] = c_w E[tau^2] + (1 - 0.95 + 1 - 0.92) E[P_mech] (+ P_elec), E[tau^2] = mu^2 + sigma^2.
+    # E[loss] = c_w E[tau^2] + (1 - 0.95 + 1 - 0.92) E[P_mech] (+ P_elec),
+    # E[tau^2] = mu^2 + sigma^2.
     # A two-sample trace tau = mu -+ sigma has that second moment; qdot is set per sample so
     # both samples deliver the table's per-joint mechanical power P_mech_robot / 12.
     tau = np.array([abs_tau_mean - abs_tau_std, abs_tau_mean + abs_tau_std])

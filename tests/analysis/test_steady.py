@@ -55,7 +55,8 @@ def test_skip_gives_way_so_that_a_full_window_fits():
 
 
 def test_a_trace_shorter_than_the_window_is_shown_whole():
-    window = steady_window([np.ones((10, 4), dtype=bool), np.ones((50, 4), dtype=bool)], DT, window_s=2.0)
+    window = steady_window([np.ones((10, 4), dtype=bool), np.ones((50, 4), dtype=bool)], DT,
+                           window_s=2.0)
     assert (window.start_step, window.stop_step) == (0, 10)
 
 

@@ -109,7 +109,8 @@ def test_normal_probe_is_rft_for_a_translation_along_the_soil_normal():
     got = rft_foot_wrenches(*FACES, pos, rot, v, w, point, normal, zeta, normal_sign=sign,
                             normal_force_out=probe)
     along = -sign[:, None] * normal
-    ref = rft_foot_wrenches_numpy(*FACES, pos, rot, along, np.zeros((48, 3)), point, normal, zeta)[0]
+    ref = rft_foot_wrenches_numpy(*FACES, pos, rot, along, np.zeros((48, 3)), point, normal,
+                                  zeta)[0]
     assert np.count_nonzero(probe[:, 0]) > 16
     assert np.all(probe[sign == 0.0] == 0.0)
     scale = np.linalg.norm(ref, axis=1, keepdims=True)

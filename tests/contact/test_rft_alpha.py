@@ -1,4 +1,5 @@
-"""Li, Zhang & Goldman 2013 generic coefficients: hand-checked values of the generic fit, symmetries."""
+"""Li, Zhang & Goldman 2013 generic coefficients: hand-checked values of the generic fit,
+symmetries."""
 
 import numpy as np
 import pytest
@@ -40,7 +41,8 @@ def test_generic_alpha_is_pi_periodic_in_beta():
     rng = np.random.default_rng(1)
     beta, gamma = rng.uniform(-PI, PI, 200), rng.uniform(-PI, PI, 200)
     for k in (-2, 1, 3):
-        np.testing.assert_allclose(generic_alpha(beta + k * PI, gamma), generic_alpha(beta, gamma), atol=1e-12)
+        np.testing.assert_allclose(generic_alpha(beta + k * PI, gamma), generic_alpha(beta, gamma),
+                                   atol=1e-12)
 
 
 def test_generic_alpha_mirror_flips_alpha_x_only():

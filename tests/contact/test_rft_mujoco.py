@@ -98,7 +98,8 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
         data.xfrc_applied[1, :3] = force[0]
         data.xfrc_applied[1, 3:] = torque[0]
         lowest = data.qpos[:3] + rot[0] @ np.array([0, 0, -R])
-        energy = (0.5 * MASS_KG * data.qvel[:3] @ data.qvel[:3] + 0.5 * INERTIA * data.qvel[3:6] @ data.qvel[3:6]
+        energy = (0.5 * MASS_KG * data.qvel[:3] @ data.qvel[:3]
+                  + 0.5 * INERTIA * data.qvel[3:6] @ data.qvel[3:6]
                   + MASS_KG * G_MOON * data.qpos[2])
         out[i] = (-(lowest @ normal[0]), np.linalg.norm(force[0]), energy)
         mujoco.mj_step(model, data)
@@ -131,7 +132,8 @@ def test_foot_released_at_the_surface_rests_at_the_plastic_depth(zeta, notes_dep
     assert final.mean() == pytest.approx(expected, rel=tol)
     assert trace[-1, 1] == pytest.approx(LOAD_N, rel=0.01)  # weight carried by the soil
     # Once stopped it rose by no more than the stick spring's unloading, (F - W) / k.
-    assert final.mean() >= trace[:, 0].max() - sphere_cap_lift_n(zeta, trace[:, 0].max()) / STIFFNESS_N_M
+    deepest = trace[:, 0].max()
+    assert final.mean() >= deepest - sphere_cap_lift_n(zeta, deepest) / STIFFNESS_N_M
 
 
 def settle_then_push(zeta, share_of_drag, dt=1 / 800):
@@ -190,7 +192,8 @@ def test_drop_converges_in_the_time_step():
 
 @pytest.mark.parametrize(
     "tilt_deg, v0",
-    [(0.0, (0.0, 0.0, 0.0)), (20.0, (0.0, 0.0, 0.0)), (0.0, (0.4, 0.2, 0.0)), (20.0, (0.3, -0.3, 0.0))],
+    [(0.0, (0.0, 0.0, 0.0)), (20.0, (0.0, 0.0, 0.0)), (0.0, (0.4, 0.2, 0.0)),
+     (20.0, (0.3, -0.3, 0.0))],
 )
 def test_dropped_foot_never_gains_mechanical_energy(tilt_deg, v0):
     dt = 1 / 800

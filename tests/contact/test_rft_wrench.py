@@ -63,7 +63,8 @@ def _waterline_band_height_m(depth_m):
 
 def test_force_is_exactly_zero_above_the_soil():
     for z in (R + 1e-6, 0.001, 0.5):  # lowest point above the surface
-        force, torque = wrench_on_flat_ground(MESH, [0.1, -0.2, z + R], IDENTITY, [0.3, 0, -1.0], [1, 2, 3], 2e7)
+        force, torque = wrench_on_flat_ground(MESH, [0.1, -0.2, z + R], IDENTITY, [0.3, 0, -1.0],
+                                              [1, 2, 3], 2e7)
         assert np.all(force == 0.0) and np.all(torque == 0.0)
     out = rft_foot_wrenches(*FACES, np.array([[0, 0, 1.0]]), np.eye(3)[None], np.zeros((1, 3)),
                             np.zeros((1, 3)), np.zeros((1, 3)), np.array([[0, 0, 1.0]]), np.ones(1))
@@ -119,7 +120,8 @@ def test_wrench_rotates_with_the_foot_under_yaw():
         assert np.linalg.norm(force) > 0
         for psi in (0.7, -2.1, np.pi):
             rz = rotmat_from_quat_wxyz(_yaw_quat(psi))
-            f2, t2 = wrench_on_flat_ground(MESH, rz @ pos, _quat_mul(_yaw_quat(psi), quat), rz @ v, rz @ w, 1e6)
+            f2, t2 = wrench_on_flat_ground(MESH, rz @ pos, _quat_mul(_yaw_quat(psi), quat),
+                                           rz @ v, rz @ w, 1e6)
             np.testing.assert_allclose(f2, rz @ force, atol=F32_REL * np.linalg.norm(force))
             np.testing.assert_allclose(t2, rz @ torque, atol=F32_REL * np.linalg.norm(force) * R)
 
@@ -146,7 +148,8 @@ def test_kernel_matches_numpy_reference_on_random_states():
     ref = rft_foot_wrenches_numpy(*FACES, *state, params)
     assert np.count_nonzero(got[2]) > 16  # most feet in contact
     _assert_wrenches_agree(got, ref)
-    _assert_wrenches_agree(rft_foot_wrenches(*FACES, *state), rft_foot_wrenches_numpy(*FACES, *state))
+    _assert_wrenches_agree(rft_foot_wrenches(*FACES, *state),
+                           rft_foot_wrenches_numpy(*FACES, *state))
 
 
 def _assert_wrenches_agree(got, ref):
@@ -215,8 +218,9 @@ def test_press_along_the_soil_normal_rotates_with_soil_and_foot(seed):
     one = np.ones(1)
 
     def press(rot):
-        return rft_foot_wrenches(*FACES, pos_up @ rot.T, rot[None], np.array([[0, 0, -0.2]]) @ rot.T,
-                                 np.zeros((1, 3)), np.zeros((1, 3)), rot[None, :, 2], 1e6 * one)
+        return rft_foot_wrenches(*FACES, pos_up @ rot.T, rot[None],
+                                 np.array([[0, 0, -0.2]]) @ rot.T, np.zeros((1, 3)),
+                                 np.zeros((1, 3)), rot[None, :, 2], 1e6 * one)
 
     f_up, t_up, _ = press(np.eye(3))
     f_q, t_q, _ = press(q)

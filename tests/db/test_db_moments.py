@@ -27,7 +27,8 @@ def random_samples(rng, steps=50, joints=12, physics=False):
     samples = {
         "step": np.repeat(rng.permutation(steps), joints),
         "joint": np.tile(np.array([f"j{i:02d}" for i in range(joints)], dtype=object), steps),
-        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * (joints // 3), dtype=object), steps),
+        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * (joints // 3), dtype=object),
+                              steps),
         "torque_nm": rng.normal(0.3, 2.0, n),
         "qdot_rad_s": rng.normal(0.0, 1.0, n),
         "power_mech_w": rng.normal(0.5, 3.0, n),
@@ -111,7 +112,8 @@ def test_deleting_rollouts_or_run_results_deletes_their_moments(engine, tmp_path
     rng = np.random.default_rng(2)
     runs = [new_run(engine, tmp_path, name) for name in "abc"]
     for run_id in runs:
-        store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": 0}, random_samples(rng, 5))
+        store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": 0},
+                      random_samples(rng, 5))
     with begin_write(engine) as conn:
         delete_rollouts(conn, runs[0])
         delete_run_results(conn, runs[1])

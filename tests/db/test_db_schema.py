@@ -137,7 +137,8 @@ def _version_1_database(db_url):
         "step": np.repeat(np.arange(40), 12),
         "joint": np.tile(np.array([f"j{i:02d}" for i in range(12)], dtype=object), 40),
         "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object), 40),
-        **{name: rng.normal(0.5, 1.0, n) for name in ("torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w")},
+        **{name: rng.normal(0.5, 1.0, n)
+           for name in ("torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w")},
     }
     for name in ("torque_nm", "power_mech_w", "power_loss_w"):
         samples[name][rng.random(n) < 0.05] = np.nan

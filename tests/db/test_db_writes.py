@@ -61,7 +61,8 @@ def test_delete_iterations_after_checkpoint_keeps_earlier_ones(engine, tmp_path)
     for i in range(6):
         iteration(engine, run_id, i, float(i), {"track": 1.0})
     delete_iterations_after(engine, run_id, 3)
-    assert rows(engine, "SELECT iteration FROM train_iterations ORDER BY 1") == [(0,), (1,), (2,), (3,)]
+    assert rows(engine, "SELECT iteration FROM train_iterations ORDER BY 1") == [
+        (0,), (1,), (2,), (3,)]
     assert rows(engine, "SELECT count(*) FROM train_reward_terms") == [(4,)]
 
 

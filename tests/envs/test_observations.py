@@ -101,7 +101,8 @@ def test_joint_slots_equal_joint_qpos_qvel_and_action_slot_the_action(env):
     _write_state_instead_of_physics(env, joints)
     action = torch.linspace(-1.0, 1.0, 12).repeat(N, 1)
     obs, _, _, _ = env.step(action)
-    for slot_q, slot_qd, slot_a, group in ((Q, QDOT, ACT, "policy"), (C_Q, C_QDOT, C_ACT, "critic")):
+    for slot_q, slot_qd, slot_a, group in ((Q, QDOT, ACT, "policy"),
+                                           (C_Q, C_QDOT, C_ACT, "critic")):
         np.testing.assert_allclose(obs[group][:, slot_q], np.tile(q, (N, 1)), atol=1e-6)
         np.testing.assert_allclose(obs[group][:, slot_qd], np.tile(qd, (N, 1)), atol=1e-6)
         np.testing.assert_allclose(obs[group][:, slot_a], action.numpy(), atol=1e-6)

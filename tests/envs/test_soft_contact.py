@@ -4,7 +4,8 @@ Resting depth, by hand: a sphere of radius R = 0.03 m whose lowest point is D be
 surface has its surface point at polar angle theta (from the bottom) at depth
 d = D - R (1 - cos theta); the face there has attack angle beta = theta, and for a static
 (vertical) intrusion Li's generic fit gives alpha_z(beta, pi/2) = A00 + B01 + (A10 + B11 +
-B-11) cos 2 beta = 0.564 + 0.436 cos 2 beta (docs/conventions.md, "Zeta units"). The vertical force is
+B-11) cos 2 beta = 0.564 + 0.436 cos 2 beta (docs/conventions.md, "Zeta units"). The
+vertical force is
 F(D) = zeta 2 pi R^2 int_0^theta_max d(theta) alpha_z(theta) sin(theta) dtheta,
 cos theta_max = 1 - D / R, and the foot rests where F(D) = 13.5 x 1.62 / 4 = 5.47 N.
 
@@ -66,7 +67,8 @@ def plastic_landing_depth_m(zeta: float, fall_m: float, load_n: float = LOAD_N) 
 
 
 def test_cap_integral_reproduces_the_notes_resting_depths():
-    # docs/conventions.md, "Zeta units": ~20 mm at 2.1e5 and ~1.7 mm at 2.15e7 for 5.5 N on a 3 cm foot.
+    # docs/conventions.md, "Zeta units": ~20 mm at 2.1e5 and ~1.7 mm at 2.15e7 for 5.5 N on a
+    # 3 cm foot.
     assert resting_depth_m(2.08e5) == pytest.approx(0.020, rel=0.05)
     assert resting_depth_m(2.15e7) == pytest.approx(0.0017, rel=0.05)
 

@@ -19,8 +19,10 @@ pytestmark = pytest.mark.slow
 def _runs(db: Path):
     eng = create_engine(f"sqlite:///{db}")
     with eng.connect() as conn:
-        rows = conn.execute(text("select id, contact, seed, status, parent_run_id from runs")).fetchall()
-        its = conn.execute(text("select run_id, count(*) from train_iterations group by run_id")).fetchall()
+        rows = conn.execute(
+            text("select id, contact, seed, status, parent_run_id from runs")).fetchall()
+        its = conn.execute(
+            text("select run_id, count(*) from train_iterations group by run_id")).fetchall()
     eng.dispose()
     return rows, dict(its)
 
@@ -33,7 +35,8 @@ def test_joblib_sweep_of_contact_and_seed_trains_each_rigid_twin_once(tmp_path):
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows, iterations = _runs(db)
-    assert sorted((r[1], r[2]) for r in rows) == [("rigid", 0), ("rigid", 1), ("soft", 0), ("soft", 1)]
+    assert sorted((r[1], r[2]) for r in rows) == [("rigid", 0), ("rigid", 1),
+                                                  ("soft", 0), ("soft", 1)]
     assert all(r[3] == "completed" for r in rows)
     rigid = {r[2]: r[0] for r in rows if r[1] == "rigid"}
     for r in rows:
@@ -50,8 +53,10 @@ def test_submitit_local_executor_runs_a_sweep(tmp_path):
     db = tmp_path / "submitit.db"
     proc = subprocess.run(
         [LUNAREXP, "-m", "seed=0,1", "hydra/launcher=submitit_local",
-         "hydra.launcher.timeout_min=10", f"db.url=sqlite:///{db}", f"results_dir={tmp_path}", *TINY],
+         "hydra.launcher.timeout_min=10", f"db.url=sqlite:///{db}", f"results_dir={tmp_path}",
+         *TINY],
         capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows, _ = _runs(db)
-    assert sorted((r[1], r[2], r[3]) for r in rows) == [("rigid", 0, "completed"), ("rigid", 1, "completed")]
+    assert sorted((r[1], r[2], r[3]) for r in rows) == [("rigid", 0, "completed"),
+                                                        ("rigid", 1, "completed")]

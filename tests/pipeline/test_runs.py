@@ -43,7 +43,8 @@ def _q(tmp_path, sql, **params):
 def test_smoke_run_stores_training_and_every_rollout_sample(tmp_path):
     _run(tmp_path, "scale.iterations=2")
     (run_id, status, contact, config_hash, commit, versions), = _q(
-        tmp_path, "select id, status, contact, config_hash, code_version, package_versions from runs")
+        tmp_path,
+        "select id, status, contact, config_hash, code_version, package_versions from runs")
     assert status == "completed" and contact == "rigid" and len(config_hash) == 64
     assert "mujoco" in versions
     its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations order by iteration")]
@@ -129,7 +130,8 @@ def test_sigkilled_run_resumes_from_its_checkpoint_and_continues_the_count(tmp_p
     assert "resuming run 1" in out
     its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations order by iteration")]
     assert its == list(range(1, 31))  # every iteration once, retrained ones replaced
-    assert _q(tmp_path, "select status, last_checkpoint_iteration from runs")[0] == ("completed", 30)
+    assert _q(tmp_path, "select status, last_checkpoint_iteration from runs")[0] == (
+        "completed", 30)
     # The count continued: the rows after the checkpoint were written by the second process.
     (t_ckpt,), = _q(tmp_path, "select iteration_time_s from train_iterations where iteration = :i",
                     i=ckpt)
@@ -169,8 +171,8 @@ def test_soft_run_trains_its_rigid_twin_and_transfers_from_it(tmp_path):
     assert rigid[2] == soft[2] == "completed"
     assert soft[3] == rigid[0]
     # transfer at 800/2000 x 4 = 1.6 -> iteration 2: the soft run trains iterations 3 and 4
-    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations where run_id = :r "
-                                           "order by iteration", r=soft[0])]
+    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations "
+                                           "where run_id = :r order by iteration", r=soft[0])]
     assert soft_its == [3, 4]
     # A rigid run of the same config is now served from the database.
     assert "cached" in _run(tmp_path, "contact=rigid", "scale.iterations=4").stdout
@@ -184,8 +186,8 @@ def test_from_zero_soft_run_trains_all_its_iterations_after_the_transfer(tmp_pat
     # transfer from the twin's iteration 2 (800/2000 x 4 = 1.6), then 4 soft iterations of
     # its own counted from 0, as the report's "start training from 0 episodes" reads
     assert "at iteration 2, counting on from iteration 0" in out
-    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations where run_id = :r "
-                                           "order by iteration", r=soft_id)]
+    soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations "
+                                           "where run_id = :r order by iteration", r=soft_id)]
     assert soft_its == [1, 2, 3, 4]
 
 

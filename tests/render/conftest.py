@@ -1,5 +1,6 @@
 """A tiny real record to replay: a rigid and a soft run of one seed, trained one PPO
-iteration each (too few for a transfer between them), each evaluated on 2 traversals per scenario (slow 50 steps, fast 25 steps)."""
+iteration each (too few for a transfer between them), each evaluated on 2 traversals per
+scenario (slow 50 steps, fast 25 steps)."""
 
 from __future__ import annotations
 

@@ -142,7 +142,8 @@ def build_random_db(url: str, seed: int = 0, steps: int = 20):
                     samples = {
                         "step": np.repeat(np.arange(steps), len(joints)),
                         "joint": np.tile(np.array(joints, dtype=object), steps),
-                        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object), steps),
+                        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object),
+                                              steps),
                         "torque_nm": rng.normal(0.3, 1.0, n),
                         "qdot_rad_s": rng.normal(0.0, 1.0, n),
                         "power_mech_w": np.maximum(rng.normal(0.2, 1.0, n), 0.0),
@@ -208,8 +209,9 @@ def gait_arrays(contact_model: str, n_steps: int) -> tuple[dict, dict]:
     phase = 2 * np.pi * t / period_s
     joint_cols = {k: [] for k in ("step", "joint", "joint_kind", "torque_nm", "qdot_rad_s",
                                   "power_mech_w", "power_loss_w")}
+    shapes = {"yaw": (0.0, 0.2), "pitch": (-1.0, 0.5), "knee": (-0.3, 0.8)}  # offset, amplitude
     for j, leg in enumerate(LEGS):
-        for kind, (offset, amp) in {"yaw": (0.0, 0.2), "pitch": (-1.0, 0.5), "knee": (-0.3, 0.8)}.items():
+        for kind, (offset, amp) in shapes.items():
             torque = offset + amp * np.sin(phase + j * np.pi / 2)
             qdot = np.cos(phase + j * np.pi / 2)
             joint_cols["step"].append(np.arange(n_steps))
@@ -248,9 +250,11 @@ def build_gait_db(url: str):
     with engine.begin() as conn:
         for contact, seed, status, parent, error in (
             ("rigid", 0, "completed", None, None), ("soft", 0, "completed", 1, None),
-            ("rigid", 1, "failed", None, "RuntimeError: simulation diverged\nTraceback (most recent call last):\n  ..."),
+            ("rigid", 1, "failed", None,
+             "RuntimeError: simulation diverged\nTraceback (most recent call last):\n  ..."),
         ):
-            config = {"seed": seed, "contact": {"name": contact, "kind": "rft" if contact == "soft" else "mujoco"},
+            kind = "rft" if contact == "soft" else "mujoco"
+            config = {"seed": seed, "contact": {"name": contact, "kind": kind},
                       "scale": {"name": "quick", "iterations": 20}}
             runs[(contact, seed)] = conn.execute(
                 insert(Run.__table__).returning(Run.__table__.c.id),
@@ -262,7 +266,8 @@ def build_gait_db(url: str):
         if seed != 0:
             continue
         for it in range(8 if contact == "soft" else 0, 20):
-            write_iteration(engine, run_id, it + 1, mean_reward=0.1 * it, mean_episode_length=100.0 + it,
+            write_iteration(engine, run_id, it + 1, mean_reward=0.1 * it,
+                            mean_episode_length=100.0 + it,
                             steps_per_s=1000.0, iteration_time_s=1.0, reward_curriculum=1.0,
                             terrain_difficulty=0.01 * it,
                             terms={"track_lin_vel": 0.5 + 0.01 * it, "action_rate": -0.1})
@@ -272,7 +277,8 @@ def build_gait_db(url: str):
                 n_steps = 300 if fell else GAIT_STEPS
                 joints, feet = gait_arrays(contact, n_steps)
                 row = {"run_id": run_id, "scenario": scenario, "index": index, "eval_seed": 1000,
-                       "dt_s": GAIT_DT_S, "duration_s": n_steps * GAIT_DT_S, "distance_m": 2.0 + index,
+                       "dt_s": GAIT_DT_S, "duration_s": n_steps * GAIT_DT_S,
+                       "distance_m": 2.0 + index,
                        "total_energy_j": 50.0 + 10 * index + (5 if contact == "soft" else 0),
                        "mech_energy_j": 10.0, "mcot": 0.4 + 0.05 * index, "tracking_error": 0.1,
                        "net_tracking_error": 0.05, "fell": fell, "diverged": False}

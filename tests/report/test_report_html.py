@@ -20,8 +20,8 @@ from lunarexp.report.tables import outliers_table
 
 GAIT_DB_FIGURES = 10
 """gait_db: torque, power and footfall of 2 paired traversals, 2 distributions, 2 training."""
-GAIT_DB_SECTIONS = ["provenance", "traversals", "gait", "seeds", "outliers", "traces", "distributions",
-                    "training"]
+GAIT_DB_SECTIONS = ["provenance", "traversals", "gait", "seeds", "outliers", "traces",
+                    "distributions", "training"]
 
 
 class _Page(HTMLParser):
@@ -105,8 +105,8 @@ def _page_with_an_outlier(engine, db_url):
 def test_each_outlier_shows_the_command_that_replays_it(gait_db):
     section = outliers_section(_page_with_an_outlier(gait_db[1], gait_db[0]))
     commands = re.findall(r'<code id="replay-(\d+)">(.*?)</code>', section.body)
-    assert commands == [("105", f"lunarexp-video --db {gait_db[0]} --run 1 --scenario slow --index 4 "
-                                "--out rollout105.mp4")]
+    assert commands == [("105", f"lunarexp-video --db {gait_db[0]} --run 1 --scenario slow "
+                                "--index 4 --out rollout105.mp4")]
 
 
 def test_database_password_is_masked_in_the_page(gait_db):
@@ -149,7 +149,8 @@ def _chromium(tmp_path, *args: str) -> subprocess.CompletedProcess:
     binary = shutil.which("chromium")
     if binary is None:
         pytest.skip("chromium is not installed (bash .ci/chromium.sh installs Debian's package)")
-    return subprocess.run([binary, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'chromium-profile'}", *args],
+    profile = f"--user-data-dir={tmp_path / 'chromium-profile'}"
+    return subprocess.run([binary, *CHROMIUM_FLAGS, profile, *args],
                           capture_output=True, text=True, timeout=120)
 
 
@@ -167,7 +168,8 @@ def test_page_renders_in_headless_chromium(gait_page, tmp_path):
     assert int(found["tables"]) == 7
 
     shot = tmp_path / "page.png"
-    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1400,3000", gait_page.as_uri())
+    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1400,3000",
+                     gait_page.as_uri())
     assert done.returncode == 0 and shot.is_file(), done.stderr[-2000:]
     pixels = imread(shot)[..., :3]
     assert pixels.shape[:2] == (3000, 1400)

@@ -21,11 +21,15 @@ from lunarexp.report.tables import welch_interval
 @pytest.mark.parametrize(
     ("where", "sql", "params"),
     [
-        ("seed < 3 AND scenario = 'slow'", '(r."seed" < :w0 AND ro."scenario" = :w1)', {"w0": 3, "w1": "slow"}),
-        ("contact IN ('rigid', 'soft') OR NOT fell", '(r."contact" IN (:w0, :w1) OR NOT ro."fell" = :w2)',
+        ("seed < 3 AND scenario = 'slow'", '(r."seed" < :w0 AND ro."scenario" = :w1)',
+         {"w0": 3, "w1": "slow"}),
+        ("contact IN ('rigid', 'soft') OR NOT fell",
+         '(r."contact" IN (:w0, :w1) OR NOT ro."fell" = :w2)',
          {"w0": "rigid", "w1": "soft", "w2": True}),
-        ('"index" >= -1.5 and runs.id <> 2', '(ro."index" >= :w0 AND r."id" <> :w1)', {"w0": -1.5, "w1": 2}),
-        ("(seed = 0 OR seed == 1) AND mcot IS NOT NULL", '((r."seed" = :w0 OR r."seed" = :w1) AND ro."mcot" IS NOT NULL)',
+        ('"index" >= -1.5 and runs.id <> 2', '(ro."index" >= :w0 AND r."id" <> :w1)',
+         {"w0": -1.5, "w1": 2}),
+        ("(seed = 0 OR seed == 1) AND mcot IS NOT NULL",
+         '((r."seed" = :w0 OR r."seed" = :w1) AND ro."mcot" IS NOT NULL)',
          {"w0": 0, "w1": 1}),
         ("contact = 'it''s'", '(r."contact" = :w0)', {"w0": "it's"}),
         ("rollouts.created_at > '2020-01-01' AND seed NOT IN (4)",
@@ -65,7 +69,8 @@ def test_filter_selects_the_same_rollouts_as_pandas(hand_db):
     with engine.connect() as conn:
         everything = select_rollouts(conn)
         chosen = select_rollouts(conn, parse_filter("seed < 1 AND scenario = 'slow' AND NOT fell"))
-    expected = everything[(everything["seed"] < 1) & (everything["scenario"] == "slow") & ~everything["fell"]]
+    expected = everything[(everything["seed"] < 1) & (everything["scenario"] == "slow")
+                          & ~everything["fell"]]
     assert chosen["rollout_id"].tolist() == expected["rollout_id"].tolist()
     assert len(chosen) == 6  # rigid, soft and soft_report seed 0, 2 slow traversals each
 
@@ -78,7 +83,8 @@ def test_sql_statistics_equal_pandas_over_raw_rows(random_db):
         raw = pd.read_sql(text(
             "SELECT js.*, r.contact, r.seed, ro.scenario FROM joint_samples js "
             "JOIN rollouts ro ON ro.id = js.rollout_id JOIN runs r ON r.id = ro.run_id"), conn)
-        rollouts = pd.read_sql(text("SELECT ro.*, r.contact, r.seed FROM rollouts ro JOIN runs r ON r.id = ro.run_id"), conn)
+        rollouts = pd.read_sql(text("SELECT ro.*, r.contact, r.seed FROM rollouts ro "
+                                    "JOIN runs r ON r.id = ro.run_id"), conn)
     raw = raw[(raw["seed"] <= 1) | (raw["contact"] == "soft")]
     rollouts = rollouts[(rollouts["seed"] <= 1) | (rollouts["contact"] == "soft")]
     raw["abs_torque"] = raw["torque_nm"].abs()
@@ -95,7 +101,8 @@ def test_sql_statistics_equal_pandas_over_raw_rows(random_db):
             if row["metric"] not in sources:
                 continue
             frame = sources[row["metric"]]
-            values = frame[(frame["contact"] == row["contact"]) & (frame["scenario"] == row["scenario"])][row["metric"]]
+            values = frame[(frame["contact"] == row["contact"])
+                           & (frame["scenario"] == row["scenario"])][row["metric"]]
             values = values.dropna()
             assert (row["n"], row["mean"], row["sd"], row["max"]) == pytest.approx(
                 (len(values), values.mean(), values.std(ddof=1), values.max()), rel=1e-9)
@@ -134,7 +141,8 @@ def test_welch_interval_covers_the_true_difference_95_percent_of_the_time():
 
 def test_welch_interval_needs_two_values_per_side():
     assert welch_interval([1.0], [1.0, 2.0]) is None
-    # Hand case: s_a^2/n_a = 2.5/5 = 0.5, s_b^2/n_b = 4/3; df = (0.5 + 4/3)^2 / (0.5^2/4 + (4/3)^2/2).
+    # Hand case: s_a^2/n_a = 2.5/5 = 0.5, s_b^2/n_b = 4/3;
+    # df = (0.5 + 4/3)^2 / (0.5^2/4 + (4/3)^2/2).
     interval = welch_interval([1, 2, 3, 4, 5], [2, 4, 6])
     assert interval.diff == pytest.approx(-1.0)
     assert interval.df == pytest.approx((0.5 + 4 / 3) ** 2 / (0.25 / 4 + (16 / 9) / 2))

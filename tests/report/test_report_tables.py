@@ -41,7 +41,8 @@ def test_joint_and_robot_power_stats_match_hand_sums(report):
     # Power loss per joint {0.5, 0.5, 1, 1.5} x 4: mean 0.875,
     # sd^2 = 4 (0.375^2 + 0.375^2 + 0.125^2 + 0.625^2) / 15 = 2.75 / 15.
     s = stat(report, "slow", "rigid", "power_loss")
-    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx((16, 0.875, math.sqrt(2.75 / 15), 1.5))
+    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx(
+        (16, 0.875, math.sqrt(2.75 / 15), 1.5))
     # Total power per robot: step 0 = 1.5 + 1.5 = 3 W, step 1 = 4 + 2.5 = 6.5 W:
     # mean 4.75, sd^2 = 8 x 1.75^2 / 7 = 3.5.
     s = stat(report, "slow", "rigid", "total_power")
@@ -52,7 +53,8 @@ def test_joint_and_robot_power_stats_match_hand_sums(report):
     # soft_report (x3, 2 rollouts): |torque| {3, 6, 9, 12} x 2: mean 7.5,
     # sd^2 = 2 (4.5^2 + 1.5^2 + 1.5^2 + 4.5^2) / 7 = 90 / 7.
     s = stat(report, "slow", "soft_report", "abs_torque")
-    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx((8, 7.5, math.sqrt(90 / 7), 12.0))
+    assert (s["n"], s["mean"], s["sd"], s["max"]) == pytest.approx(
+        (8, 7.5, math.sqrt(90 / 7), 12.0))
     # fast: 2 rigid rollouts, |torque| {1, 2, 3, 4} x 2: sd^2 = 2 x 5 / 7.
     s = stat(report, "fast", "rigid", "abs_torque")
     assert (s["n"], s["mean"], s["sd"]) == pytest.approx((8, 2.5, math.sqrt(10 / 7)))
@@ -86,15 +88,17 @@ def test_traversal_table_display_labels_every_row_and_orders_rigid_first(report)
     assert display.loc["Traversals (n)", "soft_report mean ± sd"] == "2"
     for label in display.index[:-3]:
         assert any(k in label for k in ("per joint", "per robot", "per traversal")), label
-    assert [t.name for t in report.tables] == ["traversal_slow", "traversal_fast", "gait", "seeds", "outliers"]
+    assert [t.name for t in report.tables] == ["traversal_slow", "traversal_fast", "gait", "seeds",
+                                               "outliers"]
 
 
 def test_seeds_table_welch_interval_by_hand(report):
     data = table(report, "seeds").data
-    slow = data[(data["scenario"] == "slow") & (data["metric"] == "distance_m")].set_index("contact")
+    slow = data[(data["scenario"] == "slow")
+                & (data["metric"] == "distance_m")].set_index("contact")
     # Per-run means: rigid 2 (seed 0) and 4 (seed 1); soft 1 and 3; soft_report 6 (1 run).
-    assert (slow.loc["rigid", "mean"], slow.loc["rigid", "sd"], slow.loc["rigid", "n_seeds"]) == pytest.approx(
-        (3.0, math.sqrt(2), 2))
+    assert (slow.loc["rigid", "mean"], slow.loc["rigid", "sd"],
+            slow.loc["rigid", "n_seeds"]) == pytest.approx((3.0, math.sqrt(2), 2))
     assert slow.loc["soft_report", "n_seeds"] == 1 and math.isnan(slow.loc["soft_report", "sd"])
     # Welch: s^2/n = 2/2 = 1 for both, se = sqrt 2, df = (1 + 1)^2 / (1/1 + 1/1) = 2;
     # t_{0.975, 2} = 4.3027 (Student's table), half width 4.3027 sqrt 2 = 6.0849.
@@ -103,12 +107,15 @@ def test_seeds_table_welch_interval_by_hand(report):
     assert diff["welch_df"] == pytest.approx(2.0)
     assert (diff["ci_low"], diff["ci_high"]) == pytest.approx((1 - 6.0849, 1 + 6.0849), abs=1e-3)
     display = table(report, "seeds").display
-    assert display.loc[("slow", "Distance (m, per traversal)"), "rigid - soft_report [95 % CI]"] == "n/a (1 seed)"
-    assert display.loc[("slow", "Distance (m, per traversal)"), "rigid mean ± sd (n seeds)"] == "3 ± 1.41 (2)"
+    distance = ("slow", "Distance (m, per traversal)")
+    assert display.loc[distance, "rigid - soft_report [95 % CI]"] == "n/a (1 seed)"
+    assert display.loc[distance, "rigid mean ± sd (n seeds)"] == "3 ± 1.41 (2)"
     # Mean mechanical power per robot: 3 W in every rigid run and 6 W in every soft run:
     # zero spread, so the interval is the point -3.
-    power = data[(data["scenario"] == "slow") & (data["metric"] == "mech_power")].set_index("contact")
-    assert (power.loc["rigid - soft", "ci_low"], power.loc["rigid - soft", "ci_high"]) == (-3.0, -3.0)
+    power = data[(data["scenario"] == "slow")
+                 & (data["metric"] == "mech_power")].set_index("contact")
+    assert (power.loc["rigid - soft", "ci_low"],
+            power.loc["rigid - soft", "ci_high"]) == (-3.0, -3.0)
 
 
 def test_gait_table_trot_on_rigid_and_standing_on_soft(report):
@@ -117,7 +124,8 @@ def test_gait_table_trot_on_rigid_and_standing_on_soft(report):
     # Period 4 steps of 0.02 s: duty 2/4, 1 / 0.08 s = 12.5 Hz, touchdowns 4 steps x 0.025 m
     # = 0.1 m apart, swing apex 0.05 m above the touchdown point, stance slip 0.01 m/s.
     assert (rigid["duty_factor"], rigid["stride_frequency_hz"], rigid["stride_length_m"],
-            rigid["swing_height_m"], rigid["slip_m_s"]) == pytest.approx((0.5, 12.5, 0.1, 0.05, 0.01))
+            rigid["swing_height_m"], rigid["slip_m_s"]) == pytest.approx(
+                (0.5, 12.5, 0.1, 0.05, 0.01))
     assert (rigid["gait"], rigid["gait_count"], rigid["traversals"]) == ("trot", 4, 4)
     soft = gait.loc[("slow", "soft")]
     assert soft["duty_factor"] == 1.0 and soft["gait"] == "standing"
@@ -143,7 +151,8 @@ def test_planted_outlier_is_listed_with_its_replay_keys():
     # median 10, |x - 10| = {0, 1, 1, 0, .5, .5, 40} -> MAD 0.5; threshold 10 + 3 x 1.4826 x 0.5.
     assert len(found) == 2
     energy = found[found["metric"] == "total_energy_j"].iloc[0]
-    assert (energy["rollout_id"], energy["traversal_index"], energy["eval_seed"], energy["seed"]) == (7, 6, 99, 4)
+    assert (energy["rollout_id"], energy["traversal_index"], energy["eval_seed"],
+            energy["seed"]) == (7, 6, 99, 4)
     assert energy["threshold"] == pytest.approx(10 + 3 * MAD_TO_SD * 0.5)
     # Peak power: six equal values (MAD 0), so anything above the median stands out.
     assert found[found["metric"] == "total_power_max"].iloc[0]["rollout_id"] == 7
@@ -165,7 +174,8 @@ def test_student_t_quantile_tails_and_symmetry():
     assert student_t_quantile(0.9, 1) == pytest.approx(math.tan(0.4 * math.pi), rel=1e-9)
     # df = 2 has the closed form t = (2p - 1) sqrt(2 / (4 p (1 - p))).
     p = 0.99
-    assert student_t_quantile(p, 2) == pytest.approx((2 * p - 1) * math.sqrt(2 / (4 * p * (1 - p))), rel=1e-9)
+    assert student_t_quantile(p, 2) == pytest.approx(
+        (2 * p - 1) * math.sqrt(2 / (4 * p * (1 - p))), rel=1e-9)
 
 
 def test_gait_of_unflagged_samples_uses_the_one_stance_rule():
@@ -222,4 +232,5 @@ def test_bottomed_fraction_is_summarised_next_to_the_outcome_flags(tmp_path):
     row = "Bottomed (fraction of foot samples on the ground under the soil, per traversal)"
     assert labels.index(row) + 1 == labels.index("Fell (fraction of traversals)")
     # mean 0.5, sd sqrt((0.25^2 + 0.25^2) / 1) = 0.354, max 0.75
-    assert (display.loc[row, "soft mean ± sd"], display.loc[row, "soft max"]) == ("0.5 ± 0.354", "0.75")
+    assert (display.loc[row, "soft mean ± sd"],
+            display.loc[row, "soft max"]) == ("0.5 ± 0.354", "0.75")

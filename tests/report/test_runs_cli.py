@@ -40,7 +40,8 @@ def test_json_gives_wall_time_from_start_to_finish(gait_db, capsys):
     assert runs[1]["wall_time_s"] == 784.0
     assert runs[2]["wall_time_s"] is None  # never started
     assert runs[3]["error"] == "RuntimeError: simulation diverged"
-    assert (runs[2]["parent_run_id"], runs[2]["iterations_done"], runs[2]["iterations_planned"]) == (1, 20, 20)
+    assert (runs[2]["parent_run_id"], runs[2]["iterations_done"],
+            runs[2]["iterations_planned"]) == (1, 20, 20)
 
     assert main(["--db", url]) == 0
     assert "13:04" in capsys.readouterr().out
@@ -80,7 +81,8 @@ def test_missing_database_file_exits_2_and_creates_nothing(tmp_path, capsys):
 
 
 def test_console_script_runs_as_a_process(gait_db):
-    done = subprocess.run([sys.executable, "-m", "lunarexp.cli.runs", "--db", gait_db[0], "--format", "json"],
+    done = subprocess.run([sys.executable, "-m", "lunarexp.cli.runs", "--db", gait_db[0],
+                           "--format", "json"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert len(json.loads(done.stdout)["runs"]) == 3

@@ -34,7 +34,8 @@ def check(name: str, snap: StepSnapshot, expected, **params):
 def test_track_lin_vel_is_a_gaussian_of_the_planar_error():
     cmd = np.array([[0.5, 0.0, 0.0], [0.2, 0.0, 0.0]])
     # env 0: error (0.3, -0.1) -> |e|^2 = 0.1 -> exp(-0.4); vertical velocity is ignored.
-    # env 1: standing still under 0.2 m/s -> exp(-0.04 / 0.25) = exp(-0.16) = 0.852 (docs/conventions.md, "Tracking width").
+    # env 1: standing still under 0.2 m/s -> exp(-0.04 / 0.25) = exp(-0.16) = 0.852
+    # (docs/conventions.md, "Tracking width").
     v = np.array([[0.2, 0.1, 0.7], [0.0, 0.0, 0.0]])
     check("track_lin_vel", snapshot(cmd=cmd, base_linvel_b=v), [math.exp(-0.4), math.exp(-0.16)])
 

@@ -105,9 +105,11 @@ def test_augmentation_stacks_the_batch_and_its_mirror_images():
     aug_obs, aug_actions = augmentation(("left_right",))(obs=obs, actions=actions)
     assert aug_obs.batch_size[0] == 6 and aug_actions.shape == (6, 12)
     torch.testing.assert_close(aug_obs["policy"][:3], obs["policy"])
-    torch.testing.assert_close(aug_obs["critic"][3:], mirror_critic_obs(obs["critic"], "left_right"))
+    torch.testing.assert_close(aug_obs["critic"][3:],
+                               mirror_critic_obs(obs["critic"], "left_right"))
     torch.testing.assert_close(aug_actions[3:], mirror_joints(actions, "left_right"))
-    assert augmentation(("left_right", "front_back"))(obs=None, actions=actions)[1].shape == (12, 12)
+    augment = augmentation(("left_right", "front_back"))
+    assert augment(obs=None, actions=actions)[1].shape == (12, 12)
 
 
 @pytest.mark.parametrize("mirror", MIRROR_NAMES)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # References to material outside the repository, as they appeared before the docs/ pages.
-OUTSIDE = re.compile(r"NOTES\.md|NOTES slip|NOTES \d|\bslips? \d\b(?!\.)|shared/reference|API-FACTS|/work/")
+OUTSIDE = re.compile(
+    r"NOTES\.md|NOTES slip|NOTES \d|\bslips? \d\b(?!\.)|shared/reference|API-FACTS|/work/")
 THIS_FILE = Path(__file__).resolve().relative_to(ROOT).as_posix()
 
 

@@ -60,7 +60,8 @@ def _as_vectors(x: np.ndarray, contact: np.ndarray, name: str) -> np.ndarray:
     arr = np.asarray(x, dtype=float)
     c_shape = np.shape(contact)
     if arr.shape[:-1] != c_shape or arr.shape[-1] != 3:
-        raise ValueError(f"{name} must be (..., T, F, 3) matching contact {c_shape}, got {arr.shape}")
+        raise ValueError(
+            f"{name} must be (..., T, F, 3) matching contact {c_shape}, got {arr.shape}")
     return arr
 
 

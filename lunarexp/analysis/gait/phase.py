@@ -1,10 +1,10 @@
 """Touchdown phases between the feet and the gait they make (trot, pace, walk, ...).
 
 Phases are in cycles, [0, 1), relative to the stride of the front-left foot (between two
-of its touchdowns); a foot's offset is the circular mean of the phases of its touchdowns. The order of the feet
-(the columns of ``contact``, the entries of offsets) is a ``feet`` argument, a
-permutation of :data:`lunarexp.analysis.gait.events.FEET`; :data:`GAIT_TEMPLATES` name
-each foot, so any order works.
+of its touchdowns); a foot's offset is the circular mean of the phases of its touchdowns.
+The order of the feet (the columns of ``contact``, the entries of offsets) is a ``feet``
+argument, a permutation of :data:`lunarexp.analysis.gait.events.FEET`;
+:data:`GAIT_TEMPLATES` name each foot, so any order works.
 """
 
 from __future__ import annotations

@@ -145,10 +145,12 @@ def stance_from_force(normal_force_n: np.ndarray, dt_s: float,
     """
     _check_dt(dt_s)
     contact = contact_from_force(normal_force_n, rule.touchdown_n, rule.liftoff_n)
-    return drop_short_phases(contact, _steps(rule.min_stance_s, dt_s), _steps(rule.min_swing_s, dt_s))
+    return drop_short_phases(contact, _steps(rule.min_stance_s, dt_s),
+                             _steps(rule.min_swing_s, dt_s))
 
 
-def drop_short_phases(contact: np.ndarray, min_stance_steps: int, min_swing_steps: int) -> np.ndarray:
+def drop_short_phases(contact: np.ndarray, min_stance_steps: int,
+                      min_swing_steps: int) -> np.ndarray:
     """Stance flags with short phases absorbed by their neighbours.
 
     First every swing shorter than ``min_swing_steps`` samples becomes stance (flicker in a
@@ -158,7 +160,8 @@ def drop_short_phases(contact: np.ndarray, min_stance_steps: int, min_swing_step
     """
     c = _as_contact(contact)
     if min_stance_steps < 0 or min_swing_steps < 0:
-        raise ValueError(f"minimum durations must be >= 0, got {min_stance_steps}, {min_swing_steps}")
+        raise ValueError(
+            f"minimum durations must be >= 0, got {min_stance_steps}, {min_swing_steps}")
     series_first = np.moveaxis(c, -2, -1)  # (..., F, T)
     flat = series_first.reshape(math.prod(series_first.shape[:-1]), c.shape[-2]).copy()
     for trace in flat:

@@ -45,7 +45,8 @@ def plot_distributions(
     data = df[[by, metric]].dropna()
     if data.empty:
         raise ValueError(f"no finite values of {metric!r} to plot")
-    groups = [(str(key), grp[metric].to_numpy(dtype=float)) for key, grp in data.groupby(by, sort=True)]
+    groups = [(str(key), grp[metric].to_numpy(dtype=float))
+              for key, grp in data.groupby(by, sort=True)]
     edges = np.histogram_bin_edges(data[metric].to_numpy(dtype=float), bins=bins)
 
     fig = _figure((10, 4))
@@ -103,8 +104,8 @@ def plot_metric_overlay(
         finite = values[np.isfinite(values)]
         marked = dict((marks or {}).get(metric, {}))
         span = np.concatenate([finite.to_numpy(), np.array(list(marked.values()), dtype=float)])
-        edges = np.histogram_bin_edges(finite.to_numpy(), bins=bins,
-                                       range=(span.min(), span.max()) if span.min() < span.max() else None)
+        span_range = (span.min(), span.max()) if span.min() < span.max() else None
+        edges = np.histogram_bin_edges(finite.to_numpy(), bins=bins, range=span_range)
         for g in groups:
             v = values[(df[by] == g) & np.isfinite(values)].to_numpy()
             if not len(v):

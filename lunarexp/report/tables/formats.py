@@ -27,7 +27,8 @@ def render(table: ReportTable, fmt_name: str) -> str:
         return table.data.to_csv(index=False)
     frame = table.display.reset_index()
     if fmt_name == "markdown":
-        body = tabulate(frame, headers="keys", tablefmt="github", showindex=False, disable_numparse=True) if len(frame) else ""
+        body = tabulate(frame, headers="keys", tablefmt="github", showindex=False,
+                        disable_numparse=True) if len(frame) else ""
         notes = "".join(f"\n{n}\n" for n in table.notes)
         return f"## {table.title}\n\n{body}\n{notes}"
     if fmt_name == "latex":

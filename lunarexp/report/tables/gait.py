@@ -53,7 +53,8 @@ def rollout_gait(feet: pd.DataFrame, dt_s: float,
         return None
     contact = stance.to_numpy()
     wide = feet.pivot(index="step", columns="foot")
-    pos = np.stack([wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"], axis=-1)
+    pos = np.stack([wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"],
+                   axis=-1)
     slip = wide["slip_speed_m_s"][list(FOOT_NAMES)].to_numpy(float)
     return gait_summary(contact, pos, slip, dt_s, feet=LEGS)
 
@@ -73,8 +74,10 @@ def gait_table(gaits: pd.DataFrame) -> ReportTable:
                         **means.to_dict(), "gait": top, "gait_count": int(counts[top])})
     display = pd.DataFrame(rows)
     if not display.empty:
-        rank = {"Scenario": scenario_order(display["Scenario"]), "Contact": contact_order(display["Contact"])}
-        display = display.sort_values(["Scenario", "Contact"], key=lambda c: c.map(rank[c.name].index))
+        rank = {"Scenario": scenario_order(display["Scenario"]),
+                "Contact": contact_order(display["Contact"])}
+        display = display.sort_values(["Scenario", "Contact"],
+                                      key=lambda c: c.map(rank[c.name].index))
         display = display.set_index(["Scenario", "Contact"])
     return ReportTable(
         name="gait",

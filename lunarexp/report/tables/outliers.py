@@ -27,7 +27,8 @@ def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
     """Traversals with a value > median + n_mads x MAD (scaled, see module docstring) of
     their contact and scenario, with what it takes to replay them."""
     keys = ["run_id", "contact", "seed", "scenario", "traversal_index", "eval_seed", "rollout_id"]
-    frame = rollouts.merge(power_partials[["rollout_id", "total_power_max"]], on="rollout_id", how="left")
+    frame = rollouts.merge(power_partials[["rollout_id", "total_power_max"]], on="rollout_id",
+                           how="left")
     found = []
     for _, grp in frame.groupby(["contact", "scenario"], sort=True):
         for metric in OUTLIER_METRICS:
@@ -38,7 +39,8 @@ def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
             hit = grp[values > threshold]
             for _, row in hit.iterrows():
                 found.append({**{k: row[k] for k in keys}, "metric": metric,
-                              "value": float(row[metric]), "median": median, "threshold": threshold})
+                              "value": float(row[metric]), "median": median,
+                              "threshold": threshold})
     data = pd.DataFrame(found, columns=[*keys, "metric", "value", "median", "threshold"])
     display = data.assign(
         metric=data["metric"].map(OUTLIER_METRICS),

@@ -37,14 +37,16 @@ METRIC_LABELS = {
     "fell": "Fell (fraction of traversals)",
     "diverged": "Diverged (fraction of traversals)",
 }
-"""Row labels of the traversal tables: unit and what one value is (docs/conventions.md, "Power-table semantics")."""
+"""Row labels of the traversal tables: unit and what one value is (docs/conventions.md,
+"Power-table semantics")."""
 
 
 def _combine(frame: pd.DataFrame, prefix: str, by: list[str]) -> pd.DataFrame:
     """Add up the partials ``prefix_n/_s/_ss`` and take the max of ``prefix_max`` per group."""
     cols = [f"{prefix}_{k}" for k in ("n", "s", "ss", "max")]
     grouped = frame.groupby(by, sort=True)[cols]
-    agg = grouped.agg({cols[0]: "sum", cols[1]: "sum", cols[2]: "sum", cols[3]: "max"}).reset_index()
+    agg = grouped.agg({cols[0]: "sum", cols[1]: "sum", cols[2]: "sum",
+                       cols[3]: "max"}).reset_index()
     mean, sd = stats_from_sums(agg[cols[0]], agg[cols[1]], agg[cols[2]])
     return pd.DataFrame(
         {**{k: agg[k] for k in by}, "metric": prefix, "n": agg[cols[0]].astype("int64"),
@@ -77,12 +79,14 @@ def without_electronics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
     partials = pd.concat(
         [power_partials,
          _shifted(power_partials, "power_loss", "power_loss_no_elec", p_elec_w),
-         _shifted(power_partials, "total_power", "total_power_no_elec", p_elec_w * joints_per_step)],
+         _shifted(power_partials, "total_power", "total_power_no_elec",
+                  p_elec_w * joints_per_step)],
         axis=1)
     joint_samples = rollouts[["rollout_id"]].merge(
         power_partials[["rollout_id", "power_loss_n"]], on="rollout_id", how="left")["power_loss_n"]
     energy = (rollouts["total_energy_j"].astype(float).to_numpy()
-              - p_elec_w * joint_samples.to_numpy(float) * rollouts["dt_s"].astype(float).to_numpy())
+              - p_elec_w * joint_samples.to_numpy(float)
+              * rollouts["dt_s"].astype(float).to_numpy())
     return rollouts.assign(total_energy_no_elec_j=energy), partials
 
 
@@ -110,7 +114,8 @@ def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
                           "total_energy_no_elec_j", by))
     out = pd.concat(parts, ignore_index=True)
     rank = list(METRIC_LABELS).index
-    return out.sort_values(["scenario", "contact", "metric"], key=lambda c: c.map(rank) if c.name == "metric" else c,
+    return out.sort_values(["scenario", "contact", "metric"],
+                           key=lambda c: c.map(rank) if c.name == "metric" else c,
                            ignore_index=True)
 
 
