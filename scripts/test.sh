@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests, installs
-# Chromium for the report's browser test, and runs the whole test suite. This is the
-# README's test command and what .ci/run calls.
+# Chromium for the report's browser test, lints with ruff (pyproject.toml's rules; a finding
+# fails the run) and runs the whole test suite. This is the README's test command and what
+# .ci/run calls.
 #   bash scripts/test.sh [--latest] [pytest arguments]
 # --latest sets up the newest versions pyproject.toml allows instead of requirements.lock.
 set -euo pipefail
@@ -17,4 +18,5 @@ fi
 if ! bash .ci/chromium.sh; then
   echo "test: chromium could not be installed; the report's browser test will be skipped" >&2
 fi
+.venv/bin/ruff check .
 exec .venv/bin/python -m pytest "$@"
