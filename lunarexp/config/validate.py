@@ -6,8 +6,9 @@ Each failure names the key and what is allowed; all failures are reported at onc
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -76,9 +77,10 @@ def validate(cfg: DictConfig) -> None:
                 "three finite angles [yaw, pitch, knee] in rad")
     if not c.problems:
         q0, lo, hi = (list(c.get(k)) for k in ("robot.default_q", "robot.q_min", "robot.q_max"))
-        if not all(a <= b <= d for a, b, d in zip(lo, q0, hi)):
+        if not all(a <= b <= d for a, b, d in zip(lo, q0, hi, strict=True)):
             c.problems.append(
-                f"robot.default_q = {q0}: must lie within [robot.q_min, robot.q_max] = [{lo}, {hi}]")
+                f"robot.default_q = {q0}: must lie within [robot.q_min, robot.q_max] = "
+                f"[{lo}, {hi}]")
 
     # contact
     c.positive("contact.physics_hz", "contact.zeta", "contact.soil_depth_m",
