@@ -118,7 +118,7 @@ def test_energy_batches_and_rejects_bad_dt():
         mech_energy_j(np.ones(10), 0.1)  # no joint axis
 
 
-def test_mcot_notes_slip6_example():
+def test_mcot_of_the_report_table_example():
     # docs/conventions.md, "Power-table semantics":
     # 2.27 W x 50 s / (13.5 kg x 1.62 m/s^2 x 10.6 m) = 0.49.
     assert mcot(2.27 * 50, 13.5, 1.62, 10.6) == pytest.approx(113.5 / 231.822, rel=1e-6)

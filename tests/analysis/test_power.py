@@ -93,7 +93,7 @@ def test_invalid_motor_params_raise(bad):
         dataclasses.replace(DT50M, **bad)
 
 
-def test_notes_slip6_per_joint_loss_and_per_robot_total():
+def test_report_table_per_joint_loss_and_per_robot_total():
     # docs/conventions.md, "Power-table semantics": robot mechanical 2.27 W + 12 joints
     # x 0.474 W per-joint loss = 7.96 W.
     # Build 12 joints each with P_mech = 2.27/12 W whose loss is 0.474 W, pick tau to match.

@@ -24,7 +24,7 @@ TABLE = [
 
 
 @pytest.mark.parametrize("beta, gamma, alpha_z, alpha_x", TABLE)
-def test_generic_alpha_reproduces_notes_table(beta, gamma, alpha_z, alpha_x):
+def test_generic_alpha_reproduces_the_hand_checked_table(beta, gamma, alpha_z, alpha_x):
     got_x, got_z = generic_alpha(beta, gamma)
     assert round(float(got_z), 3) == pytest.approx(alpha_z, abs=1e-12)
     assert round(float(got_x), 3) == pytest.approx(alpha_x, abs=1e-12)

@@ -107,7 +107,7 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
 
 
 @pytest.mark.parametrize(
-    "zeta, notes_depth_m, tol",
+    "zeta, derived_depth_m, tol",
     [
         # docs/conventions.md, "Zeta units": ~20 mm static depth for the corrected zeta. The
         # foot stops near 35 mm, below R, where the whole dome is in and the mesh resolves
@@ -120,9 +120,9 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0):
         (2.15e7, 0.0017, 0.15),
     ],
 )
-def test_foot_released_at_the_surface_rests_at_the_plastic_depth(zeta, notes_depth_m, tol):
+def test_foot_released_at_the_surface_rests_at_the_plastic_depth(zeta, derived_depth_m, tol):
     static = analytic_resting_depth_m(zeta)
-    assert static == pytest.approx(notes_depth_m, rel=0.05)
+    assert static == pytest.approx(derived_depth_m, rel=0.05)
     expected = plastic_resting_depth_m(zeta)
     # For F ~ d^2 the plastic depth would be sqrt(3) x static: the grains do not push back.
     assert 1.5 * static < expected < 1.9 * static

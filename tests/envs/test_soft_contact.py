@@ -66,7 +66,7 @@ def plastic_landing_depth_m(zeta: float, fall_m: float, load_n: float = LOAD_N) 
     return 0.5 * (lo + hi)
 
 
-def test_cap_integral_reproduces_the_notes_resting_depths():
+def test_cap_integral_reproduces_the_derived_static_depths():
     # docs/conventions.md, "Zeta units": ~20 mm at 2.1e5 and ~1.7 mm at 2.15e7 for 5.5 N on a
     # 3 cm foot.
     assert resting_depth_m(2.08e5) == pytest.approx(0.020, rel=0.05)
