@@ -11,7 +11,8 @@ quaternions w, x, y, z. Decisions taken where the report's Algorithm 1 is loose
 1.000, so they are also the fit normalised by the vertical-intrusion coefficient. Here
 sigma_Pa = zeta_n_m3 x alpha_generic(beta, gamma) x depth_m, i.e. zeta_n_m3 *is* the
 medium's alpha_z(0, pi/2) in N/m^3 (poppy seeds: 0.488 N/cm^3 = 4.88e5 N/m^3). The
-report's 2.15e7 multiplied by 1e8 instead of 1e6; see ``ZETA_PRESETS_N_M3``.
+report's 2.15e7 multiplied by 1e8 instead of 1e6 (presets ``contact=soft`` and
+``contact=soft_report``, derivations in conf/contact/).
 
 **Segment velocity.** v_s = v_f + omega x r, r from the foot origin to the face
 centroid (rigid-body kinematics; the report wrote r x omega).
@@ -79,7 +80,6 @@ from lunarexp.contact.rft_kernel import (
 
 __all__ = [
     "RFTParams",
-    "ZETA_PRESETS_N_M3",
     "generic_alpha",
     "hemisphere_foot",
     "rft_foot_wrenches",
@@ -87,17 +87,6 @@ __all__ = [
     "rotmat_from_quat_wxyz",
     "wrench_on_flat_ground",
 ]
-
-ZETA_PRESETS_N_M3 = {
-    # Report's value as published: 0.488 N/cm^3 x 1e8 x 0.165 (lunar/earth g) x 1500/580
-    # (JSC-1A / poppy-seed density), i.e. with the 1e8 slip. Resting depth ~1.7 mm.
-    "report_published": 2.15e7,
-    # Same derivation with the correct 1e6: 0.488 x 1e6 x 0.165 x 1500/580. ~20 mm.
-    "report_corrected": 2.1e5,
-    # 3D-RFT media scale of Agarwal et al., rho g (894 mu^3 - 386 mu^2 + 89 mu), for
-    # 1500 kg/m^3 in lunar gravity, mu = tan(35..40 deg): ~4e5..8e5; midpoint.
-    "agarwal_scaling": 6.0e5,
-}
 
 
 def generic_alpha(beta, gamma):

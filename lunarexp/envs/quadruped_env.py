@@ -45,7 +45,7 @@ from lunarexp.envs.commands import sample_commands
 from lunarexp.envs.step_record import StepRecord
 from lunarexp.envs.termination import surface_gaps_m, surface_probes
 from lunarexp.rewards import RewardManager, StepSnapshot
-from lunarexp.robot.model import LEGS, build_model
+from lunarexp.robot.model import build_model
 from lunarexp.terrain import Terrain
 
 HISTORY = 7
@@ -123,7 +123,6 @@ class QuadrupedEnv(VecEnv):
         ug = self.info.undesired_geoms
         self.undesired_probes = surface_probes(self.model.geom_type[ug], self.model.geom_size[ug])
         self.divergence_resets = 0
-        self._step_divergences = 0
         # Evaluation sets measure_physics_rate: joint torque and power are then accumulated
         # at every physics substep into joint_interval, for both contact models alike.
         # Training leaves it off: rigid steps in one C call, and the power reward reads
@@ -458,12 +457,3 @@ class QuadrupedEnv(VecEnv):
     # ------------------------------------------------------------------ helpers for analysis
     def foot_positions_w(self) -> np.ndarray:
         return self.site_xpos[:, self.info.foot_sites].copy()
-
-    def foot_slip_speed(self) -> np.ndarray:
-        """(N, 4) horizontal foot speed, m/s."""
-        _, _, linvel, _ = self.foot_state()
-        return np.linalg.norm(linvel[..., :2], axis=-1)
-
-    @property
-    def leg_names(self) -> tuple[str, ...]:
-        return LEGS
