@@ -58,10 +58,15 @@ class _Checker:
 def validate(cfg: DictConfig) -> None:
     """Raise ConfigError listing every invalid value of a composed config."""
     c = _Checker(cfg)
-
     c.check("seed", lambda v: isinstance(v, int) and v >= 0, "an integer >= 0")
+    for check_section in _SECTIONS:
+        check_section(c)
+    if c.problems:
+        raise ConfigError("invalid lunarexp config:\n  " + "\n  ".join(c.problems))
 
-    # robot
+
+def _check_robot(c: _Checker) -> None:
+    """Robot."""
     c.positive(
         "robot.base_mass_kg", "robot.hip_radius_m", "robot.yaw_link_m", "robot.thigh_m",
         "robot.shank_m", "robot.link_density_kg_m", "robot.link_radius_m",
@@ -82,7 +87,9 @@ def validate(cfg: DictConfig) -> None:
                 f"robot.default_q = {q0}: must lie within [robot.q_min, robot.q_max] = "
                 f"[{lo}, {hi}]")
 
-    # contact
+
+def _check_contact(c: _Checker) -> None:
+    """Contact."""
     c.positive("contact.physics_hz", "contact.zeta", "contact.soil_depth_m",
                "contact.max_force_n", "contact.stick_stiffness_n_m")
     c.nonneg("contact.v_static_m_s", "contact.contact_force_threshold_n",
@@ -106,18 +113,24 @@ def validate(cfg: DictConfig) -> None:
                 f"contact.physics_hz = {physics_hz}: must be a whole multiple of "
                 f"env.control_hz = {control_hz}")
 
-    # physics
+
+def _check_physics(c: _Checker) -> None:
+    """Physics."""
     for key in ("physics.iterations", "physics.ls_iterations"):
         c.check(key, lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1,
                 "an integer >= 1")
 
-    # terrain
+
+def _check_terrain(c: _Checker) -> None:
+    """Terrain."""
     c.positive("terrain.size_m", "terrain.resolution_m", "terrain.wavelength_m")
     c.nonneg("terrain.max_height_m")
     c.check("terrain.octaves", lambda v: isinstance(v, int) and 1 <= v <= 8, "an integer in [1, 8]")
     c.check("terrain.difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
 
-    # reward: names are checked against the registry of terms
+
+def _check_reward(c: _Checker) -> None:
+    """Reward: names are checked against the registry of terms."""
     from lunarexp.rewards.terms import TERMS, term_param_problems
 
     weights = c.get("reward.weights") or {}
@@ -133,7 +146,9 @@ def validate(cfg: DictConfig) -> None:
     for name, params in (c.get("reward.params") or {}).items():
         c.problems.extend(term_param_problems(name, dict(params)))
 
-    # curriculum
+
+def _check_curriculum(c: _Checker) -> None:
+    """Curriculum."""
     c.check("curriculum.reference_iterations", lambda v: isinstance(v, int) and v >= 1,
             "an integer >= 1")
     for key in ("smoothing_off_iterations", "smoothing_ramp_iterations", "terrain_start_rigid",
@@ -143,7 +158,9 @@ def validate(cfg: DictConfig) -> None:
             "an integer >= 1")
     c.nonneg("curriculum.terrain_difficulty_per_iteration")
 
-    # ppo
+
+def _check_ppo(c: _Checker) -> None:
+    """Ppo."""
     for key in ("ppo.actor_hidden_dims", "ppo.critic_hidden_dims"):
         c.check(key, lambda v: len(v) >= 1 and all(isinstance(x, int) and x >= 1 for x in v),
                 "a non-empty list of positive layer widths")
@@ -163,7 +180,9 @@ def validate(cfg: DictConfig) -> None:
                 "ppo.save_interval"):
         c.check(key, lambda v: isinstance(v, int) and v >= 1, "an integer >= 1")
 
-    # scale
+
+def _check_scale(c: _Checker) -> None:
+    """Scale."""
     c.check("scale.num_envs", lambda v: isinstance(v, int) and v >= 1, "an integer >= 1")
     c.check("scale.iterations", lambda v: isinstance(v, int) and v >= 0,
             "an integer >= 0 (0 evaluates the untrained policy)")
@@ -179,7 +198,9 @@ def validate(cfg: DictConfig) -> None:
                 f"ppo.num_mini_batches = {c.get('ppo.num_mini_batches')}: must be <= "
                 f"scale.num_envs x ppo.num_steps_per_env = {batch}")
 
-    # eval
+
+def _check_eval(c: _Checker) -> None:
+    """Eval."""
     scenarios = c.get("eval.scenarios") or []
     if not scenarios:
         c.problems.append("eval.scenarios: must list at least one scenario")
@@ -199,7 +220,9 @@ def validate(cfg: DictConfig) -> None:
         c.check("eval.friction", lambda v: _finite(v) and v > 0,
                 "null (training's randomisation) or a sliding friction > 0, finite")
 
-    # env
+
+def _check_env(c: _Checker) -> None:
+    """Env."""
     c.positive("env.control_hz", "env.episode_s", "env.action_scale", "env.command_resample_s",
                "env.gravity_m_s2", "env.fall_tilt_rad", "env.max_base_speed_m_s",
                "env.max_joint_speed_rad_s")
@@ -207,17 +230,34 @@ def validate(cfg: DictConfig) -> None:
     for key in ("env.cmd_vx_range", "env.cmd_vy_range", "env.cmd_yaw_rate_range"):
         c.interval(key)
 
-    # db
+
+def _check_db(c: _Checker) -> None:
+    """Db."""
     c.check("db.url", _valid_url, "a SQLAlchemy URL, e.g. sqlite:///results/lunarexp.db or "
             "postgresql+psycopg://user:pw@host/db")
 
-    # runtime
+
+def _check_runtime(c: _Checker) -> None:
+    """Runtime."""
     for key in ("runtime.sim_threads", "runtime.torch_threads"):
         c.check(key, lambda v: isinstance(v, int) and v >= 0, "an integer >= 0 (0 = all cores)")
 
-    if c.problems:
-        raise ConfigError("invalid lunarexp config:\n  " + "\n  ".join(c.problems))
 
+_SECTIONS = (
+    _check_robot,
+    _check_contact,
+    _check_physics,
+    _check_terrain,
+    _check_reward,
+    _check_curriculum,
+    _check_ppo,
+    _check_scale,
+    _check_eval,
+    _check_env,
+    _check_db,
+    _check_runtime,
+)
+"""Every config section's checks, in the order their problems are reported."""
 
 def _valid_url(url: Any) -> bool:
     from sqlalchemy.engine import make_url
