@@ -408,16 +408,7 @@ class QuadrupedEnv(VecEnv):
         extras["log"]["/episode/terminations"] = float(terminated.sum())
         self.divergence_resets += int(diverged.sum())
         if self.record_steps:  # before the automatic resets below overwrite the state
-            extras["step"] = StepRecord(
-                snapshot=snap, qpos=self.qpos.copy(), base_pos_w=self.base_pos_w.copy(),
-                foot_pos_w=self.foot_positions_w(),
-                foot_slip_m_s=np.linalg.norm(foot_linvel[..., :2], axis=-1),
-                foot_normal_force_n=self.foot_normal_force_n.copy(),
-                foot_sinkage_m=None if self.foot_sinkage_m is None else self.foot_sinkage_m.copy(),
-                foot_bottomed=self.foot_bottomed.copy(),
-                joint_means=self.joint_interval.means() if self.measure_physics_rate else None,
-                terminated=terminated, time_out=time_out, diverged=diverged,
-            )
+            extras["step"] = self._step_record(snap, foot_linvel, terminated, time_out, diverged)
         done_ids = np.nonzero(done)[0]
         if len(done_ids):
             self.reset_idx(done_ids)
@@ -426,6 +417,19 @@ class QuadrupedEnv(VecEnv):
         obs = self._observations()
         return (obs, torch.as_tensor(reward, dtype=torch.float32),
                 torch.as_tensor(done, dtype=torch.long), extras)
+
+    def _step_record(self, snap, foot_linvel, terminated, time_out, diverged) -> StepRecord:
+        sinkage = self.foot_sinkage_m
+        return StepRecord(
+            snapshot=snap, qpos=self.qpos.copy(), base_pos_w=self.base_pos_w.copy(),
+            foot_pos_w=self.foot_positions_w(),
+            foot_slip_m_s=np.linalg.norm(foot_linvel[..., :2], axis=-1),
+            foot_normal_force_n=self.foot_normal_force_n.copy(),
+            foot_sinkage_m=None if sinkage is None else sinkage.copy(),
+            foot_bottomed=self.foot_bottomed.copy(),
+            joint_means=self.joint_interval.means() if self.measure_physics_rate else None,
+            terminated=terminated, time_out=time_out, diverged=diverged,
+        )
 
     def _diverged(self) -> np.ndarray:
         finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)

@@ -214,72 +214,84 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     base.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
                     pos=[0, -1.6, 0.9], xyaxes=[1, 0, 0, 0, 0.5, 1])
 
+    for leg in LEGS:
+        _add_leg(spec, base, leg, rc, body_collision, foot_visual_mesh)
+    _add_sensors(spec)
+    return spec
+
+
+def _add_leg(spec, base, leg: str, rc, body_collision: dict, foot_visual_mesh) -> None:
+    """One leg on ``base``: hip yaw, thigh (pitch) and shank (knee) bodies with their joints,
+    motors, links, collision geoms and touch sites, the foot sphere (and the RFT foot's
+    visual mesh), and the leg's three position actuators."""
     armature = rc.rotor_inertia_kg_m2 * rc.gear_ratio**2
     tangential_axis = [0, -1, 0]  # positive rotation lifts the link (+x towards +z)
 
-    for leg in LEGS:
-        phi = LEG_ANGLES_RAD[leg]
-        hip_pos = [rc.hip_radius_m * math.cos(phi), rc.hip_radius_m * math.sin(phi), 0.0]
-        yaw_body = base.add_body(name=f"{leg}_hip", pos=hip_pos,
-                                 quat=_axis_angle_quat([0, 0, 1], phi))
-        yaw_body.add_joint(name=f"{leg}_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                           range=[rc.q_min[0], rc.q_max[0]],
-                           limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                           armature=armature, damping=rc.joint_damping_nm_s_rad)
-        _add_motor(yaw_body, f"{leg}_yaw_motor", rc, [0, 0, 1])
-        _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, _NO_COLLISION)
+    phi = LEG_ANGLES_RAD[leg]
+    hip_pos = [rc.hip_radius_m * math.cos(phi), rc.hip_radius_m * math.sin(phi), 0.0]
+    yaw_body = base.add_body(name=f"{leg}_hip", pos=hip_pos,
+                             quat=_axis_angle_quat([0, 0, 1], phi))
+    yaw_body.add_joint(name=f"{leg}_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                       range=[rc.q_min[0], rc.q_max[0]],
+                       limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                       armature=armature, damping=rc.joint_damping_nm_s_rad)
+    _add_motor(yaw_body, f"{leg}_yaw_motor", rc, [0, 0, 1])
+    _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, _NO_COLLISION)
 
-        thigh = yaw_body.add_body(name=f"{leg}_thigh", pos=[rc.yaw_link_m, 0, 0])
-        thigh.add_joint(name=f"{leg}_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
-                        range=[rc.q_min[1], rc.q_max[1]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                        armature=armature, damping=rc.joint_damping_nm_s_rad)
-        _add_motor(thigh, f"{leg}_pitch_motor", rc, [0, 1, 0])
-        _add_capsule_link(thigh, f"{leg}_thigh", rc.thigh_m, rc, body_collision)
-        thigh.add_site(name=f"{leg}_thigh_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                       fromto=[0, 0, 0, rc.thigh_m, 0, 0], size=[rc.link_radius_m + 0.004, 0, 0],
-                       rgba=[0, 0, 0, 0])
+    thigh = yaw_body.add_body(name=f"{leg}_thigh", pos=[rc.yaw_link_m, 0, 0])
+    thigh.add_joint(name=f"{leg}_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
+                    range=[rc.q_min[1], rc.q_max[1]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                    armature=armature, damping=rc.joint_damping_nm_s_rad)
+    _add_motor(thigh, f"{leg}_pitch_motor", rc, [0, 1, 0])
+    _add_capsule_link(thigh, f"{leg}_thigh", rc.thigh_m, rc, body_collision)
+    thigh.add_site(name=f"{leg}_thigh_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                   fromto=[0, 0, 0, rc.thigh_m, 0, 0], size=[rc.link_radius_m + 0.004, 0, 0],
+                   rgba=[0, 0, 0, 0])
 
-        shank = thigh.add_body(name=f"{leg}_shank", pos=[rc.thigh_m, 0, 0])
-        shank.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
-                        range=[rc.q_min[2], rc.q_max[2]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                        armature=armature, damping=rc.joint_damping_nm_s_rad)
-        _add_motor(shank, f"{leg}_knee_motor", rc, [0, 1, 0])
-        # The shank's collision capsule stops short of the foot so foot contacts stay foot contacts.
-        shank_collide_m = max(rc.shank_m - 2.5 * rc.foot_radius_m, 0.01)
-        _add_capsule_link(shank, f"{leg}_shank", rc.shank_m, rc, _NO_COLLISION)
-        shank.add_geom(name=f"{leg}_shank_collision", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                       fromto=[0, 0, 0, shank_collide_m, 0, 0], size=[rc.link_radius_m, 0, 0],
-                       mass=0.0, rgba=[0, 0, 0, 0], group=3, **body_collision)
-        shank.add_site(name=f"{leg}_shank_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                       fromto=[0, 0, 0, shank_collide_m, 0, 0],
-                       size=[rc.link_radius_m + 0.004, 0, 0], rgba=[0, 0, 0, 0])
+    shank = thigh.add_body(name=f"{leg}_shank", pos=[rc.thigh_m, 0, 0])
+    shank.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
+                    range=[rc.q_min[2], rc.q_max[2]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                    armature=armature, damping=rc.joint_damping_nm_s_rad)
+    _add_motor(shank, f"{leg}_knee_motor", rc, [0, 1, 0])
+    # The shank's collision capsule stops short of the foot so foot contacts stay foot contacts.
+    shank_collide_m = max(rc.shank_m - 2.5 * rc.foot_radius_m, 0.01)
+    _add_capsule_link(shank, f"{leg}_shank", rc.shank_m, rc, _NO_COLLISION)
+    shank.add_geom(name=f"{leg}_shank_collision", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                   fromto=[0, 0, 0, shank_collide_m, 0, 0], size=[rc.link_radius_m, 0, 0],
+                   mass=0.0, rgba=[0, 0, 0, 0], group=3, **body_collision)
+    shank.add_site(name=f"{leg}_shank_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                   fromto=[0, 0, 0, shank_collide_m, 0, 0],
+                   size=[rc.link_radius_m + 0.004, 0, 0], rgba=[0, 0, 0, 0])
 
-        foot = shank.add_body(name=f"{leg}_foot", pos=[rc.shank_m, 0, 0])
-        foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                      size=[rc.foot_radius_m, 0, 0], mass=rc.foot_mass_kg,
-                      rgba=[0.3, 0.3, 0.35, 1], condim=3, **_ROBOT)
-        # The foot site's frame is world-aligned in the default pose (z up), so a foot mesh
-        # given "flat side up, z up" (the RFT hemisphere) has its dome down when standing.
-        foot_quat = _foot_site_quat(phi, rc.default_q[1] + rc.default_q[2])
-        foot.add_site(name=f"{leg}_foot", pos=[0, 0, 0], quat=foot_quat)
-        foot.add_site(name=f"{leg}_foot_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                      size=[rc.foot_radius_m + 0.005, 0, 0], rgba=[0, 0, 0, 0])
-        if foot_visual_mesh is not None:
-            verts, faces = foot_visual_mesh
-            spec.add_mesh(name=f"{leg}_foot_mesh",
-                          uservert=np.asarray(verts, float).ravel().tolist(),
-                          userface=np.asarray(faces, int).ravel().tolist())
-            foot.add_geom(name=f"{leg}_foot_visual", type=mujoco.mjtGeom.mjGEOM_MESH,
-                          meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
-                          rgba=[0.3, 0.3, 0.35, 1], **_NO_COLLISION)
+    foot = shank.add_body(name=f"{leg}_foot", pos=[rc.shank_m, 0, 0])
+    foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                  size=[rc.foot_radius_m, 0, 0], mass=rc.foot_mass_kg,
+                  rgba=[0.3, 0.3, 0.35, 1], condim=3, **_ROBOT)
+    # The foot site's frame is world-aligned in the default pose (z up), so a foot mesh
+    # given "flat side up, z up" (the RFT hemisphere) has its dome down when standing.
+    foot_quat = _foot_site_quat(phi, rc.default_q[1] + rc.default_q[2])
+    foot.add_site(name=f"{leg}_foot", pos=[0, 0, 0], quat=foot_quat)
+    foot.add_site(name=f"{leg}_foot_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                  size=[rc.foot_radius_m + 0.005, 0, 0], rgba=[0, 0, 0, 0])
+    if foot_visual_mesh is not None:
+        verts, faces = foot_visual_mesh
+        spec.add_mesh(name=f"{leg}_foot_mesh",
+                      uservert=np.asarray(verts, float).ravel().tolist(),
+                      userface=np.asarray(faces, int).ravel().tolist())
+        foot.add_geom(name=f"{leg}_foot_visual", type=mujoco.mjtGeom.mjGEOM_MESH,
+                      meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
+                      rgba=[0.3, 0.3, 0.35, 1], **_NO_COLLISION)
 
-        for kind in JOINT_KINDS:
-            act = spec.add_actuator(name=f"{leg}_{kind}", target=f"{leg}_{kind}",
-                                    trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_position(kp=rc.kp_nm_rad, kv=rc.kd_nm_s_rad)
-            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-rc.torque_limit_nm, rc.torque_limit_nm]
+    for kind in JOINT_KINDS:
+        act = spec.add_actuator(name=f"{leg}_{kind}", target=f"{leg}_{kind}",
+                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=rc.kp_nm_rad, kv=rc.kd_nm_s_rad)
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-rc.torque_limit_nm, rc.torque_limit_nm]
 
+
+def _add_sensors(spec) -> None:
+    """Foot velocity and touch sensors, and the touch sites of the base, thighs and shanks."""
     for leg in LEGS:
         spec.add_sensor(name=f"{leg}_foot_linvel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{leg}_foot")
@@ -290,7 +302,6 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     for body in UNDESIRED_CONTACT_BODIES:
         spec.add_sensor(name=f"{body}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH,
                         objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{body}_touch")
-    return spec
 
 
 def _collision_geom(body: str) -> str:
