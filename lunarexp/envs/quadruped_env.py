@@ -45,6 +45,7 @@ from lunarexp.envs.commands import sample_commands
 from lunarexp.envs.step_record import StepRecord
 from lunarexp.envs.termination import surface_gaps_m, surface_probes
 from lunarexp.rewards import RewardManager, StepSnapshot
+from lunarexp.robot.frames import rotmat_from_quat_wxyz
 from lunarexp.robot.model import build_model
 from lunarexp.terrain import Terrain
 
@@ -60,22 +61,6 @@ velocity, projected gravity, command, then q, qdot and the last action per joint
 INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS),
                         int(mujoco.mjtWarning.mjWARN_BADQVEL),
                         int(mujoco.mjtWarning.mjWARN_BADQACC)]
-
-
-def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
-    """(N, 4) quaternions w, x, y, z -> (N, 3, 3) rotations body -> world."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
 
 
 class QuadrupedEnv(VecEnv):
@@ -260,7 +245,7 @@ class QuadrupedEnv(VecEnv):
     def _compute_state(self) -> None:
         qpos, qvel = self.qpos, self.qvel
         self.base_pos_w = qpos[:, :3].copy()
-        self.base_rot = quat_to_rotmat(qpos[:, 3:7])
+        self.base_rot = rotmat_from_quat_wxyz(qpos[:, 3:7])
         lin_w = qvel[:, :3]
         self.base_linvel_w = lin_w.copy()
         self.base_linvel_b = np.einsum("nji,nj->ni", self.base_rot, lin_w)
