@@ -181,7 +181,8 @@ def _foot_wrenches(
         deepest = 0.0
         rot = rotmat_w[b]
         if height < r_bound:
-            # Everything per face happens in the foot frame, x_b = R^T x_w, in float32.
+            # Everything per face happens in the foot frame, x_b = R^T x_w, in float32: the
+            # reference turns the faces into the world instead (r, n = R c, R n_b there).
             s0 = _F32(rot[0, 0] * sw0 + rot[1, 0] * sw1 + rot[2, 0] * sw2)
             s1 = _F32(rot[0, 1] * sw0 + rot[1, 1] * sw1 + rot[2, 1] * sw2)
             s2 = _F32(rot[0, 2] * sw0 + rot[1, 2] * sw1 + rot[2, 2] * sw2)
@@ -193,7 +194,7 @@ def _foot_wrenches(
             w0 = _F32(rot[0, 0] * aw0 + rot[1, 0] * aw1 + rot[2, 0] * aw2)
             w1 = _F32(rot[0, 1] * aw0 + rot[1, 1] * aw1 + rot[2, 1] * aw2)
             w2 = _F32(rot[0, 2] * aw0 + rot[1, 2] * aw1 + rot[2, 2] * aw2)
-            stress_scale = _F32(zeta_n_m3[b] * abs(sw2))
+            stress_scale = _F32(zeta_n_m3[b] * abs(sw2))  # the reference's zeta |s_z| in k
             # Normal probe: a unit translation u = -sign x s without spin. In the plane of s
             # and a face normal n: x = q / |q|, cos_g = 0, sin_g = sign, |n_xz| = 1,
             # cos 2 beta = 2 n_s^2 - 1, so Li's stress is alpha_z s + 2 n_s (D10 + sign (C-11
@@ -229,8 +230,9 @@ def _foot_wrenches(
             for f in range(hi - lo):
                 c0, c1, c2 = kx[f], ky[f], kz[f]
                 n0, n1, n2 = kn0[f], kn1[f], kn2[f]
-                depth = neg_height - (c0 * s0 + c1 * s1 + c2 * s2)
-                # Face velocity v + w x c, split along the soil normal and in its plane.
+                depth = neg_height - (c0 * s0 + c1 * s1 + c2 * s2)  # reference: depth
+                # Face velocity v + w x c (reference: v), split along the soil normal and in
+                # its plane.
                 u0 = v0 + w1 * c2 - w2 * c1
                 u1 = v1 + w2 * c0 - w0 * c2
                 u2 = v2 + w0 * c1 - w1 * c0
@@ -248,7 +250,8 @@ def _foot_wrenches(
                 q1 = n1 - n_s * s1
                 q2 = n2 - n_s * s2
                 qq = max(_ONE - n_s * n_s, _Z)
-                # Segment x axis (unnormalised): tangential motion t, else the normal's part q.
+                # Segment x axis (unnormalised): tangential motion t, else the normal's part q
+                # (reference: the frame built in _unit_stress_numpy, with atan2 angles).
                 use_t = tt > _EPS2 * speed2
                 x0 = t0 if use_t else q0
                 x1 = t1 if use_t else q1
@@ -264,11 +267,14 @@ def _foot_wrenches(
                 r = r2 * inv_r  # |n_xz|, the face's area factor in the plane
                 rc = (n_s * n_s - n_x * n_x) * inv_r  # |n_xz| cos 2 beta
                 rs = -_TWO * n_x * n_s * inv_r  # |n_xz| sin 2 beta
-                # Li's series (see generic_alpha), regrouped by r, rc, rs; all times |n_xz|.
+                # Li's series (see generic_alpha), regrouped by r, rc, rs; all times |n_xz|
+                # (reference: generic_alpha(beta, gamma) times the in-plane area factor).
                 alpha_z = (r * (_A00 + _B01 * sin_g) + rc * (_A10 + (_B11 + _BM11) * sin_g)
                            + rs * cos_g * (_B11 - _BM11))
                 alpha_x = (cos_g * (_C01 * r + (_C11 + _CM11) * rc)
                            + rs * (_D10 + (_CM11 - _C11) * sin_g))
+                # Leading, moving faces only (reference: leading_cos_min in _unit_stress_numpy,
+                # "moving"); stress k x (alpha_z s - alpha_x x_hat) with the clipped depth (k).
                 leads = (n_u > lead_min * speed) & (speed > _Z) & (r2 > _EPS2)
                 k_depth = stress_scale * min(depth, soil_depth) * karea[f]
                 k_depth = k_depth if depth > _Z else _Z
@@ -280,7 +286,7 @@ def _foot_wrenches(
                 g0 += e0
                 g1 += e1
                 g2 += e2
-                h0 += c1 * e2 - c2 * e1
+                h0 += c1 * e2 - c2 * e1  # torque c x e about the foot origin (reference: r x seg)
                 h1 += c2 * e0 - c0 * e2
                 h2 += c0 * e1 - c1 * e0
                 kn = k_depth if -sign * n_s > lead_min else _Z  # sign 0: no face leads
@@ -305,7 +311,8 @@ def _foot_wrenches(
                     continue
                 for f in range(k * CHUNK_FACES, (k + 1) * CHUNK_FACES):
                     depth = -height - (fcx[f] * s0 + fcy[f] * s1 + fcz[f] * s2)
-                    deepest = max(deepest, depth)
+                    deepest = max(deepest, depth)  # reference: max(depth, 0) over faces
+            # The whole wrench scaled to the force cap (reference: scale).
             magnitude = np.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
             if magnitude > max_force_n:
                 scale = max_force_n / magnitude
