@@ -8,10 +8,21 @@ import subprocess
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-# References to material outside the repository, as they appeared before the docs/ pages.
-OUTSIDE = re.compile(
-    r"NOTES\.md|NOTES slip|NOTES \d|\bslips? \d\b(?!\.)|shared/reference|API-FACTS|/work/")
+# Citations of reading notes by their slip numbers, as they appeared before the docs/ pages.
+NOTE_CITATION = re.compile(r"NOTES\.md|NOTES slip|NOTES \d|\bslips? \d\b(?!\.)")
+# The machine's own location of the checkout, derived here rather than written down.
+MACHINE_PATH = re.compile(re.escape(str(ROOT.parent)) + r"/")
+RELATIVE_PATH = re.compile(r"(?:\.\./)+[\w.-]+")
 THIS_FILE = Path(__file__).resolve().relative_to(ROOT).as_posix()
+
+
+def points_outside(name: str, line: str) -> bool:
+    """A reading-note citation, an absolute path on this machine, or a relative path that
+    climbs out of the repository from file ``name``."""
+    if NOTE_CITATION.search(line) or MACHINE_PATH.search(line):
+        return True
+    here = (ROOT / name).parent
+    return any(not (here / m).resolve().is_relative_to(ROOT) for m in RELATIVE_PATH.findall(line))
 
 
 def test_no_tracked_file_points_outside_the_repository():
@@ -26,7 +37,7 @@ def test_no_tracked_file_points_outside_the_repository():
         except (UnicodeDecodeError, FileNotFoundError):
             continue
         hits += [f"{name}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1)
-                 if OUTSIDE.search(line)]
+                 if points_outside(name, line)]
     assert not hits, "write the convention into docs/ and point there:\n" + "\n".join(hits)
 
 
