@@ -36,7 +36,7 @@ from lunarexp.envs import make_env
 from lunarexp.train.checkpoints import load_checkpoint
 from lunarexp.train.trainer import make_runner
 
-from timing import interleaved, summary  # benchmarks/timing.py, beside this script
+from timing import interleaved, parse_variant, summary  # benchmarks/timing.py, beside this
 
 #: name -> overrides. The first is the reference the others are compared with.
 DEFAULT_VARIANTS: dict[str, list[str]] = {
@@ -51,14 +51,6 @@ DEFAULT_VARIANTS: dict[str, list[str]] = {
                      "physics.ls_iterations=10"],
     "fast": ["physics=fast"],
 }
-
-
-def parse_variant(text: str) -> tuple[str, list[str]]:
-    """``NAME=KEY=VALUE,KEY=VALUE`` -> (NAME, [KEY=VALUE, ...])."""
-    name, _, overrides = text.partition("=")
-    if not name or not overrides:
-        raise argparse.ArgumentTypeError(f"--variant {text!r}: expected NAME=KEY=VALUE[,...]")
-    return name, overrides.split(",")
 
 
 def main() -> None:

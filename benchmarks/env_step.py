@@ -39,7 +39,7 @@ import torch
 from lunarexp.config import compose
 from lunarexp.envs import make_env
 
-from timing import interleaved, summary  # benchmarks/timing.py, beside this script
+from timing import interleaved, parse_variant, summary  # benchmarks/timing.py, beside this
 
 
 def loadavg() -> str:
@@ -80,16 +80,11 @@ def main() -> None:
     ap.add_argument("--soft-steps", type=int, default=6, help="soft control steps per round")
     ap.add_argument("--settle-steps", type=int, default=100,
                     help="soft control steps run before timing, to come to rest")
-    ap.add_argument("--variant", action="append", default=[],
+    ap.add_argument("--variant", action="append", type=parse_variant, default=[],
                     help="NAME=KEY=VALUE,... : also time the rigid heightfield step under "
                          "these overrides (repeatable)")
     args = ap.parse_args()
-    variants = {}
-    for text in args.variant:
-        name, _, overrides = text.partition("=")
-        if not name or not overrides:
-            ap.error(f"--variant {text!r}: expected NAME=KEY=VALUE[,...]")
-        variants[name] = overrides.split(",")
+    variants = dict(args.variant)
     n, threads = args.num_envs, args.threads
     numba.set_num_threads(threads)
     torch.set_num_threads(1)

@@ -9,6 +9,7 @@ median of within-round ratios is what stays put.
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable, Mapping
 
@@ -46,3 +47,11 @@ def summary(name: str, values, digits: int = 4) -> dict[str, float]:
     """``{name: median, name_iqr: interquartile range}``, rounded."""
     med, iqr = median_iqr(values)
     return {name: round(med, digits), f"{name}_iqr": round(iqr, digits)}
+
+
+def parse_variant(text: str) -> tuple[str, list[str]]:
+    """``--variant NAME=KEY=VALUE,KEY=VALUE`` -> (NAME, [KEY=VALUE, ...]) (argparse type)."""
+    name, _, overrides = text.partition("=")
+    if not name or not overrides:
+        raise argparse.ArgumentTypeError(f"--variant {text!r}: expected NAME=KEY=VALUE[,...]")
+    return name, overrides.split(",")
