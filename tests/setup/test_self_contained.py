@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import re
 import subprocess
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 # Citations of reading notes by their slip numbers, as they appeared before the docs/ pages.
 NOTE_CITATION = re.compile(r"NOTES\.md|NOTES slip|NOTES \d|\bslips? \d\b(?!\.)")
-# The machine's own location of the checkout, derived here rather than written down.
-MACHINE_PATH = re.compile(re.escape(str(ROOT.parent)) + r"/")
+# Paths of this machine, derived here rather than written down: the checkout itself and the
+# folder it sits in (that one not when it is the temporary folder, where /tmp paths such as
+# a test's scratch database are the machine's normal throw-away places, not a checkout's).
+_HOMES = [ROOT] + ([ROOT.parent] if ROOT.parent != Path(tempfile.gettempdir()).resolve() else [])
+MACHINE_PATH = re.compile("|".join(re.escape(str(h)) + "/" for h in _HOMES))
 RELATIVE_PATH = re.compile(r"(?:\.\./)+[\w.-]+")
 THIS_FILE = Path(__file__).resolve().relative_to(ROOT).as_posix()
 
