@@ -5,7 +5,7 @@
 # reasons and numbers: docs/quick-preset.md):
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
-#  - tracking width sigma^2 = 0.1 instead of 0.25, and a progress term (lin_vel_progress,
+#  - tracking width narrower than the report's 0.25 (0.1 at first, now 0.02: below), and a progress term (lin_vel_progress,
 #    weight 0.5: speed along the command / command speed, clipped to [-1, 1]). docs/conventions.md
 #    "Tracking width": with 0.25 standing still under a 0.2 m/s command earns 85 % of the reward. Measured
 #    here, 600 iterations each: sigma^2 0.1 alone walked the fast traversal (tracking error
@@ -37,6 +37,16 @@
 #    shuffled on every seed (swing clearance -0.4 to -2.5 cm, duty 0.6-0.85); with it,
 #    seeds 0 and 1 step 3.5-3.9 cm clear of the soil at duty 0.48-0.53 and track within
 #    7 %. On rigid ground it only sees the contact's penetration (~1 mm);
+#  - tracking width sigma^2 0.02 (not 0.1) with the base linear velocity in the policy's
+#    input (env.policy_sees_base_linvel): with 0.1 every seed overshot the slow command by
+#    a constant +0.05 m/s (net tracking error 0.24-0.50); the narrow kernel alone gave
+#    0.15-0.18, the velocity alone 0.15-0.24, both together 0.04-0.07 slow, 0.006-0.015
+#    fast on rigid seeds 0-2;
+#  - the command ramped in over the first second of each episode (env.command_ramp_s 1.0,
+#    alike for both contact models and in evaluation): with the narrow kernel the soil
+#    policy of seed 0 pushed off so hard under the 0.4 m/s step command that a stance foot
+#    sank 9 cm and its shank touched the soil 0.56 s into 9 of 10 fast traversals; the same
+#    policy, driven with the command ramped over 1 s, fell in none;
 #  - the soil phase starts from the finished rigid policy (scale.transfer_iteration 600)
 #    and runs 600 iterations with every curriculum restarted (curriculum.soft_count
 #    from_zero), 1.7x the default's 360: with the depth charge it is what steps.
@@ -57,7 +67,7 @@ ppo:
   init_std: 0.5
 reward:
   params:
-    track_lin_vel: {sigma_sq: 0.1}
+    track_lin_vel: {sigma_sq: 0.02}
     lin_vel_progress: {overshoot_slope: 3.0}
   weights:
     lin_vel_progress: 0.5
@@ -66,6 +76,8 @@ reward:
     ang_vel_xy: -0.05
     gait_phase: 1.0
 env:
+  policy_sees_base_linvel: true
+  command_ramp_s: 1.0
   cmd_vx_range: [-0.5, 0.5]
   cmd_vy_range: [-0.5, 0.5]
   cmd_yaw_rate_range: [-0.5, 0.5]

@@ -144,6 +144,10 @@ class EnvConfig:
     action_scale: float = 0.3
     """q* = action_scale x a + q_default."""
     command_resample_s: float = 10.0
+    command_ramp_s: float = 0.0
+    """After each reset the command the policy sees, and is rewarded for, rises linearly from
+    zero to the drawn (or, in evaluation, fixed) one over this many seconds; 0 = at once
+    (the report's). A command resampled during an episode changes at once."""
     cmd_vx_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_vy_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_yaw_rate_range: list[float] = field(default_factory=lambda: [-0.75, 0.75])

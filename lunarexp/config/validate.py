@@ -250,7 +250,9 @@ def _check_env(c: _Checker) -> None:
     c.positive("env.control_hz", "env.episode_s", "env.action_scale", "env.command_resample_s",
                "env.gravity_m_s2", "env.fall_tilt_rad", "env.max_base_speed_m_s",
                "env.max_joint_speed_rad_s")
-    c.nonneg("env.fall_height_m")
+    c.nonneg("env.fall_height_m", "env.command_ramp_s")
+    c.check("env.command_ramp_s", lambda v: v < c.get("env.episode_s"),
+            "shorter than env.episode_s (the command must reach its value in an episode)")
     for key in ("env.cmd_vx_range", "env.cmd_vy_range", "env.cmd_yaw_rate_range"):
         c.interval(key)
 

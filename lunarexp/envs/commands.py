@@ -1,4 +1,11 @@
-"""Velocity commands: base-frame (vx m/s, vy m/s, yaw rate rad/s)."""
+"""Velocity commands: base-frame (vx m/s, vy m/s, yaw rate rad/s).
+
+Each environment has a *target* command, drawn uniformly from the configured ranges
+(training, again every ``env.command_resample_s``) or fixed (evaluation), and the command in
+force, which the policy sees and the rewards compare with: the target ramped in over
+``env.command_ramp_s`` after each reset (the same rule for every contact model), the target
+itself once the ramp is over or when there is none (the report's).
+"""
 
 from __future__ import annotations
 
@@ -11,3 +18,48 @@ def sample_commands(env_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
     lo = np.array([env_cfg.cmd_vx_range[0], env_cfg.cmd_vy_range[0], env_cfg.cmd_yaw_rate_range[0]])
     hi = np.array([env_cfg.cmd_vx_range[1], env_cfg.cmd_vy_range[1], env_cfg.cmd_yaw_rate_range[1]])
     return rng.uniform(lo, hi, size=(n, 3))
+
+
+def ramp_factor(episode_steps: np.ndarray, ramp_steps: int) -> np.ndarray:
+    """(N,) share of its target an episode commands ``episode_steps`` control steps after its
+    reset: min(1, steps / ramp_steps), from 0 at the reset to 1 after ``ramp_steps`` steps;
+    1 throughout when ``ramp_steps`` is 0."""
+    steps = np.asarray(episode_steps, dtype=float)
+    if ramp_steps <= 0:
+        return np.ones_like(steps)
+    return np.minimum(1.0, steps / ramp_steps)
+
+
+class Commands:
+    """The (N, 3) target and in-force commands of a batch of environments (module docstring).
+
+    ``value`` is updated in place, so a view of it stays current.
+    """
+
+    def __init__(self, env_cfg, n: int, control_dt_s: float):
+        self.env_cfg = env_cfg
+        self.ramp_steps = int(round(float(env_cfg.command_ramp_s) / control_dt_s))
+        self.target = np.zeros((n, 3))
+        self.value = np.zeros((n, 3))
+        self.fixed = False
+
+    def resample(self, env_ids: np.ndarray, episode_steps: np.ndarray,
+                 rng: np.random.Generator) -> None:
+        """Draw new targets for ``env_ids`` (unless fixed) and put them in force, ramped by
+        the episodes' steps since their reset (``episode_steps``, all environments)."""
+        if len(env_ids) == 0:
+            return
+        if not self.fixed:
+            self.target[env_ids] = sample_commands(self.env_cfg, len(env_ids), rng)
+        self.ramp(env_ids, episode_steps)
+
+    def fix(self, commands: np.ndarray, episode_steps: np.ndarray) -> None:
+        """Fix every target (evaluation): no draws afterwards; still ramped after resets."""
+        self.target[:] = commands
+        self.fixed = True
+        self.ramp(np.arange(len(self.target)), episode_steps)
+
+    def ramp(self, env_ids: np.ndarray, episode_steps: np.ndarray) -> None:
+        """Put in force the targets of ``env_ids`` scaled by their ramp factor."""
+        factor = ramp_factor(np.asarray(episode_steps)[env_ids], self.ramp_steps)
+        self.value[env_ids] = self.target[env_ids] * factor[:, None]

@@ -40,7 +40,7 @@ from tensordict import TensorDict
 
 from lunarexp.analysis.power import JointIntervalMeans
 from lunarexp.contact.model import make_contact
-from lunarexp.envs.commands import sample_commands
+from lunarexp.envs.commands import Commands
 from lunarexp.envs.divergence import INSTABILITY_WARNINGS, unphysical, warning_counts
 from lunarexp.envs.gait_clock import GaitClock
 from lunarexp.envs.step_record import StepRecord
@@ -89,8 +89,8 @@ class QuadrupedEnv(VecEnv):
 
         n = self.num_envs
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
-        self.commands = np.zeros((n, 3))
-        self.command_fixed = False
+        self.command = Commands(cfg.env, n, self.control_dt)
+        self.commands = self.command.value  # in force (ramped), updated in place
         self.actions = np.zeros((n, 12))
         self.last_actions = np.zeros((n, 12))
         self.angvel_hist = np.zeros((n, HISTORY, 3))
@@ -282,14 +282,11 @@ class QuadrupedEnv(VecEnv):
 
     # ------------------------------------------------------------------ episodes
     def resample_commands(self, env_ids: np.ndarray) -> None:
-        if self.command_fixed or len(env_ids) == 0:
-            return
-        self.commands[env_ids] = sample_commands(self.cfg.env, len(env_ids), self.rng)
+        self.command.resample(env_ids, self.episode_length_buf.numpy(), self.rng)
 
     def set_commands(self, commands: np.ndarray) -> None:
-        """Fix the (N, 3) base-frame commands (evaluation); no resampling afterwards."""
-        self.commands[:] = commands
-        self.command_fixed = True
+        """Fix the (N, 3) base-frame targets (evaluation), ramped in after each reset."""
+        self.command.fix(commands, self.episode_length_buf.numpy())
 
     def spawn_pose(self, env_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Base positions (n, 3) and yaw angles (n,) for resets: the start poses if set
@@ -347,6 +344,8 @@ class QuadrupedEnv(VecEnv):
         self._compute_state()
 
         self.episode_length_buf += 1
+        if self.command.ramp_steps:
+            self.command.ramp(np.arange(self.num_envs), self.episode_length_buf.numpy())
         diverged = self._diverged()
         foot_contact = self.foot_normal_force_n > float(self.cfg.contact.contact_force_threshold_n)
         touchdown = self._update_air_time(foot_contact)

@@ -64,7 +64,8 @@ from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
 class Trace:
     """One scenario's recorded arrays, (N, T, ...) over N traversals and T steps."""
 
-    commands: np.ndarray  # (N, 3)
+    commands: np.ndarray  # (N, 3) targets
+    cmd_xy: np.ndarray  # (N, T, 2) planar command in force (the target ramped in), m/s
     torque_nm: np.ndarray  # (N, T, 12), at each step's end
     qdot_rad_s: np.ndarray  # (N, T, 12), at each step's end
     joint_means: dict[str, np.ndarray]  # JOINT_MEAN_COLUMNS -> (N, T, 12)
@@ -96,7 +97,7 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     step_end = JointIntervalMeans((n, 12))
 
     tr = Trace(
-        commands=sc.commands,
+        commands=sc.commands, cmd_xy=np.zeros((n, steps, 2)),
         torque_nm=np.zeros((n, steps, 12)), qdot_rad_s=np.zeros((n, steps, 12)),
         joint_means={k: np.zeros((n, steps, 12)) for k in JOINT_MEAN_COLUMNS},
         power_sampling=sampling,
@@ -114,6 +115,7 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     alive = np.ones(n, bool)
     for t, rec in enumerate(drive(env, policy, sc.obs, steps)):
         snap = rec.snapshot
+        tr.cmd_xy[:, t] = snap.cmd[:, :2]
         tr.torque_nm[:, t] = snap.torque_nm
         tr.qdot_rad_s[:, t] = snap.qdot
         means = rec.joint_means
@@ -158,7 +160,7 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     tau, qd = tr.torque_nm[i, :T], tr.qdot_rad_s[i, :T]
     means = {k: v[i, :T] for k, v in tr.joint_means.items()}
     power = motor_power_from_means(means["power_mech_w"], means["torque_sq_mean_nm2"], motor=DT50M)
-    cmd_xy = np.broadcast_to(tr.commands[i, :2], (T, 2))
+    cmd_xy = tr.cmd_xy[i, :T]
     g = float(cfg.env.gravity_m_s2)
     if T == 0:  # diverged at its first step: nothing walked, nothing to normalise by
         nan = float("nan")
