@@ -13,6 +13,7 @@ from lunarexp.config import ConfigError, compose
 from lunarexp.envs.commands import ramp_factor
 from lunarexp.envs.quadruped_env import QuadrupedEnv
 from lunarexp.evaluate.traversals import run_scenario
+
 from .conftest import env_cfg
 
 CMD = slice(27, 30)  # the policy's command slot (tests/envs/test_observations.py)

@@ -45,7 +45,7 @@ def test_run_irrelevant_overrides_leave_the_hash_alone(run_cfg):
     ("robot.default_q=[0.0,0.5,-1.8]", "robot.default_q"),
     ("env.control_hz=100", "env.control_hz"),
     ("env.action_scale=0.5", "env.action_scale"),
-    ("env.policy_sees_base_linvel=true", "env.policy_sees_base_linvel"),
+    ("env.policy_sees_base_linvel=false", "env.policy_sees_base_linvel"),
 ])
 def test_an_override_of_the_policys_interface_is_refused_naming_the_key(run_cfg, override, key):
     assert key.split(".")[0] in POLICY_INTERFACE or key in POLICY_INTERFACE
