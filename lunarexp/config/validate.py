@@ -17,7 +17,6 @@ from lunarexp.rewards.terms import (
     TERMS,
     gait_clock_hz,
     term_param_problems,
-    term_params,
 )
 
 
@@ -157,10 +156,6 @@ def _check_reward(c: _Checker) -> None:
         for name in weighted:
             c.problems.append(f"reward.weights.{name}: reads the gait clock, which runs "
                               "only with reward.weights.gait_phase nonzero")
-    duties = {n: term_params(c.get("reward"), n)["duty"] for n in weighted}
-    if len(set(duties.values())) > 1:
-        c.problems.append("reward.params.*.duty: the clock terms must share one duty factor, "
-                          "got " + ", ".join(f"{n} {d}" for n, d in duties.items()))
 
 
 def _check_curriculum(c: _Checker) -> None:

@@ -15,14 +15,27 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: Phase offsets of the feet (fl, rl, rr, fr) in a trot: diagonal pairs move together.
+TROT_PHASE_OFFSETS = np.array([0.0, 0.5, 0.0, 0.5])
+
+
+def foot_swing_progress(phase: np.ndarray, duty: float) -> np.ndarray:
+    """(N, 4) how far through its swing each foot of a trot is at clock phase ``phase``
+    (N,): each foot's cycle is its phase plus its :data:`TROT_PHASE_OFFSETS`, in stance for
+    the first ``duty`` of it (progress 0) and then in swing, progress rising from 0 to 1."""
+    foot = (phase[:, None] + TROT_PHASE_OFFSETS) % 1.0
+    return np.where(foot > duty, (foot - duty) / (1.0 - duty), 0.0)
+
 
 class GaitClock:
     """Phases in [0, 1) of N environments, each advancing at ``frequency_hz`` +
-    ``hz_per_m_s`` x its commanded planar speed (m/s); ``frequency_hz`` 0: no clock."""
+    ``hz_per_m_s`` x its commanded planar speed (m/s), with each foot in stance for the
+    first ``duty`` of its cycle; ``frequency_hz`` 0: no clock."""
 
-    def __init__(self, frequency_hz: float, hz_per_m_s: float, num_envs: int):
+    def __init__(self, frequency_hz: float, hz_per_m_s: float, duty: float, num_envs: int):
         self.frequency_hz = float(frequency_hz)
         self.hz_per_m_s = float(hz_per_m_s)
+        self.duty = float(duty)
         self.phase = np.zeros(num_envs)
 
     def frequencies_hz(self, commands: np.ndarray) -> np.ndarray:
@@ -35,13 +48,14 @@ class GaitClock:
 
     def tick(self, env) -> dict[str, np.ndarray]:
         """Advance one control step of ``env`` (a QuadrupedEnv) and return the snapshot
-        fields the ``gait_phase`` term reads: ``gait_phase`` and ``foot_clearance_m``
-        (nothing without a clock)."""
+        fields the clock terms read: ``gait_phase``, ``foot_swing_progress`` and
+        ``foot_clearance_m`` (nothing without a clock)."""
         if not self.on:
             return {}
         self.phase = (self.phase + self.frequencies_hz(env.commands) * env.control_dt) % 1.0
         feet = env.site_xpos[:, env.info.foot_sites]
         return {"gait_phase": self.phase.copy(),
+                "foot_swing_progress": foot_swing_progress(self.phase, self.duty),
                 "foot_clearance_m": foot_clearances_m(feet, env.ground_under,
                                                       float(env.cfg.robot.foot_radius_m),
                                                       env.soil_offset_m)}

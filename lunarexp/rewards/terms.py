@@ -64,6 +64,9 @@ class StepSnapshot:
     foot_clearance_m: np.ndarray | None = None
     """(N, 4) height of each foot's lowest point above the surface under it (the soil
     surface in soft), m, negative when sunk; None without a gait clock."""
+    foot_swing_progress: np.ndarray | None = None
+    """(N, 4) how far through its swing the gait clock has each foot, in (0, 1), 0 in
+    stance; None without a gait clock."""
 
 
 TermFn = Callable[..., np.ndarray]
@@ -236,19 +239,6 @@ def ang_vel_xy(s: StepSnapshot) -> np.ndarray:
     return np.sum(s.base_angvel_b[:, :2] ** 2, axis=1)
 
 
-#: Phase offsets of the feet (fl, rl, rr, fr) in a trot: diagonal pairs move together.
-TROT_PHASE_OFFSETS = np.array([0.0, 0.5, 0.0, 0.5])
-
-
-def swing_height_targets_m(phase: np.ndarray, duty: float, swing_height_m: float) -> np.ndarray:
-    """(N, 4) target foot clearance, m, of a trot at clock phase ``phase`` (N,): 0 in
-    stance (the first ``duty`` of each foot's cycle), then half a sine of peak
-    ``swing_height_m`` over the swing."""
-    foot = (phase[:, None] + TROT_PHASE_OFFSETS) % 1.0
-    through = np.clip((foot - duty) / (1.0 - duty), 0.0, 1.0)
-    return np.where(foot >= duty, swing_height_m * np.sin(np.pi * through), 0.0)
-
-
 @term("gait_phase", checks={"frequency_hz": _POSITIVE, "swing_height_m": _POSITIVE,
                             "sigma_m2": _POSITIVE,
                             "duty": (lambda v: 0.0 < v < 1.0, "in (0, 1)"),
@@ -258,9 +248,11 @@ def gait_phase(s: StepSnapshot, *, frequency_hz: float = 2.0, duty: float = 0.5,
                swing_height_m: float = 0.03, sigma_m2: float = 4e-4,
                sunk_swing_weight: float = 0.0, hz_per_m_s: float = 0.0) -> np.ndarray:
     """exp(-sum_feet (c - h*)^2 / sigma_m2): foot clearances against a trot driven by the
-    gait clock (:func:`swing_height_targets_m`; sigma_m2 in m^2). Not in the report. With
-    this term on, the environment runs a clock at ``frequency_hz`` + ``hz_per_m_s`` x the
-    commanded planar speed (m/s) and shows the policy sin and cos of its phase, so a
+    gait clock (sigma_m2 in m^2): the target h* is 0 in stance and half a sine of peak
+    ``swing_height_m`` over the swing. Not in the report. With this term on, the
+    environment runs a clock (lunarexp.envs.gait_clock) at ``frequency_hz`` +
+    ``hz_per_m_s`` x the commanded planar speed (m/s), each foot in stance for the first
+    ``duty`` of its cycle, and shows the policy sin and cos of its phase, so a
     deterministic policy has a rhythm to step to (without one, the quick policies stepped
     only while their exploration noise kicked them and stood still when evaluated without
     it). With ``hz_per_m_s`` 0 every command gets the same cadence, so walking slower
@@ -276,24 +268,24 @@ def gait_phase(s: StepSnapshot, *, frequency_hz: float = 2.0, duty: float = 0.5,
     from its target and the term is about exp(-18) there, flat as well (measured:
     docs/ablations.md). On rigid ground h >= 0 up to the contact's penetration (about a
     millimetre), so w changes the term by little there."""
-    target = swing_height_targets_m(s.gait_phase, duty, swing_height_m)
+    target = swing_height_m * np.sin(np.pi * s.foot_swing_progress)
     h = s.foot_clearance_m
     c = np.maximum(h, 0.0) + np.where(target > 0.0, sunk_swing_weight * np.minimum(h, 0.0), 0.0)
     err_m2 = np.sum((c - target) ** 2, axis=1)
     return np.exp(-err_m2 / sigma_m2)
 
 
-@term("swing_foot_depth", checks={"duty": (lambda v: 0.0 < v < 1.0, "in (0, 1)")})
-def swing_foot_depth(s: StepSnapshot, *, duty: float = 0.5) -> np.ndarray:
+@term("swing_foot_depth")
+def swing_foot_depth(s: StepSnapshot) -> np.ndarray:
     """Sum over the feet the gait clock has in swing of their depth below the surface, m
     (0 for a foot at or above it). Not in the report; needs the gait clock (the
-    ``gait_phase`` term on) and its ``duty`` (both checked at start-up). A linear charge
+    ``gait_phase`` term on, checked at start-up), whose swing phases it reads. A linear charge
     (negative weight) for a swing foot left in the soil: ``gait_phase`` reads such a foot
     as on the surface (or, with ``sunk_swing_weight``, saturates at its width), so neither
     tells a foot 3 cm deep from one 1 mm deep, while this pays every millimetre it rises
     until it is out. On rigid ground it only sees the contact's penetration (about a
     millimetre)."""
-    in_swing = swing_height_targets_m(s.gait_phase, duty, 1.0) > 0.0
+    in_swing = s.foot_swing_progress > 0.0
     return np.sum(np.where(in_swing, np.maximum(-s.foot_clearance_m, 0.0), 0.0), axis=1)
 
 
@@ -308,10 +300,11 @@ def gait_clock_hz(reward_cfg) -> float:
     return gait_clock_params(reward_cfg)[0]
 
 
-def gait_clock_params(reward_cfg) -> tuple[float, float]:
+def gait_clock_params(reward_cfg) -> tuple[float, float, float]:
     """(frequency under a standing command, Hz; increase per m/s of commanded planar
-    speed, Hz s/m) of the gait clock; (0, 0) when the ``gait_phase`` term is off."""
-    if float((reward_cfg.get("weights") or {}).get("gait_phase", 0.0)) == 0.0:
-        return 0.0, 0.0
+    speed, Hz s/m; duty factor) of the gait clock, from ``reward.params.gait_phase``;
+    frequencies (0, 0) when the ``gait_phase`` term is off."""
     params = term_params(reward_cfg, "gait_phase")
-    return float(params["frequency_hz"]), float(params["hz_per_m_s"])
+    if float((reward_cfg.get("weights") or {}).get("gait_phase", 0.0)) == 0.0:
+        return 0.0, 0.0, float(params["duty"])
+    return float(params["frequency_hz"]), float(params["hz_per_m_s"]), float(params["duty"])

@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from lunarexp.envs.gait_clock import foot_swing_progress
 from lunarexp.rewards import TERMS, StepSnapshot
 
 from .reward_snapshots import N, snapshot
@@ -193,16 +194,17 @@ def test_gait_phase_pays_a_trot_of_the_target_swing_height_and_charges_standing(
     # Phase 0.25, duty 0.5: fl and rr are a quarter into stance (target 0); rl and fr are
     # at foot phase 0.75, halfway through their swing: target 0.03 sin(pi / 2) = 0.03 m.
     phase = np.full(N, 0.25)
+    clock = dict(gait_phase=phase, foot_swing_progress=foot_swing_progress(phase, 0.5))
     trot = np.array([[0.0, 0.03, 0.0, 0.03], [0.0, 0.03, 0.0, 0.03]])
-    check("gait_phase", snapshot(gait_phase=phase, foot_clearance_m=trot), [1.0, 1.0])
+    check("gait_phase", snapshot(**clock, foot_clearance_m=trot), [1.0, 1.0])
     # Standing on all four: two feet 0.03 m below their target, exp(-2 x 9e-4 / 4e-4).
-    check("gait_phase", snapshot(gait_phase=phase, foot_clearance_m=np.zeros((N, 4))),
+    check("gait_phase", snapshot(**clock, foot_clearance_m=np.zeros((N, 4))),
           [math.exp(-4.5)] * 2)
     # Stance feet sunk 5 cm into soil are not an error; a stance foot 1 cm up is.
     sunk = trot.copy()
     sunk[0, [0, 2]] = -0.05
     sunk[1, 0] = 0.01
-    check("gait_phase", snapshot(gait_phase=phase, foot_clearance_m=sunk),
+    check("gait_phase", snapshot(**clock, foot_clearance_m=sunk),
           [1.0, math.exp(-1e-4 / 4e-4)])
     # A swing foot (rl, target 0.03 m) still 2 cm deep in the soil: read as on the surface
     # by default, (0 - 0.03)^2 = 9e-4; with sunk_swing_weight 1 its depth counts,
@@ -210,9 +212,9 @@ def test_gait_phase_pays_a_trot_of_the_target_swing_height_and_charges_standing(
     deep = sunk.copy()
     deep[:, 1] = -0.02
     deep[1, 0] = -0.05
-    check("gait_phase", snapshot(gait_phase=phase, foot_clearance_m=deep),
+    check("gait_phase", snapshot(**clock, foot_clearance_m=deep),
           [math.exp(-9e-4 / 4e-4)] * 2)
-    check("gait_phase", snapshot(gait_phase=phase, foot_clearance_m=deep),
+    check("gait_phase", snapshot(**clock, foot_clearance_m=deep),
           [math.exp(-2.5e-3 / 4e-4)] * 2, sunk_swing_weight=1.0)
 
 
@@ -223,13 +225,16 @@ def test_swing_foot_depth_sums_the_depth_of_swing_feet_only():
     # 1 mm deep: 0.031 m.
     phase = np.full(N, 0.25)
     h = np.array([[-0.05, -0.02, -0.05, 0.01], [0.0, -0.03, 0.02, -0.001]])
-    check("swing_foot_depth", snapshot(gait_phase=phase, foot_clearance_m=h), [0.02, 0.031])
+    check("swing_foot_depth", snapshot(gait_phase=phase, foot_clearance_m=h,
+                                       foot_swing_progress=foot_swing_progress(phase, 0.5)),
+          [0.02, 0.031])
     # Duty 0.8 at phase 0.25: fl, rr at foot phase 0.25 and rl, fr at 0.75, all in stance.
-    check("swing_foot_depth", snapshot(gait_phase=phase, foot_clearance_m=h), [0.0, 0.0],
-          duty=0.8)
+    check("swing_foot_depth", snapshot(gait_phase=phase, foot_clearance_m=h,
+                                       foot_swing_progress=foot_swing_progress(phase, 0.8)),
+          [0.0, 0.0])
 
 
-def test_clock_terms_need_the_clock_and_its_duty():
+def test_clock_terms_need_the_clock_and_share_its_duty():
     import pytest
 
     from lunarexp.config import ConfigError, compose
@@ -237,24 +242,21 @@ def test_clock_terms_need_the_clock_and_its_duty():
     with pytest.raises(ConfigError, match="reward.weights.swing_foot_depth: reads the gait clock"):
         compose(["scale=smoke", "+reward.weights.swing_foot_depth=-1"])
     compose(["scale=smoke", "+reward.weights.gait_phase=1", "+reward.weights.swing_foot_depth=-1"])
-    # Both read the clock's swing phases: a different duty in one would charge stance feet.
+    # Both read the clock's swing phases; the duty is the clock's (gait_phase's) alone.
     with pytest.raises(ConfigError,
-                       match=r"one duty factor, got gait_phase 0.5, swing_foot_depth 0.6"):
+                       match=r"reward.params.swing_foot_depth.duty: swing_foot_depth takes no"):
         compose(["scale=smoke", "+reward.weights.gait_phase=1",
                  "+reward.weights.swing_foot_depth=-1", "+reward.params.swing_foot_depth.duty=0.6"])
 
 
-def test_swing_targets_follow_the_diagonal_pairs_of_a_trot():
-    from lunarexp.rewards.terms import swing_height_targets_m
-
-    # Feet (fl, rl, rr, fr); phase 0: fl, rr start stance, rl, fr start swing (target 0);
-    # 0.75: fl, rr halfway through swing; duty 0.6 at phase 0.8: rl, fr at 0.3 (stance),
-    # fl, rr at 0.8, half of the 0.4 swing.
-    targets = swing_height_targets_m(np.array([0.0, 0.75, 0.8]),
-                                     duty=0.5, swing_height_m=0.02)
-    np.testing.assert_allclose(targets[:2], [[0, 0, 0, 0], [0.02, 0, 0.02, 0]], atol=1e-15)
-    np.testing.assert_allclose(swing_height_targets_m(np.array([0.8]), 0.6, 0.02),
-                               [[0.02, 0, 0.02, 0]], atol=1e-15)
+def test_swing_progress_follows_the_diagonal_pairs_of_a_trot():
+    # Feet (fl, rl, rr, fr); phase 0: fl, rr start stance, rl, fr at foot phase 0.5, the
+    # swing's start (progress 0); 0.75: fl, rr halfway through swing, rl, fr at 0.25
+    # (stance); duty 0.6 at phase 0.8: fl, rr at 0.8, half of the 0.4 swing, rl, fr at 0.3.
+    progress = foot_swing_progress(np.array([0.0, 0.75]), duty=0.5)
+    np.testing.assert_allclose(progress, [[0, 0, 0, 0], [0.5, 0, 0.5, 0]], atol=1e-15)
+    np.testing.assert_allclose(foot_swing_progress(np.array([0.8]), 0.6),
+                               [[0.5, 0, 0.5, 0]], atol=1e-15)
 
 
 def test_gait_clock_runs_only_with_the_gait_phase_term_on():
@@ -271,8 +273,8 @@ def test_gait_clock_runs_only_with_the_gait_phase_term_on():
     assert gait_clock_hz(reward({"gait_phase": 1.0}, {"gait_phase": {"frequency_hz": 1.5}})) == 1.5
     from lunarexp.rewards import gait_clock_params
 
-    assert gait_clock_params(reward({"gait_phase": 1.0})) == (2.0, 0.0)
-    assert gait_clock_params(reward({"gait_phase": 1.0},
-                                    {"gait_phase": {"hz_per_m_s": 2.0}})) == (2.0, 2.0)
+    assert gait_clock_params(reward({"gait_phase": 1.0})) == (2.0, 0.0, 0.5)
+    clock = {"gait_phase": {"hz_per_m_s": 2.0, "duty": 0.6}}
+    assert gait_clock_params(reward({"gait_phase": 1.0}, clock)) == (2.0, 2.0, 0.6)
     assert gait_clock_params(reward({"gait_phase": 0.0},
-                                    {"gait_phase": {"hz_per_m_s": 2.0}})) == (0.0, 0.0)
+                                    {"gait_phase": {"hz_per_m_s": 2.0}}))[:2] == (0.0, 0.0)
