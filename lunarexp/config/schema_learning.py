@@ -120,7 +120,8 @@ class PPOConfig:
 
 @dataclass
 class ScaleConfig:
-    """How much compute a run spends: smoke (CI), quick (one machine), paper (cluster)."""
+    """How much compute a run spends: smoke (CI), quick and medium (one machine), paper
+    (cluster)."""
 
     name: str = "smoke"
     num_envs: int = 16

@@ -101,3 +101,16 @@ def test_power_sampling_defaults_to_physics_and_refuses_other_readings():
     assert compose(["eval.power_sampling=step_end"]).eval.power_sampling.value == "step_end"
     with pytest.raises((HydraException, OmegaConfBaseException), match="power_sampling"):
         compose(["eval.power_sampling=hourly"])
+
+
+def test_medium_is_quick_with_the_reports_evaluation_sample_and_no_other_change():
+    # docs/quick-preset.md: a medium run's policy is the quick run's of the same seed, which
+    # holds only while no training key differs.
+    from omegaconf import OmegaConf
+
+    medium = OmegaConf.to_container(compose(["scale=medium", "contact=soft"]))
+    quick = OmegaConf.to_container(compose(["scale=quick", "contact=soft"]))
+    assert {k for k in medium if medium[k] != quick[k]} == {"scale"}
+    assert {k for k in medium["scale"] if medium["scale"][k] != quick["scale"][k]} == {
+        "name", "eval_traversals"}
+    assert medium["scale"]["eval_traversals"] == 100
