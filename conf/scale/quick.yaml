@@ -5,8 +5,8 @@
 # reasons and numbers: docs/quick-preset.md):
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
-#  - tracking width narrower than the report's 0.25 (0.1 at first, now 0.02: below), and a progress term (lin_vel_progress,
-#    weight 0.5: speed along the command / command speed, clipped to [-1, 1]). docs/conventions.md
+#  - tracking width narrower than the report's 0.25 (0.1 at first, now 0.02: below), and
+#    a progress term (lin_vel_progress, weight 0.5: speed along the command / command speed, clipped to [-1, 1]). docs/conventions.md
 #    "Tracking width": with 0.25 standing still under a 0.2 m/s command earns 85 % of the reward. Measured
 #    here, 600 iterations each: sigma^2 0.1 alone walked the fast traversal (tracking error
 #    0.53) but stood still on the slow one (1.00); sigma^2 0.04 alone learned less (0.84 /
