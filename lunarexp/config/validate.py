@@ -12,12 +12,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from lunarexp.rewards.terms import (
-    CLOCK_TERMS,
-    TERMS,
-    gait_clock_hz,
-    term_param_problems,
-)
+from lunarexp.rewards.terms import CLOCK_TERMS, TERMS, gait_clock_hz, term_param_problems
 
 
 class ConfigError(ValueError):
@@ -150,12 +145,11 @@ def _check_reward(c: _Checker) -> None:
             c.problems.append(f"reward.smoothing: unknown reward term {name!r} (known: {known})")
     for name, params in (c.get("reward.params") or {}).items():
         c.problems.extend(term_param_problems(name, dict(params)))
-    weighted = [n for n in CLOCK_TERMS
-                if _finite(weights.get(n, 0.0)) and float(weights.get(n, 0.0)) != 0.0]
     if gait_clock_hz(c.get("reward")) == 0:
-        for name in weighted:
-            c.problems.append(f"reward.weights.{name}: reads the gait clock, which runs "
-                              "only with reward.weights.gait_phase nonzero")
+        for name in CLOCK_TERMS:
+            if _finite(weights.get(name, 0.0)) and float(weights.get(name, 0.0)) != 0.0:
+                c.problems.append(f"reward.weights.{name}: reads the gait clock, which runs "
+                                  "only with reward.weights.gait_phase nonzero")
 
 
 def _check_curriculum(c: _Checker) -> None:
