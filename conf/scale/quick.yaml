@@ -2,7 +2,7 @@
 # One machine, 2 cores, 10-15 minutes per rigid run: enough to learn a visible improvement
 # (tracking error on the slow traversal clearly below the untrained policy's).
 # Departures from the report, each because it is what learns in this budget (measured
-# reasons and numbers: docs/quick-preset.md):
+# reasons and numbers: docs/quick-preset.md); the reward's live in conf/reward/quick.yaml:
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
 #  - tracking width narrower than the report's 0.25 (0.1 at first, now 0.02: below), and
@@ -52,6 +52,7 @@
 #    from_zero), 1.7x the default's 360: with the depth charge it is what steps.
 defaults:
   - override /physics: fast
+  - override /reward: quick
 scale:
   name: quick
   num_envs: 256
@@ -65,16 +66,6 @@ ppo:
   actor_hidden_dims: [256, 128, 64]
   critic_hidden_dims: [256, 128, 64]
   init_std: 0.5
-reward:
-  params:
-    track_lin_vel: {sigma_sq: 0.02}
-    lin_vel_progress: {overshoot_slope: 3.0}
-  weights:
-    lin_vel_progress: 0.5
-    swing_foot_depth: -10.0
-    lin_vel_z: -1.0
-    ang_vel_xy: -0.05
-    gait_phase: 1.0
 env:
   policy_sees_base_linvel: true
   command_ramp_s: 1.0

@@ -66,6 +66,9 @@ def parser() -> argparse.ArgumentParser:
                    help="score lost per fall per full-length episode (capped at one)")
     p.add_argument("--seed", type=int, default=None,
                    help="sampler seed (mixed with the worker index and the trials done)")
+    p.add_argument("--enqueue-base", action="store_true",
+                   help="run the composed config's own weights (the space's base under the "
+                        "overrides) as the study's first trial, once per study")
     p.add_argument("--export", action="store_true",
                    help="after the trials, write the best weights to "
                         "conf/reward/tuned_<study>.yaml")
@@ -84,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
         pruner=args.pruner, n_startup_trials=args.n_startup_trials,
         n_warmup_steps=args.n_warmup_steps, heartbeat_s=args.heartbeat_s,
         tail_fraction=args.tail_fraction, fall_penalty=args.fall_penalty,
-        sampler_seed=args.seed)
+        sampler_seed=args.seed, enqueue_base=args.enqueue_base)
     try:
         if args.trials > 0 or not args.export:
             study = run_study(settings, args.trials, args.workers)

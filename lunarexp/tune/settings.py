@@ -39,3 +39,6 @@ class TuneSettings:
     """Score lost per fall per full-length episode (capped at one fall)."""
     sampler_seed: int | None = None
     """TPE seed, mixed with the worker index and the study's trial count; None: random."""
+    enqueue_base: bool = False
+    """Queue the composed config's own weights (the space's base under the overrides) as
+    a trial before any sampled one, once per study, so the study measures its start."""

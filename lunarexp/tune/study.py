@@ -109,6 +109,34 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
     return study
 
 
+BASE_TRIAL_ATTR = "base_weights"
+"""User attr (True) of the trial :func:`enqueue_base` queued."""
+
+
+def base_params(settings: TuneSettings, space: SearchSpace) -> dict[str, float]:
+    """The Optuna params (weight magnitudes) of the weights every run composes before a
+    trial's: the space's base preset under the study's overrides. Raises TuneError for a
+    weight outside its range or of the wrong sign (the study could never sample it)."""
+    weights = compose(run_overrides(settings, space)).reward.weights
+    params = {}
+    for r in space.ranges:
+        w = float(weights.get(r.term, 0.0))
+        if w * r.sign <= 0 or not r.low <= abs(w) <= r.high:
+            raise TuneError(f"--enqueue-base: the composed weight of {r.term} is {w}, outside "
+                            f"the space {space.name!r}'s range {r.sign:+d} x [{r.low}, {r.high}]")
+        params[r.param] = abs(w)
+    return params
+
+
+def enqueue_base(study: optuna.Study, settings: TuneSettings, space: SearchSpace) -> bool:
+    """Queue the base weights as a trial unless the study already has that trial (a
+    resumed study does not run it twice); returns whether it queued one."""
+    if any(t.user_attrs.get(BASE_TRIAL_ATTR) for t in study.get_trials(deepcopy=False)):
+        return False
+    study.enqueue_trial(base_params(settings, space), user_attrs={BASE_TRIAL_ATTR: True})
+    return True
+
+
 def best_trial(study: optuna.Study) -> FrozenTrial:
     """The best trial; for a Pareto front, the front's trial with the best worst case."""
     front = study.best_trials

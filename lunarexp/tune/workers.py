@@ -26,6 +26,7 @@ from lunarexp.tune.storage import open_storage
 from lunarexp.tune.study import (
     best_trial,
     create_or_load,
+    enqueue_base,
     make_pruner,
     make_sampler,
     run_overrides,
@@ -112,6 +113,8 @@ def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
     Raises RuntimeError when a worker process exits with an error.
     """
     study = create_or_load(settings)
+    if settings.enqueue_base:
+        enqueue_base(study, settings, load_space(settings.space))
     if n_trials <= 0:
         return study
     if workers <= 1 or pruner is not None:

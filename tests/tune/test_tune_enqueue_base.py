@@ -1,0 +1,43 @@
+"""``--enqueue-base``: the study's first trial is the composed config's own weights."""
+
+from __future__ import annotations
+
+import optuna
+import pytest
+from optuna.trial import TrialState
+
+from lunarexp.tune.settings import TuneError, TuneSettings
+from lunarexp.tune.space import load_space
+from lunarexp.tune.storage import open_storage
+from lunarexp.tune.study import BASE_TRIAL_ATTR, base_params, create_or_load, enqueue_base
+
+from .conftest import tiny_overrides
+
+
+def _settings(db_url, root, *extra) -> TuneSettings:
+    return TuneSettings(db_url=db_url, study="base", space="quick",
+                        overrides=(*tiny_overrides(root), "scale=quick", *extra))
+
+
+def test_the_base_trial_holds_quicks_weights_and_is_queued_once(db_url, tmp_path):
+    settings = _settings(db_url, tmp_path)
+    space = load_space("quick")
+    study = create_or_load(settings)
+    assert enqueue_base(study, settings, space)
+    assert not enqueue_base(study, settings, space)  # a resumed study does not queue it again
+    trials = optuna.load_study(study_name="base", storage=open_storage(db_url, None)).trials
+    assert [t.state for t in trials] == [TrialState.WAITING]
+    # conf/reward/quick.yaml's weights, as magnitudes of the Optuna params.
+    assert trials[0].system_attrs["fixed_params"] == {"reward.gait_phase": 1.0, "reward.swing_foot_depth": 10.0,
+                                "reward.lin_vel_progress": 0.5, "reward.lin_vel_z": 1.0,
+                                "reward.undesired_contact": 1.0, "reward.action_rate": 0.08}
+    assert trials[0].user_attrs[BASE_TRIAL_ATTR] is True
+
+
+def test_a_base_weight_the_space_cannot_sample_is_refused_by_name(db_url, tmp_path):
+    space_file = tmp_path / "narrow.yaml"  # quick's gait_phase weight is 1.0: outside
+    space_file.write_text("base: quick\nterms:\n  gait_phase: {sign: 1, low: 2.0, high: 3.0}\n")
+    settings = TuneSettings(db_url=db_url, study="base", space=str(space_file),
+                            overrides=tiny_overrides(tmp_path))
+    with pytest.raises(TuneError, match=r"gait_phase is 1.0, outside .* \[2.0, 3.0\]"):
+        base_params(settings, load_space(str(space_file)))
