@@ -65,10 +65,23 @@ def finalize(cfg: DictConfig) -> DictConfig:
     assert isinstance(container, dict)
     container.pop("hydra", None)
     container.pop("defaults", None)
+    _params_as_floats(container)
     schema = OmegaConf.structured(Config)
     merged = OmegaConf.merge(schema, container)
     OmegaConf.set_struct(merged, True)
     return merged
+
+
+def _params_as_floats(container: dict[str, Any]) -> None:
+    """Reward-term parameters are numbers, but the schema types them ``Any`` (each term
+    declares its own), so ``...overshoot_slope=3`` would stay an int and hash apart from
+    ``3.0``: integers there become floats (bools stay, for validation to refuse)."""
+    params = (container.get("reward") or {}).get("params") or {}
+    for term_params in params.values():
+        if isinstance(term_params, dict):
+            for key, value in term_params.items():
+                if isinstance(value, int) and not isinstance(value, bool):
+                    term_params[key] = float(value)
 
 
 def option_value(option) -> str:

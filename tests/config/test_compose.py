@@ -96,6 +96,17 @@ def test_config_hash_changes_with_the_seed():
     assert config_hash(compose(["seed=1"])) != config_hash(compose(["seed=0"]))
 
 
+def test_an_integer_reward_parameter_hashes_as_its_float():
+    # The same kernel width written as 3 or 3.0 is the same run (term parameters are
+    # typed Any in the schema, so only finalize's coercion makes them one).
+    as_int = compose(["scale=quick", "reward.params.lin_vel_progress.overshoot_slope=3"])
+    assert as_int.reward.params.lin_vel_progress.overshoot_slope == 3.0
+    assert isinstance(as_int.reward.params.lin_vel_progress.overshoot_slope, float)
+    assert config_hash(as_int) == config_hash(compose(["scale=quick"]))
+    assert config_hash(compose(["scale=quick", "reward.params.lin_vel_progress.overshoot_slope=2"])) \
+        != config_hash(as_int)
+
+
 def test_power_sampling_defaults_to_physics_and_refuses_other_readings():
     assert compose([]).eval.power_sampling.value == "physics"
     assert compose(["eval.power_sampling=step_end"]).eval.power_sampling.value == "step_end"

@@ -101,7 +101,7 @@ def test_term_parameters_come_from_config_over_the_signature_defaults():
      "reward.params.flat_orientation.k: flat_orientation takes no parameters"),
     ("+reward.params.no_such_term.k=1", "reward.params.no_such_term: unknown reward term"),
     ("reward.params.track_lin_vel.sigma_sq=0",
-     "reward.params.track_lin_vel.sigma_sq = 0: must be > 0"),
+     "reward.params.track_lin_vel.sigma_sq = 0.0: must be > 0"),
 ])
 def test_bad_term_parameters_are_refused_at_start_up_naming_the_key(override, message):
     from lunarexp.config import ConfigError
