@@ -3,11 +3,14 @@
     lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --trials 40 --workers 2 \\
         scale=smoke terrain=flat
     lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --export
+    lunarexp-tune --db sqlite:///results/lunarexp.db --study soil1 --table --csv trials.csv
 
 Each trial trains a rigid run and its soft run (by transfer) with sampled weights and
 scores both (lunarexp.tune). Running the same command again resumes the study and
 adds ``--trials`` more. ``--export`` writes the best weights to
-``conf/reward/tuned_<study>.yaml`` (use them as ``reward=tuned_<study>``). Trailing
+``conf/reward/tuned_<study>.yaml`` (use them as ``reward=tuned_<study>``); ``--table``
+prints every trial's weights, scores and evaluation summary. ``--enqueue-base`` makes the
+composed weights themselves the study's first trial. Trailing
 arguments are Hydra overrides applied to every run, as for ``lunarexp``.
 """
 
@@ -17,6 +20,7 @@ import argparse
 import sys
 
 import optuna
+import pandas as pd
 from hydra.errors import HydraException
 
 from lunarexp.config import ConfigError
@@ -24,6 +28,8 @@ from lunarexp.train.signals import RunInterrupted
 from lunarexp.tune.export import export_best
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import SpaceError
+from lunarexp.tune.study import load_study
+from lunarexp.tune.table import trials_table
 from lunarexp.tune.workers import best_line, run_study
 
 _EXIT_USAGE = 2
@@ -69,6 +75,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--enqueue-base", action="store_true",
                    help="run the composed config's own weights (the space's base under the "
                         "overrides) as the study's first trial, once per study")
+    p.add_argument("--table", action="store_true",
+                   help="after the trials, print every trial: weights, scores, evaluation")
+    p.add_argument("--csv", metavar="PATH", default=None,
+                   help="after the trials, write the same table as CSV to PATH")
     p.add_argument("--export", action="store_true",
                    help="after the trials, write the best weights to "
                         "conf/reward/tuned_<study>.yaml")
@@ -89,10 +99,20 @@ def main(argv: list[str] | None = None) -> None:
         tail_fraction=args.tail_fraction, fall_penalty=args.fall_penalty,
         sampler_seed=args.seed, enqueue_base=args.enqueue_base)
     try:
-        if args.trials > 0 or not args.export:
+        only_reading = args.export or args.table or args.csv
+        if args.trials > 0 or not only_reading:
             study = run_study(settings, args.trials, args.workers)
             print(f"[tune] study {args.study}: {len(study.trials)} trials; "
                   f"best: {best_line(study)}", flush=True)
+        if args.table or args.csv:
+            table = trials_table(load_study(args.db, args.study))
+            if args.table:
+                with pd.option_context("display.width", 200, "display.max_columns", None):
+                    print(table.drop(columns=["error"]).to_string(index=False,
+                                                                 float_format="{:.4g}".format))
+            if args.csv:
+                table.to_csv(args.csv, index=False)
+                print(f"[tune] wrote {args.csv}", flush=True)
         if args.export:
             path = export_best(args.db, args.study)
             print(f"[tune] wrote {path}; use reward=tuned_{args.study}", flush=True)

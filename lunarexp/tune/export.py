@@ -5,15 +5,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import optuna
 import yaml
 from sqlalchemy.engine import make_url
 
 from lunarexp import config
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import parse_space
-from lunarexp.tune.storage import open_storage
-from lunarexp.tune.study import SETUP_ATTR, best_trial, run_overrides
+from lunarexp.tune.study import SETUP_ATTR, best_trial, load_study, run_overrides
 
 
 def export_best(db_url: str, study_name: str, conf_dir: Path | None = None) -> Path:
@@ -25,11 +23,7 @@ def export_best(db_url: str, study_name: str, conf_dir: Path | None = None) -> P
     ``reward=tuned_<study>``.
     """
     conf_dir = Path(conf_dir or config.CONF_DIR)
-    storage = open_storage(db_url, heartbeat_s=None)
-    try:
-        study = optuna.load_study(study_name=study_name, storage=storage)
-    except KeyError as exc:
-        raise TuneError(f"no study {study_name!r} in {_safe_url(db_url)}") from exc
+    study = load_study(db_url, study_name)
     setup = study.user_attrs.get(SETUP_ATTR)
     if setup is None:
         raise TuneError(f"study {study_name!r} was not created by lunarexp-tune")

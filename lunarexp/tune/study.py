@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import optuna
 from optuna.trial import FrozenTrial
+from sqlalchemy.engine import make_url
 
 from lunarexp.config import compose, config_hash
 from lunarexp.tune.settings import TuneError, TuneSettings
@@ -107,6 +108,16 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
                         "(its trials would not compare with new ones); resume it with its "
                         "original options or start a new --study")
     return study
+
+
+def load_study(db_url: str, study_name: str) -> optuna.Study:
+    """An existing study, to read (no heartbeat); TuneError when there is none."""
+    try:
+        return optuna.load_study(study_name=study_name,
+                                 storage=open_storage(db_url, heartbeat_s=None))
+    except KeyError as exc:
+        raise TuneError(f"no study {study_name!r} in "
+                        f"{make_url(db_url).render_as_string(hide_password=True)}") from exc
 
 
 BASE_TRIAL_ATTR = "base_weights"

@@ -103,8 +103,8 @@ def test_an_integer_reward_parameter_hashes_as_its_float():
     assert as_int.reward.params.lin_vel_progress.overshoot_slope == 3.0
     assert isinstance(as_int.reward.params.lin_vel_progress.overshoot_slope, float)
     assert config_hash(as_int) == config_hash(compose(["scale=quick"]))
-    assert config_hash(compose(["scale=quick", "reward.params.lin_vel_progress.overshoot_slope=2"])) \
-        != config_hash(as_int)
+    other = compose(["scale=quick", "reward.params.lin_vel_progress.overshoot_slope=2"])
+    assert config_hash(other) != config_hash(as_int)
 
 
 def test_power_sampling_defaults_to_physics_and_refuses_other_readings():

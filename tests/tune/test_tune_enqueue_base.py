@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import optuna
+import pandas as pd
 import pytest
 from optuna.trial import TrialState
 
+from lunarexp.cli.tune import main as tune_main
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import load_space
 from lunarexp.tune.storage import open_storage
 from lunarexp.tune.study import BASE_TRIAL_ATTR, base_params, create_or_load, enqueue_base
+from lunarexp.tune.table import trials_table
 
 from .conftest import tiny_overrides
 
@@ -28,9 +31,10 @@ def test_the_base_trial_holds_quicks_weights_and_is_queued_once(db_url, tmp_path
     trials = optuna.load_study(study_name="base", storage=open_storage(db_url, None)).trials
     assert [t.state for t in trials] == [TrialState.WAITING]
     # conf/reward/quick.yaml's weights, as magnitudes of the Optuna params.
-    assert trials[0].system_attrs["fixed_params"] == {"reward.gait_phase": 1.0, "reward.swing_foot_depth": 10.0,
-                                "reward.lin_vel_progress": 0.5, "reward.lin_vel_z": 1.0,
-                                "reward.undesired_contact": 1.0, "reward.action_rate": 0.08}
+    assert trials[0].system_attrs["fixed_params"] == {
+        "reward.gait_phase": 1.0, "reward.swing_foot_depth": 10.0,
+        "reward.lin_vel_progress": 0.5, "reward.lin_vel_z": 1.0,
+        "reward.undesired_contact": 1.0, "reward.action_rate": 0.08}
     assert trials[0].user_attrs[BASE_TRIAL_ATTR] is True
 
 
@@ -41,3 +45,25 @@ def test_a_base_weight_the_space_cannot_sample_is_refused_by_name(db_url, tmp_pa
                             overrides=tiny_overrides(tmp_path))
     with pytest.raises(TuneError, match=r"gait_phase is 1.0, outside .* \[2.0, 3.0\]"):
         base_params(settings, load_space(str(space_file)))
+
+
+def test_the_trials_table_shows_the_queued_base_trial(db_url, tmp_path, capsys):
+    settings = _settings(db_url, tmp_path)
+    study = create_or_load(settings)
+    enqueue_base(study, settings, load_space("quick"))
+    table = trials_table(study)
+    assert list(table.trial) == [0] and list(table.state) == ["WAITING"]
+    assert bool(table.base[0]) and table["w.swing_foot_depth"][0] == -10.0
+    assert table.objective.isna().all() and table.score_soft.isna().all()
+
+    csv = tmp_path / "trials.csv"
+    tune_main(["--db", db_url, "--study", "base", "--table", "--csv", str(csv)])
+    out = capsys.readouterr().out
+    assert "WAITING" in out and "w.gait_phase" in out
+    assert pd.read_csv(csv)["w.action_rate"].tolist() == [-0.08]
+
+
+def test_the_table_of_a_missing_study_is_refused(db_url, capsys):
+    with pytest.raises(SystemExit) as exc:
+        tune_main(["--db", db_url, "--study", "nobody", "--table"])
+    assert exc.value.code == 2 and "no study 'nobody'" in capsys.readouterr().err
