@@ -54,6 +54,9 @@ def parser() -> argparse.ArgumentParser:
                    help="search space: conf/tune/<space>.yaml, or a path to a yaml file")
     p.add_argument("--soft-contact", default=d.soft_contact, metavar="PRESET",
                    help="contact preset of the soft run (conf/contact/<preset>.yaml)")
+    p.add_argument("--objective", choices=("training", "evaluation"), default=d.objective,
+                   help="score each run by its training curve's tail or by its evaluation "
+                        "traversals (1 - net tracking error - fall penalty x falls)")
     p.add_argument("--multi-objective", action="store_true",
                    help="maximise (score_rigid, score_soft) as a Pareto front, not their "
                         "minimum (no pruning)")
@@ -93,7 +96,8 @@ def main(argv: list[str] | None = None) -> None:
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the progress lines say it
     settings = TuneSettings(
         db_url=args.db, study=args.study, overrides=tuple(args.overrides), space=args.space,
-        soft_contact=args.soft_contact, multi_objective=args.multi_objective,
+        soft_contact=args.soft_contact, objective=args.objective,
+        multi_objective=args.multi_objective,
         pruner=args.pruner, n_startup_trials=args.n_startup_trials,
         n_warmup_steps=args.n_warmup_steps, heartbeat_s=args.heartbeat_s,
         tail_fraction=args.tail_fraction, fall_penalty=args.fall_penalty,

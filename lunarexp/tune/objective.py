@@ -2,8 +2,10 @@
 
 A trial samples the weights of the search space (:mod:`lunarexp.tune.space`), trains the
 rigid run, then the soft run from the rigid run's checkpoint (the pipeline's transfer),
-and scores each by how well it tracks its commands without falling
-(:func:`lunarexp.tune.score.convergence_score`). The objective is
+and scores each by how well it tracks its commands without falling: over the tail of its
+training curve (:func:`lunarexp.tune.score.convergence_score`, objective ``training``) or
+over its evaluation traversals (:func:`lunarexp.tune.score.evaluation_score`,
+``evaluation``). The objective is
 ``min(score_rigid, score_soft)``: a max-min objective rejects a set that converges for
 one contact model only, the report's failure mode (rigid-tuned weights failing on soil),
 which a mean would let through whenever the other model scores high enough.
@@ -30,6 +32,7 @@ from lunarexp.tune.score import (
     ScoreSpec,
     convergence_score,
     eval_summary,
+    evaluation_score,
     run_iterations,
     score_spec,
 )
@@ -84,15 +87,18 @@ class Objective:
         if reporter.reported == 0:  # served from the database: replay its curve
             for i in range(1, len(rows) + 1):
                 reporter.report(i, rows[:i])
-        score_rigid = convergence_score(rows, spec)
+        score_rigid = (evaluation_score(self.engine, rigid.id, s.fall_penalty)
+                       if s.objective == "evaluation" else convergence_score(rows, spec))
         trial.set_user_attr("score_rigid", score_rigid)
         for k, v in eval_summary(self.engine, rigid.id).items():
             trial.set_user_attr(f"{k}_rigid", v)
 
         soft = run_experiment(soft_cfg, **labels)
         trial.set_user_attr("run_id_soft", soft.id)
-        score_soft = convergence_score(run_iterations(self.engine, soft.id),
-                                       score_spec(soft_cfg, s.tail_fraction, s.fall_penalty))
+        score_soft = (evaluation_score(self.engine, soft.id, s.fall_penalty)
+                      if s.objective == "evaluation" else
+                      convergence_score(run_iterations(self.engine, soft.id),
+                                        score_spec(soft_cfg, s.tail_fraction, s.fall_penalty)))
         trial.set_user_attr("score_soft", score_soft)
         for k, v in eval_summary(self.engine, soft.id).items():
             trial.set_user_attr(f"{k}_soft", v)

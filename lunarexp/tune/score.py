@@ -113,6 +113,29 @@ def run_iterations(engine: Engine, run_id: int) -> list[IterationStats]:
     return [IterationStats.from_row(by_it.get(it), extra) for it, extra in its]
 
 
+def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5) -> float:
+    """1 - tracking - fall_penalty x fell, over the run's home evaluation traversals.
+
+    tracking: per scenario, the mean of min(1, net tracking error) (a traversal without
+    one, e.g. a standing command, counts 1), then the mean over scenarios, so each
+    scenario weighs alike whatever its traversal count; fell: the fraction of traversals
+    that fell. 1 is a policy that walks every traversal exactly and never falls; one that
+    stands still scores about 0. Raises TuneError for a run with no evaluation traversal.
+    """
+    with engine.connect() as conn:
+        rows = conn.execute(select(Rollout.scenario, Rollout.net_tracking_error, Rollout.fell)
+                            .where(Rollout.run_id == run_id, home_rollout())).all()
+    if not rows:
+        raise TuneError(f"run {run_id} has no evaluation traversals: the 'evaluation' "
+                        "objective needs scale.eval_traversals > 0")
+    by_scenario: dict[str, list[float]] = {}
+    for scenario, err, _ in rows:
+        by_scenario.setdefault(scenario, []).append(1.0 if err is None else min(1.0, err))
+    tracking = sum(sum(v) / len(v) for v in by_scenario.values()) / len(by_scenario)
+    fell = sum(bool(f) for _, _, f in rows) / len(rows)
+    return 1.0 - tracking - fall_penalty * fell
+
+
 def eval_summary(engine: Engine, run_id: int) -> dict[str, float]:
     """Evaluation traversals of a run: fraction fallen, mean tracking error."""
     with engine.connect() as conn:

@@ -23,6 +23,10 @@ class TuneSettings:
     """Search space name (``conf/tune/<space>.yaml``) or path."""
     soft_contact: str = "soft"
     """Contact preset of the soft run; the rigid run is its twin (``contact=rigid``)."""
+    objective: str = "training"
+    """What scores a run: ``training`` (:func:`~lunarexp.tune.score.convergence_score`,
+    its training curve's tail) or ``evaluation`` (:func:`~lunarexp.tune.score.
+    evaluation_score`, its evaluation traversals, the report's protocol)."""
     multi_objective: bool = False
     """Maximise (score_rigid, score_soft) as a Pareto front instead of their minimum."""
     pruner: str = "median"

@@ -33,6 +33,8 @@ def check_settings(settings: TuneSettings) -> SearchSpace:
     if not settings.study or set(settings.study) - _STUDY_NAME_CHARS:
         raise TuneError(f"study name {settings.study!r}: use letters, digits, '_' and '-' only "
                         "(it names the exported preset reward=tuned_<study>)")
+    if settings.objective not in ("training", "evaluation"):
+        raise TuneError(f"objective {settings.objective!r}: use training or evaluation")
     for ov in settings.overrides:
         key = ov.lstrip("+~")
         if key.startswith(_OWNED_GROUPS) or key.startswith("reward.weights."):
@@ -58,6 +60,7 @@ def _setup(settings: TuneSettings, space: SearchSpace) -> dict[str, Any]:
     cfg = compose(run_overrides(settings, space))
     return {"config_hash": config_hash(cfg), "space": space.to_dict(), "space_name": space.name,
             "soft_contact": settings.soft_contact, "multi_objective": settings.multi_objective,
+            "objective": settings.objective,
             "overrides": list(settings.overrides)}
 
 
@@ -101,8 +104,10 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
     if stored is None:
         study.set_user_attr(SETUP_ATTR, setup)
         return study
-    changed = [k for k in ("config_hash", "space", "soft_contact", "multi_objective")
-               if stored.get(k) != setup[k]]
+    # A study made before objectives were selectable scored its training curves.
+    stored = {"objective": "training", **stored}
+    changed = [k for k in ("config_hash", "space", "soft_contact", "multi_objective",
+                           "objective") if stored.get(k) != setup[k]]
     if changed:
         raise TuneError(f"study {settings.study!r} exists with another {', '.join(changed)} "
                         "(its trials would not compare with new ones); resume it with its "

@@ -90,3 +90,42 @@ def test_weight_overrides_compose_to_the_exact_values():
     cfg = compose(weight_overrides(weights))
     assert cfg.reward.weights.action_rate == weights["action_rate"]
     assert cfg.reward.weights.joint_torque == weights["joint_torque"]
+
+
+def _engine_with_rollouts(tmp_path, traversals):
+    """A database with one run and its traversals (scenario, net tracking error, fell)."""
+    from sqlalchemy.orm import Session
+
+    from lunarexp.db import open_db
+    from lunarexp.db.models import Rollout, Run
+
+    engine = open_db(f"sqlite:///{tmp_path / 'score.db'}")
+    with Session(engine) as session:
+        run = Run(config_hash="h" * 64, contact="rigid", seed=0, status="completed", config={})
+        session.add(run)
+        session.flush()
+        for i, (scenario, err, fell) in enumerate(traversals):
+            session.add(Rollout(run_id=run.id, scenario=scenario, traversal_index=i,
+                                net_tracking_error=err, fell=fell))
+        session.commit()
+        return engine, run.id
+
+
+def test_evaluation_score_averages_scenarios_alike_and_charges_falls(tmp_path):
+    from lunarexp.tune.score import evaluation_score
+
+    # slow: errors 0.1 and 0.3 (mean 0.2); fast: one traversal, error 2.0 capped at 1, fell.
+    # tracking = (0.2 + 1.0) / 2 = 0.6; fell = 1 / 3; score = 1 - 0.6 - 0.5 / 3.
+    engine, run_id = _engine_with_rollouts(
+        tmp_path, [("slow", 0.1, False), ("slow", 0.3, False), ("fast", 2.0, True)])
+    assert evaluation_score(engine, run_id, fall_penalty=0.5) == pytest.approx(0.4 - 0.5 / 3)
+    assert evaluation_score(engine, run_id, fall_penalty=0.0) == pytest.approx(0.4)
+
+
+def test_evaluation_score_of_a_run_without_traversals_is_refused(tmp_path):
+    from lunarexp.tune.score import evaluation_score
+    from lunarexp.tune.settings import TuneError
+
+    engine, run_id = _engine_with_rollouts(tmp_path, [])
+    with pytest.raises(TuneError, match="eval_traversals > 0"):
+        evaluation_score(engine, run_id)

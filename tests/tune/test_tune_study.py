@@ -209,3 +209,48 @@ def test_an_interrupted_trial_is_queued_again_with_its_weights(db_url, tmp_path,
     assert queued.state == TrialState.WAITING
     assert queued.user_attrs["retry_of"] == 0
     assert queued.system_attrs["fixed_params"] == interrupted.params
+
+
+def test_the_evaluation_objective_scores_each_run_by_its_traversals(db_url, tmp_path):
+    from lunarexp.tune.score import evaluation_score
+
+    run_study(_settings(db_url, tmp_path, "evalobj", objective="evaluation"), 1)
+    (trial,) = _trials(db_url, "evalobj")
+    assert trial.state == TrialState.COMPLETE
+    engine = open_db(db_url)
+    a = trial.user_attrs
+    assert a["score_rigid"] == evaluation_score(engine, a["run_id_rigid"])
+    assert a["score_soft"] == evaluation_score(engine, a["run_id_soft"])
+    assert trial.value == min(a["score_rigid"], a["score_soft"])
+    with pytest.raises(Exception, match="another objective"):
+        run_study(_settings(db_url, tmp_path, "evalobj"), 0)  # resumed as 'training'
+
+
+def test_sigterm_to_the_parent_stops_every_worker_and_requeues_their_trials(db_url, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    overrides = [o for o in tiny_overrides(tmp_path) if not o.startswith("scale.iterations")]
+    cmd = [sys.executable, "-m", "lunarexp.cli.tune", "--db", db_url, "--study", "term",
+           "--trials", "2", "--workers", "2", "--seed", "0", *overrides,
+           "scale.iterations=400"]  # long enough to be caught training
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 120
+    running = []
+    while time.monotonic() < deadline and len(running) < 2:
+        time.sleep(1)
+        running = [r for r in _runs(db_url, "term") if r.status == "running"] \
+            if (tmp_path / "lunarexp.db").exists() else []
+    assert len(running) == 2, "both workers should be training"
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out
+    for run in running:  # no worker left training as an orphan
+        with pytest.raises(ProcessLookupError):
+            os.kill(run.pid, 0)
+    assert {r.status for r in _runs(db_url, "term")} == {"interrupted"}
+    trials = _trials(db_url, "term")
+    assert sorted(t.state.name for t in trials) == ["FAIL", "FAIL", "WAITING", "WAITING"]
