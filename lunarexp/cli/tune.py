@@ -73,11 +73,17 @@ def parser() -> argparse.ArgumentParser:
                    help="fraction of the last iterations a score averages over")
     p.add_argument("--fall-penalty", type=float, default=d.fall_penalty,
                    help="score lost per fall per full-length episode (capped at one)")
+    p.add_argument("--step-penalty", type=float, default=d.step_penalty,
+                   help="objective evaluation: score lost per share of traversals that do not "
+                        "step (duty > 0.75 or feet < 1 cm above the surface in swing)")
     p.add_argument("--seed", type=int, default=None,
                    help="sampler seed (mixed with the worker index and the trials done)")
     p.add_argument("--enqueue-base", action="store_true",
                    help="run the composed config's own weights (the space's base under the "
                         "overrides) as the study's first trial, once per study")
+    p.add_argument("--enqueue-trials-of", metavar="STUDY", default=None,
+                   help="queue the completed trials of another study of this database and "
+                        "setup: their runs are stored, so they are re-scored, not retrained")
     p.add_argument("--table", action="store_true",
                    help="after the trials, print every trial: weights, scores, evaluation")
     p.add_argument("--csv", metavar="PATH", default=None,
@@ -101,7 +107,9 @@ def main(argv: list[str] | None = None) -> None:
         pruner=args.pruner, n_startup_trials=args.n_startup_trials,
         n_warmup_steps=args.n_warmup_steps, heartbeat_s=args.heartbeat_s,
         tail_fraction=args.tail_fraction, fall_penalty=args.fall_penalty,
-        sampler_seed=args.seed, enqueue_base=args.enqueue_base)
+        step_penalty=args.step_penalty,
+        sampler_seed=args.seed, enqueue_base=args.enqueue_base,
+        enqueue_trials_of=args.enqueue_trials_of)
     try:
         only_reading = args.export or args.table or args.csv
         if args.trials > 0 or not only_reading:

@@ -87,7 +87,7 @@ class Objective:
         if reporter.reported == 0:  # served from the database: replay its curve
             for i in range(1, len(rows) + 1):
                 reporter.report(i, rows[:i])
-        score_rigid = (evaluation_score(self.engine, rigid.id, s.fall_penalty)
+        score_rigid = (evaluation_score(self.engine, rigid.id, s.fall_penalty, s.step_penalty)
                        if s.objective == "evaluation" else convergence_score(rows, spec))
         trial.set_user_attr("score_rigid", score_rigid)
         for k, v in eval_summary(self.engine, rigid.id).items():
@@ -95,7 +95,7 @@ class Objective:
 
         soft = run_experiment(soft_cfg, **labels)
         trial.set_user_attr("run_id_soft", soft.id)
-        score_soft = (evaluation_score(self.engine, soft.id, s.fall_penalty)
+        score_soft = (evaluation_score(self.engine, soft.id, s.fall_penalty, s.step_penalty)
                       if s.objective == "evaluation" else
                       convergence_score(run_iterations(self.engine, soft.id),
                                         score_spec(soft_cfg, s.tail_fraction, s.fall_penalty)))

@@ -113,27 +113,59 @@ def run_iterations(engine: Engine, run_id: int) -> list[IterationStats]:
     return [IterationStats.from_row(by_it.get(it), extra) for it, extra in its]
 
 
-def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5) -> float:
-    """1 - tracking - fall_penalty x fell, over the run's home evaluation traversals.
+STEP_DUTY_MAX = 0.75
+"""Largest duty factor of a traversal that steps (the walking goals' bound)."""
+STEP_CLEARANCE_MIN_M = 0.01
+"""Least mean swing clearance above the surface, m, of a traversal that steps: the feet
+leave the soil (the walking goals' soil bound, applied to both grounds alike)."""
+
+
+def steps(gait: Mapping[str, Any] | None) -> bool:
+    """Whether a traversal's gait summary (:func:`lunarexp.report.tables.gait.rollout_gait`)
+    is a stepping gait: duty factor <= :data:`STEP_DUTY_MAX` and mean swing clearance >=
+    :data:`STEP_CLEARANCE_MIN_M`; no summary (no foot samples) is not one."""
+    if not gait:
+        return False
+    duty, clearance = gait.get("duty_factor"), gait.get("swing_clearance_m")
+    return (duty is not None and clearance is not None and math.isfinite(duty)
+            and math.isfinite(clearance) and duty <= STEP_DUTY_MAX
+            and clearance >= STEP_CLEARANCE_MIN_M)
+
+
+def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5,
+                     step_penalty: float = 0.5) -> float:
+    """1 - tracking - fall_penalty x fell - step_penalty x shuffled, over the run's home
+    evaluation traversals.
 
     tracking: per scenario, the mean of min(1, net tracking error) (a traversal without
     one, e.g. a standing command, counts 1), then the mean over scenarios, so each
     scenario weighs alike whatever its traversal count; fell: the fraction of traversals
-    that fell. 1 is a policy that walks every traversal exactly and never falls; one that
-    stands still scores about 0. Raises TuneError for a run with no evaluation traversal.
+    that fell; shuffled: the fraction that did not step (:func:`steps`: a policy can track
+    by dragging its feet through the soil, which the walking goals count as failing). 1 is
+    a policy that steps every traversal exactly and never falls; one that stands still
+    scores about 0. Raises TuneError for a run with no evaluation traversal.
     """
+    # Here: the report's gait analysis is not needed by the training objective.
+    from lunarexp.report.queries import foot_series
+    from lunarexp.report.tables.gait import rollout_gait
+
     with engine.connect() as conn:
-        rows = conn.execute(select(Rollout.scenario, Rollout.net_tracking_error, Rollout.fell)
+        rows = conn.execute(select(Rollout.id, Rollout.scenario, Rollout.net_tracking_error,
+                                   Rollout.fell, Rollout.dt_s)
                             .where(Rollout.run_id == run_id, home_rollout())).all()
-    if not rows:
-        raise TuneError(f"run {run_id} has no evaluation traversals: the 'evaluation' "
-                        "objective needs scale.eval_traversals > 0")
+        if not rows:
+            raise TuneError(f"run {run_id} has no evaluation traversals: the 'evaluation' "
+                            "objective needs scale.eval_traversals > 0")
+        stepped = [step_penalty > 0 and dt_s is not None
+                   and steps(rollout_gait(foot_series(conn, rid), float(dt_s)))
+                   for rid, _, _, _, dt_s in rows]
     by_scenario: dict[str, list[float]] = {}
-    for scenario, err, _ in rows:
+    for _, scenario, err, _, _ in rows:
         by_scenario.setdefault(scenario, []).append(1.0 if err is None else min(1.0, err))
     tracking = sum(sum(v) / len(v) for v in by_scenario.values()) / len(by_scenario)
-    fell = sum(bool(f) for _, _, f in rows) / len(rows)
-    return 1.0 - tracking - fall_penalty * fell
+    fell = sum(bool(r[3]) for r in rows) / len(rows)
+    shuffled = 0.0 if step_penalty == 0 else 1.0 - sum(stepped) / len(rows)
+    return 1.0 - tracking - fall_penalty * fell - step_penalty * shuffled
 
 
 def eval_summary(engine: Engine, run_id: int) -> dict[str, float]:

@@ -41,8 +41,14 @@ class TuneSettings:
     """Fraction of the last training iterations a score averages over."""
     fall_penalty: float = 0.5
     """Score lost per fall per full-length episode (capped at one fall)."""
+    step_penalty: float = 0.5
+    """Objective ``evaluation``: score lost per traversal share that does not step
+    (:func:`lunarexp.tune.score.steps`); 0 scores tracking and falls only."""
     sampler_seed: int | None = None
     """TPE seed, mixed with the worker index and the study's trial count; None: random."""
+    enqueue_trials_of: str | None = None
+    """Queue the completed trials' weights of this other study (same database and runs),
+    to score them under this study's objective without training them again."""
     enqueue_base: bool = False
     """Queue the composed config's own weights (the space's base under the overrides) as
     a trial before any sampled one, once per study, so the study measures its start."""

@@ -8,6 +8,7 @@ which export reads too.
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any
 
@@ -35,6 +36,10 @@ def check_settings(settings: TuneSettings) -> SearchSpace:
                         "(it names the exported preset reward=tuned_<study>)")
     if settings.objective not in ("training", "evaluation"):
         raise TuneError(f"objective {settings.objective!r}: use training or evaluation")
+    for name in ("fall_penalty", "step_penalty"):
+        value = getattr(settings, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise TuneError(f"--{name.replace('_', '-')} {value}: must be a number >= 0")
     for ov in settings.overrides:
         key = ov.lstrip("+~")
         if key.startswith(_OWNED_GROUPS) or key.startswith("reward.weights."):
@@ -60,7 +65,8 @@ def _setup(settings: TuneSettings, space: SearchSpace) -> dict[str, Any]:
     cfg = compose(run_overrides(settings, space))
     return {"config_hash": config_hash(cfg), "space": space.to_dict(), "space_name": space.name,
             "soft_contact": settings.soft_contact, "multi_objective": settings.multi_objective,
-            "objective": settings.objective,
+            "objective": settings.objective, "fall_penalty": settings.fall_penalty,
+            "step_penalty": settings.step_penalty if settings.objective == "evaluation" else 0.0,
             "overrides": list(settings.overrides)}
 
 
@@ -104,10 +110,12 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
     if stored is None:
         study.set_user_attr(SETUP_ATTR, setup)
         return study
-    # A study made before objectives were selectable scored its training curves.
-    stored = {"objective": "training", **stored}
+    # Studies made before these were recorded scored their training curves, charged 0.5
+    # per fall and nothing for shuffling.
+    stored = {"objective": "training", "fall_penalty": 0.5, "step_penalty": 0.0, **stored}
     changed = [k for k in ("config_hash", "space", "soft_contact", "multi_objective",
-                           "objective") if stored.get(k) != setup[k]]
+                           "objective", "fall_penalty", "step_penalty")
+               if stored.get(k) != setup[k]]
     if changed:
         raise TuneError(f"study {settings.study!r} exists with another {', '.join(changed)} "
                         "(its trials would not compare with new ones); resume it with its "
@@ -151,6 +159,32 @@ def enqueue_base(study: optuna.Study, settings: TuneSettings, space: SearchSpace
         return False
     study.enqueue_trial(base_params(settings, space), user_attrs={BASE_TRIAL_ATTR: True})
     return True
+
+
+RESCORED_ATTR = "rescored_from"
+"""User attr (``<study>#<trial>``) of a trial :func:`enqueue_trials_of` queued."""
+
+
+def enqueue_trials_of(study: optuna.Study, settings: TuneSettings, source: str) -> int:
+    """Queue the weights of every completed trial of the study ``source`` (same database,
+    same runs and space) that this study has not queued yet; returns how many. Their runs
+    are in the database, so the trials are scored under this study's objective without
+    training again. Raises TuneError when ``source`` trained under another setup."""
+    other = load_study(settings.db_url, source)
+    mine, theirs = study.user_attrs.get(SETUP_ATTR, {}), other.user_attrs.get(SETUP_ATTR, {})
+    for key in ("config_hash", "space", "soft_contact"):
+        if mine.get(key) != theirs.get(key):
+            raise TuneError(f"--enqueue-trials-of {source}: that study was run with another "
+                            f"{key}, so its runs are not this study's to score")
+    have = [t.params or t.system_attrs.get("fixed_params", {})
+            for t in study.get_trials(deepcopy=False)]
+    queued = 0
+    for t in other.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
+        if t.params not in have:
+            study.enqueue_trial(t.params, user_attrs={RESCORED_ATTR: f"{source}#{t.number}"})
+            have.append(t.params)
+            queued += 1
+    return queued
 
 
 def best_trial(study: optuna.Study) -> FrozenTrial:

@@ -30,6 +30,7 @@ from lunarexp.tune.study import (
     best_trial,
     create_or_load,
     enqueue_base,
+    enqueue_trials_of,
     make_pruner,
     make_sampler,
     run_overrides,
@@ -132,6 +133,8 @@ def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
     study = create_or_load(settings)
     if settings.enqueue_base:
         enqueue_base(study, settings, load_space(settings.space))
+    if settings.enqueue_trials_of:
+        enqueue_trials_of(study, settings, settings.enqueue_trials_of)
     if n_trials <= 0:
         return study
     if workers <= 1 or pruner is not None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import optuna
 import pandas as pd
 import pytest
@@ -67,3 +69,34 @@ def test_the_table_of_a_missing_study_is_refused(db_url, capsys):
     with pytest.raises(SystemExit) as exc:
         tune_main(["--db", db_url, "--study", "nobody", "--table"])
     assert exc.value.code == 2 and "no study 'nobody'" in capsys.readouterr().err
+
+
+def test_another_studys_completed_trials_are_queued_once_to_be_rescored(db_url, tmp_path):
+    from optuna.distributions import FloatDistribution
+
+    from lunarexp.tune.study import RESCORED_ATTR, enqueue_trials_of
+
+    source = create_or_load(replace(_settings(db_url, tmp_path), study="first"))
+    dist = {"reward.gait_phase": FloatDistribution(0.3, 3.0, log=True)}
+    source.add_trial(optuna.trial.create_trial(params={"reward.gait_phase": 0.5},
+                                               distributions=dist, value=0.9))
+    source.add_trial(optuna.trial.create_trial(state=TrialState.FAIL,
+                                               params={"reward.gait_phase": 2.0},
+                                               distributions=dist))
+    # Study "base": the same runs, scored by another objective.
+    settings = replace(_settings(db_url, tmp_path), objective="evaluation")
+    study = create_or_load(settings)
+    assert enqueue_trials_of(study, settings, "first") == 1  # the completed one only
+    assert enqueue_trials_of(study, settings, "first") == 0
+    (queued,) = study.get_trials(deepcopy=False)
+    assert queued.system_attrs["fixed_params"] == {"reward.gait_phase": 0.5}
+    assert queued.user_attrs[RESCORED_ATTR] == "first#0"
+
+
+def test_trials_of_a_study_with_other_runs_are_refused(db_url, tmp_path):
+    from lunarexp.tune.study import enqueue_trials_of
+
+    create_or_load(replace(_settings(db_url, tmp_path), study="first"))
+    settings = _settings(db_url, tmp_path, "seed=1")
+    with pytest.raises(TuneError, match="another config_hash"):
+        enqueue_trials_of(create_or_load(settings), settings, "first")

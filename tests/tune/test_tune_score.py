@@ -118,8 +118,46 @@ def test_evaluation_score_averages_scenarios_alike_and_charges_falls(tmp_path):
     # tracking = (0.2 + 1.0) / 2 = 0.6; fell = 1 / 3; score = 1 - 0.6 - 0.5 / 3.
     engine, run_id = _engine_with_rollouts(
         tmp_path, [("slow", 0.1, False), ("slow", 0.3, False), ("fast", 2.0, True)])
-    assert evaluation_score(engine, run_id, fall_penalty=0.5) == pytest.approx(0.4 - 0.5 / 3)
-    assert evaluation_score(engine, run_id, fall_penalty=0.0) == pytest.approx(0.4)
+    assert evaluation_score(engine, run_id, fall_penalty=0.5, step_penalty=0.0) \
+        == pytest.approx(0.4 - 0.5 / 3)
+    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.0) \
+        == pytest.approx(0.4)
+    # No foot samples stored: no traversal is known to step, each is charged.
+    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.5) \
+        == pytest.approx(0.4 - 0.5)
+
+
+def test_evaluation_score_charges_the_traversals_that_shuffle(tmp_path, monkeypatch):
+    import lunarexp.report.tables.gait as gait
+    from lunarexp.tune.score import evaluation_score
+
+    engine, run_id = _engine_with_rollouts(
+        tmp_path, [("slow", 0.0, False), ("slow", 0.0, False), ("fast", 0.0, False),
+                   ("fast", 0.0, False)])
+    # Two step (a trot 3 cm clear), one drags its feet 1 cm deep, one stands in stance.
+    summaries = iter([{"duty_factor": 0.5, "swing_clearance_m": 0.03},
+                      {"duty_factor": 0.6, "swing_clearance_m": 0.012},
+                      {"duty_factor": 0.6, "swing_clearance_m": -0.01},
+                      {"duty_factor": 0.9, "swing_clearance_m": 0.02}])
+    monkeypatch.setattr(gait, "rollout_gait", lambda feet, dt_s: next(summaries))
+    with engine.begin() as conn:
+        conn.exec_driver_sql("UPDATE rollouts SET dt_s = 0.02")
+    # tracking exact, no falls, half the traversals shuffle: 1 - 0.5 x 0.5.
+    assert evaluation_score(engine, run_id, step_penalty=0.5) == pytest.approx(0.75)
+
+
+@pytest.mark.parametrize("summary, stepping", [
+    ({"duty_factor": 0.5, "swing_clearance_m": 0.03}, True),
+    ({"duty_factor": 0.75, "swing_clearance_m": 0.01}, True),  # both bounds included
+    ({"duty_factor": 0.76, "swing_clearance_m": 0.05}, False),
+    ({"duty_factor": 0.5, "swing_clearance_m": 0.009}, False),
+    ({"duty_factor": float("nan"), "swing_clearance_m": 0.03}, False),
+    (None, False),
+])
+def test_a_traversal_steps_with_duty_at_most_075_and_feet_1_cm_clear(summary, stepping):
+    from lunarexp.tune.score import steps
+
+    assert steps(summary) is stepping
 
 
 def test_evaluation_score_of_a_run_without_traversals_is_refused(tmp_path):
