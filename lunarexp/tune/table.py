@@ -6,7 +6,7 @@ import optuna
 import pandas as pd
 
 from lunarexp.tune.space import PARAM_PREFIX
-from lunarexp.tune.study import BASE_TRIAL_ATTR, SETUP_ATTR
+from lunarexp.tune.study import BASE_TRIAL_ATTR, RESCORED_ATTR, SETUP_ATTR
 
 _ATTR_COLUMNS = ("score_rigid", "score_soft", "eval_tracking_error_rigid",
                  "eval_tracking_error_soft", "eval_fell_fraction_rigid",
@@ -15,7 +15,8 @@ _ATTR_COLUMNS = ("score_rigid", "score_soft", "eval_tracking_error_rigid",
 
 def trials_table(study: optuna.Study) -> pd.DataFrame:
     """One row per trial, in trial order: ``trial``, ``state``, ``objective`` (the worst
-    case of its values; NaN until complete), ``base`` (the ``--enqueue-base`` trial), the
+    case of its values; NaN until complete), ``base`` (the ``--enqueue-base`` trial),
+    ``rescored_from`` (``<study>#<trial>`` of a ``--enqueue-trials-of`` trial), the
     signed weight of every searched term (column ``w.<term>``), the trial's scores and
     evaluation summary (user attrs, NaN where absent) and ``error``."""
     space = (study.user_attrs.get(SETUP_ATTR) or {}).get("space", {}).get("terms", {})
@@ -23,7 +24,8 @@ def trials_table(study: optuna.Study) -> pd.DataFrame:
     for t in study.get_trials(deepcopy=False):
         row = {"trial": t.number, "state": t.state.name,
                "objective": min(t.values) if t.values else float("nan"),
-               "base": bool(t.user_attrs.get(BASE_TRIAL_ATTR, False))}
+               "base": bool(t.user_attrs.get(BASE_TRIAL_ATTR, False)),
+               "rescored_from": t.user_attrs.get(RESCORED_ATTR, "")}
         params = t.params or t.system_attrs.get("fixed_params", {})
         for term, entry in space.items():
             mag = params.get(PARAM_PREFIX + term)
