@@ -2,7 +2,9 @@
 # One machine, 2 cores, 10-15 minutes per rigid run: enough to learn a visible improvement
 # (tracking error on the slow traversal clearly below the untrained policy's).
 # Departures from the report, each because it is what learns in this budget (measured
-# reasons and numbers: docs/quick-preset.md); the reward's live in conf/reward/quick.yaml:
+# reasons and numbers: docs/quick-preset.md); the reward's live in conf/reward/quick.yaml,
+# the centre of the lunarexp-tune study whose best weights, exported as
+# conf/reward/tuned_quick.yaml, are what quick composes (docs/tuning.md):
 #  - networks [256, 128, 64] instead of [512, 256, 128]: the PPO update dominates on CPU
 #    (0.71 vs 1.05 s per iteration at 256 envs), so 50 % more iterations in the budget;
 #  - tracking width narrower than the report's 0.25 (0.1 at first, now 0.02: below), and
@@ -52,7 +54,7 @@
 #    from_zero), 1.7x the default's 360: with the depth charge it is what steps.
 defaults:
   - override /physics: fast
-  - override /reward: quick
+  - override /reward: tuned_quick
 scale:
   name: quick
   num_envs: 256

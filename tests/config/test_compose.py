@@ -107,6 +107,18 @@ def test_an_integer_reward_parameter_hashes_as_its_float():
     assert config_hash(other) != config_hash(as_int)
 
 
+def test_quick_composes_the_tuned_reward_whose_best_trial_is_quicks_own_weights():
+    # conf/reward/tuned_quick.yaml is lunarexp-tune's export of study 'quick'
+    # (docs/tuning.md); its best trial was the study's base, conf/reward/quick.yaml, so
+    # the two differ in name only. A study that finds better weights changes this.
+    from lunarexp.config import to_container
+
+    tuned = to_container(compose(["scale=quick"]))["reward"]
+    base = to_container(compose(["scale=quick", "reward=quick"]))["reward"]
+    assert (tuned.pop("name"), base.pop("name")) == ("tuned_quick", "quick")
+    assert tuned == base
+
+
 def test_power_sampling_defaults_to_physics_and_refuses_other_readings():
     assert compose([]).eval.power_sampling.value == "physics"
     assert compose(["eval.power_sampling=step_end"]).eval.power_sampling.value == "step_end"
