@@ -56,7 +56,8 @@ def parser() -> argparse.ArgumentParser:
                    help="contact preset of the soft run (conf/contact/<preset>.yaml)")
     p.add_argument("--objective", choices=("training", "evaluation"), default=d.objective,
                    help="score each run by its training curve's tail or by its evaluation "
-                        "traversals (1 - net tracking error - fall penalty x falls)")
+                        "traversals (1 - net tracking error, charged for falls and for "
+                        "traversals that do not step; docs/tuning.md)")
     p.add_argument("--multi-objective", action="store_true",
                    help="maximise (score_rigid, score_soft) as a Pareto front, not their "
                         "minimum (no pruning)")
