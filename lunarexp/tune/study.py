@@ -161,6 +161,11 @@ def enqueue_base(study: optuna.Study, settings: TuneSettings, space: SearchSpace
     return True
 
 
+def trial_params(t: FrozenTrial) -> dict[str, Any]:
+    """A trial's params; for a queued (WAITING) trial, those it was queued with."""
+    return t.params or t.system_attrs.get("fixed_params", {})
+
+
 RESCORED_ATTR = "rescored_from"
 """User attr (``<study>#<trial>``) of a trial :func:`enqueue_trials_of` queued."""
 
@@ -176,8 +181,7 @@ def enqueue_trials_of(study: optuna.Study, settings: TuneSettings, source: str) 
         if mine.get(key) != theirs.get(key):
             raise TuneError(f"--enqueue-trials-of {source}: that study was run with another "
                             f"{key}, so its runs are not this study's to score")
-    have = [t.params or t.system_attrs.get("fixed_params", {})
-            for t in study.get_trials(deepcopy=False)]
+    have = [trial_params(t) for t in study.get_trials(deepcopy=False)]
     queued = 0
     for t in other.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
         if t.params not in have:

@@ -6,7 +6,7 @@ import optuna
 import pandas as pd
 
 from lunarexp.tune.space import PARAM_PREFIX
-from lunarexp.tune.study import BASE_TRIAL_ATTR, RESCORED_ATTR, SETUP_ATTR
+from lunarexp.tune.study import BASE_TRIAL_ATTR, RESCORED_ATTR, SETUP_ATTR, trial_params
 
 _ATTR_COLUMNS = ("score_rigid", "score_soft", "eval_tracking_error_rigid",
                  "eval_tracking_error_soft", "eval_fell_fraction_rigid",
@@ -26,7 +26,7 @@ def trials_table(study: optuna.Study) -> pd.DataFrame:
                "objective": min(t.values) if t.values else float("nan"),
                "base": bool(t.user_attrs.get(BASE_TRIAL_ATTR, False)),
                "rescored_from": t.user_attrs.get(RESCORED_ATTR, "")}
-        params = t.params or t.system_attrs.get("fixed_params", {})
+        params = trial_params(t)
         for term, entry in space.items():
             mag = params.get(PARAM_PREFIX + term)
             row[f"w.{term}"] = float("nan") if mag is None else entry["sign"] * float(mag)

@@ -13,15 +13,13 @@ SIGTERM or Ctrl-C to the parent of spawned workers stops them all the same way.
 from __future__ import annotations
 
 import multiprocessing
-import signal
-import threading
 from dataclasses import asdict
 from typing import Any
 
 import optuna
 from optuna.trial import FrozenTrial, TrialState
 
-from lunarexp.train.signals import RunInterrupted
+from lunarexp.train.signals import RunInterrupted, sigterm_raises
 from lunarexp.tune.objective import Objective
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import load_space
@@ -108,20 +106,6 @@ def shares(n_trials: int, workers: int) -> list[int]:
     return [n_trials // workers + (k < n_trials % workers) for k in range(workers)]
 
 
-def _forward_sigterm():
-    """In the main thread, make SIGTERM to this (parent) process raise RunInterrupted, so
-    that run_study stops its workers as on Ctrl-C instead of leaving them training as
-    orphans. Returns the previous handler (None off the main thread: nothing changed)."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def interrupt(signum, frame):
-        raise RunInterrupted(f"received signal {signal.Signals(signum).name}; stopping the "
-                             "tune workers")
-
-    return signal.signal(signal.SIGTERM, interrupt)
-
-
 def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
               pruner: optuna.pruners.BasePruner | None = None) -> optuna.Study:
     """Create or resume the study, then run ``n_trials`` more trials on ``workers``
@@ -147,19 +131,16 @@ def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
              for k, n in enumerate(split)]
     for p in procs:
         p.start()
-    previous = _forward_sigterm()
     try:
-        for p in procs:
-            p.join()
+        with sigterm_raises():  # SIGTERM to this parent stops the workers as Ctrl-C does
+            for p in procs:
+                p.join()
     except (KeyboardInterrupt, RunInterrupted):
         for p in procs:
             p.terminate()  # SIGTERM: each worker's runs are marked interrupted
         for p in procs:
             p.join()
         raise
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
     bad = [(p.name, p.exitcode) for p in procs if p.exitcode != 0]
     if bad:
         raise RuntimeError(f"tune workers exited with errors: {bad}")
