@@ -152,6 +152,11 @@ class EnvConfig:
     cmd_vx_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_vy_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_yaw_rate_range: list[float] = field(default_factory=lambda: [-0.75, 0.75])
+    cmd_speed_max_m_s: float | None = None
+    """null (the report's): vx and vy uniform in their ranges, independently. A number:
+    the planar command's speed uniform in [0, this] and its heading uniform in all
+    directions (the disc must lie inside the vx and vy ranges), so slow commands are drawn
+    as often as fast ones; the yaw rate is drawn as before."""
     policy_sees_base_linvel: bool = False
     """Give the policy the base linear velocity (base frame, m/s; 3 values after the
     angular-velocity history). The report's policy sees none (the critic always does);

@@ -244,6 +244,19 @@ def _check_env(c: _Checker) -> None:
             "shorter than env.episode_s (the command must reach its value in an episode)")
     for key in ("env.cmd_vx_range", "env.cmd_vy_range", "env.cmd_yaw_rate_range"):
         c.interval(key)
+    if c.get("env.cmd_speed_max_m_s") is not None:
+        c.check("env.cmd_speed_max_m_s", lambda v: _finite(v) and v > 0 and _disc_fits(c, v),
+                "null (vx and vy drawn independently) or a speed > 0 whose disc lies inside "
+                "env.cmd_vx_range and env.cmd_vy_range (each from -speed to +speed or wider)")
+
+
+def _disc_fits(c: _Checker, speed: float) -> bool:
+    """Whether every planar command of at most ``speed`` m/s is inside the vx, vy ranges."""
+    try:
+        return all(float(c.get(key)[0]) <= -speed and float(c.get(key)[1]) >= speed
+                   for key in ("env.cmd_vx_range", "env.cmd_vy_range"))
+    except (TypeError, ValueError, IndexError):
+        return False  # the ranges' own check names what is wrong with them
 
 
 def _check_db(c: _Checker) -> None:

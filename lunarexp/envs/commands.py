@@ -1,7 +1,7 @@
 """Velocity commands: base-frame (vx m/s, vy m/s, yaw rate rad/s).
 
-Each environment has a *target* command, drawn uniformly from the configured ranges
-(training, again every ``env.command_resample_s``) or fixed (evaluation), and the command in
+Each environment has a *target* command, drawn from the configured ranges (``sample_commands``;
+training, again every ``env.command_resample_s``) or fixed (evaluation), and the command in
 force, which the policy sees and the rewards compare with: the target ramped in over
 ``env.command_ramp_s`` after each reset (the same rule for every contact model), the target
 itself once the ramp is over or when there is none (the report's).
@@ -13,11 +13,22 @@ import numpy as np
 
 
 def sample_commands(env_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, 3) commands uniform in the configured ranges (report: U[-1, 1] m/s for vx and vy,
-    U[-0.75, 0.75] rad/s for the yaw rate)."""
+    """(n, 3) commands. With ``env_cfg.cmd_speed_max_m_s`` null (the report's), uniform in
+    the configured box (report: U[-1, 1] m/s for vx and vy, U[-0.75, 0.75] rad/s for the
+    yaw rate). With a speed, the planar part is a speed uniform in [0, speed] along a
+    heading uniform in [0, 2 pi): in the box a command slower than a quarter of its
+    half-width is drawn 5 % of the time (pi / 64), here 25 %."""
     lo = np.array([env_cfg.cmd_vx_range[0], env_cfg.cmd_vy_range[0], env_cfg.cmd_yaw_rate_range[0]])
     hi = np.array([env_cfg.cmd_vx_range[1], env_cfg.cmd_vy_range[1], env_cfg.cmd_yaw_rate_range[1]])
-    return rng.uniform(lo, hi, size=(n, 3))
+    commands = rng.uniform(lo, hi, size=(n, 3))
+    speed_max = env_cfg.cmd_speed_max_m_s
+    if speed_max is not None:
+        # Drawn after the box so that the yaw rate is the same draw in both modes.
+        speed = rng.uniform(0.0, float(speed_max), size=n)
+        heading = rng.uniform(0.0, 2.0 * np.pi, size=n)
+        commands[:, 0] = speed * np.cos(heading)
+        commands[:, 1] = speed * np.sin(heading)
+    return commands
 
 
 def ramp_factor(episode_steps: np.ndarray, ramp_steps: int) -> np.ndarray:
