@@ -169,14 +169,17 @@ def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5,
 
 
 def eval_summary(engine: Engine, run_id: int) -> dict[str, float]:
-    """Evaluation traversals of a run: fraction fallen, mean tracking error."""
+    """Evaluation traversals of a run: fraction fallen, mean gross and net tracking error
+    (traversals without one left out; studies before the net one lack that key)."""
     with engine.connect() as conn:
-        rows = conn.execute(select(Rollout.fell, Rollout.tracking_error)
+        rows = conn.execute(select(Rollout.fell, Rollout.tracking_error,
+                                   Rollout.net_tracking_error)
                             .where(Rollout.run_id == run_id, home_rollout())).all()
     if not rows:
         return {}
-    errors = [e for _, e in rows if e is not None]
-    out = {"eval_fell_fraction": sum(bool(f) for f, _ in rows) / len(rows)}
-    if errors:
-        out["eval_tracking_error"] = sum(errors) / len(errors)
+    out = {"eval_fell_fraction": sum(bool(r[0]) for r in rows) / len(rows)}
+    for key, col in (("eval_tracking_error", 1), ("eval_net_tracking_error", 2)):
+        values = [r[col] for r in rows if r[col] is not None]
+        if values:
+            out[key] = sum(values) / len(values)
     return out

@@ -8,9 +8,12 @@ import pandas as pd
 from lunarexp.tune.space import PARAM_PREFIX
 from lunarexp.tune.study import BASE_TRIAL_ATTR, RESCORED_ATTR, SETUP_ATTR, trial_params
 
-_ATTR_COLUMNS = ("score_rigid", "score_soft", "eval_tracking_error_rigid",
+_ATTR_COLUMNS = ("score_rigid", "score_soft", "eval_net_tracking_error_rigid",
+                 "eval_net_tracking_error_soft", "eval_tracking_error_rigid",
                  "eval_tracking_error_soft", "eval_fell_fraction_rigid",
                  "eval_fell_fraction_soft", "run_id_rigid", "run_id_soft")
+"""User attrs shown per trial: ``eval_net_tracking_error_*`` is the error the evaluation
+objective charges, ``eval_tracking_error_*`` the gross one (docs/conventions.md)."""
 
 
 def trials_table(study: optuna.Study) -> pd.DataFrame:

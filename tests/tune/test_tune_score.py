@@ -127,6 +127,18 @@ def test_evaluation_score_averages_scenarios_alike_and_charges_falls(tmp_path):
         == pytest.approx(0.4 - 0.5)
 
 
+def test_eval_summary_holds_the_net_tracking_error_the_objective_charges(tmp_path):
+    from lunarexp.tune.score import eval_summary
+
+    # net errors 0.1, 0.3 and none (a traversal without one is left out): mean 0.2;
+    # no gross error stored, so no gross key; one of three fell.
+    engine, run_id = _engine_with_rollouts(
+        tmp_path, [("slow", 0.1, False), ("slow", 0.3, True), ("fast", None, False)])
+    summary = eval_summary(engine, run_id)
+    assert summary == pytest.approx({"eval_fell_fraction": 1 / 3,
+                                     "eval_net_tracking_error": 0.2})
+
+
 def test_evaluation_score_charges_the_traversals_that_shuffle(tmp_path, monkeypatch):
     import lunarexp.report.tables.gait as gait
     from lunarexp.tune.score import evaluation_score
