@@ -157,6 +157,9 @@ class EnvConfig:
     the planar command's speed uniform in [0, this] and its heading uniform in all
     directions (the disc must lie inside the vx and vy ranges), so slow commands are drawn
     as often as fast ones; the yaw rate is drawn as before."""
+    cmd_speed_share: float = 1.0
+    """With ``cmd_speed_max_m_s`` set: the share of planar commands drawn as a speed, each
+    draw independently; the rest come from the vx, vy box as with null. 1 = all."""
     policy_sees_base_linvel: bool = False
     """Give the policy the base linear velocity (base frame, m/s; 3 values after the
     angular-velocity history). The report's policy sees none (the critic always does);

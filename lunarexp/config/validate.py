@@ -248,6 +248,12 @@ def _check_env(c: _Checker) -> None:
         c.check("env.cmd_speed_max_m_s", lambda v: _finite(v) and v > 0 and _disc_fits(c, v),
                 "null (vx and vy drawn independently) or a speed > 0 whose disc lies inside "
                 "env.cmd_vx_range and env.cmd_vy_range (each from -speed to +speed or wider)")
+    c.check("env.cmd_speed_share", lambda v: _finite(v) and 0.0 <= v <= 1.0,
+            "a share in [0, 1] of the planar commands drawn as a speed")
+    if c.get("env.cmd_speed_max_m_s") is None:
+        c.check("env.cmd_speed_share", lambda v: v == 1.0,
+                "1 (its default) while env.cmd_speed_max_m_s is null: a share of speed draws "
+                "needs the speed they are drawn up to")
 
 
 def _disc_fits(c: _Checker, speed: float) -> bool:

@@ -17,7 +17,9 @@ def sample_commands(env_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
     the configured box (report: U[-1, 1] m/s for vx and vy, U[-0.75, 0.75] rad/s for the
     yaw rate). With a speed, the planar part is a speed uniform in [0, speed] along a
     heading uniform in [0, 2 pi): in the box a command slower than a quarter of its
-    half-width is drawn 5 % of the time (pi / 64), here 25 %."""
+    half-width is drawn 5 % of the time (pi / 64), here 25 %. With
+    ``env_cfg.cmd_speed_share`` below 1, each command is drawn that way with that
+    probability and from the box otherwise."""
     lo = np.array([env_cfg.cmd_vx_range[0], env_cfg.cmd_vy_range[0], env_cfg.cmd_yaw_rate_range[0]])
     hi = np.array([env_cfg.cmd_vx_range[1], env_cfg.cmd_vy_range[1], env_cfg.cmd_yaw_rate_range[1]])
     commands = rng.uniform(lo, hi, size=(n, 3))
@@ -26,8 +28,11 @@ def sample_commands(env_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
         # Drawn after the box so that the yaw rate is the same draw in both modes.
         speed = rng.uniform(0.0, float(speed_max), size=n)
         heading = rng.uniform(0.0, 2.0 * np.pi, size=n)
-        commands[:, 0] = speed * np.cos(heading)
-        commands[:, 1] = speed * np.sin(heading)
+        disc = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1)
+        share = float(env_cfg.cmd_speed_share)
+        # No extra draw at share 1, so runs with the speed alone replay as before.
+        take = np.ones(n, bool) if share >= 1.0 else rng.uniform(size=n) < share
+        commands[take, :2] = disc[take]
     return commands
 
 

@@ -61,3 +61,35 @@ def test_a_speed_that_is_not_positive_or_leaves_the_box_is_refused(value):
 def test_an_asymmetric_box_cannot_hold_the_disc():
     with pytest.raises(ConfigError, match="env.cmd_speed_max_m_s"):
         _env("env.cmd_vx_range=[0.0,0.5]", "env.cmd_speed_max_m_s=0.3")
+
+
+def test_a_share_of_speed_draws_mixes_the_two_distributions_by_their_areas():
+    # Slower than 0.25 m/s: half the draws from the disc (0.25 / 0.5 of them) and half from
+    # the box (pi 0.25^2 of its unit area): 0.5 x 0.5 + 0.5 x 0.196 = 0.348.
+    cmds = sample_commands(_env("env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5"), N,
+                           np.random.default_rng(0))
+    speed = _speeds(cmds)
+    assert abs(np.mean(speed < 0.25) - (0.25 + 0.5 * math.pi * 0.25**2)) < 0.01
+    # Only box draws reach the square's corners beyond the disc: pi/4 of the box is inside
+    # the disc, so (1 - pi/4) / 2 = 10.7 % of all draws lie outside it.
+    assert abs(np.mean(speed > 0.5) - 0.5 * (1 - math.pi / 4)) < 0.01
+
+
+def test_share_one_replays_the_speed_draw_exactly():
+    env = _env("env.cmd_speed_max_m_s=0.4")
+    assert env.cmd_speed_share == 1.0
+    a = sample_commands(env, 200, np.random.default_rng(5))
+    b = sample_commands(_env("env.cmd_speed_max_m_s=0.4", "env.cmd_speed_share=1.0"), 200,
+                        np.random.default_rng(5))
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("value", ["-0.1", "1.5"])
+def test_a_share_outside_zero_to_one_is_refused(value):
+    with pytest.raises(ConfigError, match=r"env.cmd_speed_share.*\[0, 1\]"):
+        _env("env.cmd_speed_max_m_s=0.5", f"env.cmd_speed_share={value}")
+
+
+def test_a_share_without_a_speed_is_refused():
+    with pytest.raises(ConfigError, match=r"env.cmd_speed_share.*env.cmd_speed_max_m_s is null"):
+        _env("env.cmd_speed_share=0.5")
