@@ -75,13 +75,19 @@ def test_a_share_of_speed_draws_mixes_the_two_distributions_by_their_areas():
     assert abs(np.mean(speed > 0.5) - 0.5 * (1 - math.pi / 4)) < 0.01
 
 
-def test_share_one_replays_the_speed_draw_exactly():
+def test_share_one_draws_nothing_more_than_the_speed_mode_did():
+    """At the default share the stream is the box (n, 3), then n speeds, then n headings, as
+    before the share existed, so runs trained with the speed alone replay."""
     env = _env("env.cmd_speed_max_m_s=0.4")
     assert env.cmd_speed_share == 1.0
-    a = sample_commands(env, 200, np.random.default_rng(5))
-    b = sample_commands(_env("env.cmd_speed_max_m_s=0.4", "env.cmd_speed_share=1.0"), 200,
-                        np.random.default_rng(5))
-    assert np.array_equal(a, b)
+    rng = np.random.default_rng(5)
+    cmds = sample_commands(env, 200, rng)
+    ref = np.random.default_rng(5)
+    ref.uniform(size=(200, 3))
+    speed, heading = ref.uniform(0.0, 0.4, 200), ref.uniform(0.0, 2.0 * math.pi, 200)
+    np.testing.assert_allclose(cmds[:, 0], speed * np.cos(heading))
+    np.testing.assert_allclose(cmds[:, 1], speed * np.sin(heading))
+    assert rng.uniform() == ref.uniform()  # the next draw is the same: nothing extra taken
 
 
 @pytest.mark.parametrize("value", ["-0.1", "1.5"])
