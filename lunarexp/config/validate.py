@@ -48,6 +48,10 @@ class _Checker:
         for key in keys:
             self.check(key, lambda v: _finite(v) and v >= 0, ">= 0 and finite")
 
+    def fraction(self, *keys: str) -> None:
+        for key in keys:
+            self.check(key, lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
+
     def interval(self, key: str, lo_min: float = -math.inf) -> None:
         self.check(
             key,
@@ -128,7 +132,7 @@ def _check_terrain(c: _Checker) -> None:
     c.positive("terrain.size_m", "terrain.resolution_m", "terrain.wavelength_m")
     c.nonneg("terrain.max_height_m")
     c.check("terrain.octaves", lambda v: isinstance(v, int) and 1 <= v <= 8, "an integer in [1, 8]")
-    c.check("terrain.difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
+    c.fraction("terrain.difficulty")
 
 
 def _check_reward(c: _Checker) -> None:
@@ -223,7 +227,7 @@ def _check_eval(c: _Checker) -> None:
     for i, _ in enumerate(scenarios):
         c.positive(f"eval.scenarios.{i}.speed_m_s", f"eval.scenarios.{i}.duration_s")
     c.nonneg("eval.side_fraction_max", "eval.yaw_rate_max_rad_s")
-    c.check("eval.terrain_difficulty", lambda v: _finite(v) and 0 <= v <= 1, "in [0, 1]")
+    c.fraction("eval.terrain_difficulty")
     c.nonneg("eval.stance.liftoff_n", "eval.stance.min_stance_s", "eval.stance.min_swing_s",
              "eval.distance_window_s")
     c.check("eval.stance.touchdown_n",
@@ -248,8 +252,7 @@ def _check_env(c: _Checker) -> None:
         c.check("env.cmd_speed_max_m_s", lambda v: _finite(v) and v > 0 and _disc_fits(c, v),
                 "null (vx and vy drawn independently) or a speed > 0 whose disc lies inside "
                 "env.cmd_vx_range and env.cmd_vy_range (each from -speed to +speed or wider)")
-    c.check("env.cmd_speed_share", lambda v: _finite(v) and 0.0 <= v <= 1.0,
-            "a share in [0, 1] of the planar commands drawn as a speed")
+    c.fraction("env.cmd_speed_share")
     if c.get("env.cmd_speed_max_m_s") is None:
         c.check("env.cmd_speed_share", lambda v: v == 1.0,
                 "1 (its default) while env.cmd_speed_max_m_s is null: a share of speed draws "
