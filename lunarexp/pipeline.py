@@ -35,7 +35,8 @@ from lunarexp.train.trainer import Trainer
 #: Keys only a granular run reads (a rigid run's training ignores them; the twin reads the
 #: transfer iteration only to know which checkpoint to keep).
 _GRANULAR_ONLY_KEYS = ("curriculum.terrain_start_soft", "curriculum.soft_count",
-                       "curriculum.transfer_iteration", "scale.transfer_iteration")
+                       "curriculum.transfer_iteration", "scale.transfer_iteration",
+                       "scale.soft_iterations")
 
 
 def twin_config(cfg: DictConfig) -> DictConfig:

@@ -134,6 +134,11 @@ class ScaleConfig:
     """Multiplies each scenario's duration (and so its distance); 1 = the report's."""
     transfer_iteration: int | None = None
     """Absolute override of the scaled curriculum.transfer_iteration."""
+    soft_iterations: int | None = None
+    """Iterations a granular run trains to, on its own count (curriculum.soft_count), its
+    curricula scaled to it; null = ``iterations``. The rigid twin trains ``iterations``
+    either way (and its transfer iteration scales with those), so a soil phase of its own
+    length can start from a longer rigid run."""
 
 
 @dataclass

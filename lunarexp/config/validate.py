@@ -208,12 +208,34 @@ def _check_scale(c: _Checker) -> None:
     if c.get("scale.transfer_iteration") is not None:
         c.check("scale.transfer_iteration", lambda v: isinstance(v, int) and v >= 0,
                 "null or an integer >= 0")
+    soft_its = c.get("scale.soft_iterations")
+    if soft_its is not None:
+        c.check("scale.soft_iterations", lambda v: isinstance(v, int) and v >= 0,
+                "null or an integer >= 0")
+        _check_soft_count(c, soft_its)
     if _finite(c.get("scale.num_envs")) and _finite(c.get("ppo.num_mini_batches")):
         batch = c.get("scale.num_envs") * c.get("ppo.num_steps_per_env")
         if batch < c.get("ppo.num_mini_batches"):
             c.problems.append(
                 f"ppo.num_mini_batches = {c.get('ppo.num_mini_batches')}: must be <= "
                 f"scale.num_envs x ppo.num_steps_per_env = {batch}")
+
+
+def _check_soft_count(c: _Checker, soft_its: Any) -> None:
+    """A soil phase that counts on from the twin (continue_twin) must end after it starts."""
+    if not (isinstance(soft_its, int) and isinstance(c.get("scale.iterations"), int)):
+        return
+    from lunarexp.train.curriculum import schedule_from_config
+
+    try:
+        s = schedule_from_config(c.cfg)
+    except (KeyError, TypeError, ValueError):
+        return  # an invalid contact or curriculum value, reported by its own check
+    if s.start_iteration and soft_its < s.start_iteration:
+        c.problems.append(
+            f"scale.soft_iterations = {soft_its}: must be >= the transfer iteration "
+            f"{s.start_iteration} with curriculum.soft_count continue_twin (the soil phase "
+            "counts on from the twin's iteration)")
 
 
 def _check_eval(c: _Checker) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Connection, Float, Integer, String, Text, bindparam, text
 
+from lunarexp.contact.model import contact_class
 from lunarexp.db.evaluations import home_evaluation_sql
 from lunarexp.db.models import JSONDoc, UTCDateTime
 from lunarexp.report.queries import Filter
@@ -211,9 +212,22 @@ def _as_dict(value: Any) -> dict[str, Any]:
 
 
 def _planned_iterations(config: Mapping[str, Any]) -> int | None:
+    """``scale.iterations``; a granular run's ``scale.soft_iterations`` where set."""
     scale = config.get("scale")
-    value = scale.get("iterations") if isinstance(scale, Mapping) else None
+    if not isinstance(scale, Mapping):
+        return None
+    value = scale.get("iterations")
+    if scale.get("soft_iterations") is not None and _granular(config):
+        value = scale["soft_iterations"]
     return int(value) if isinstance(value, (int, float)) else None
+
+
+def _granular(config: Mapping[str, Any]) -> bool:
+    contact = config.get("contact")
+    try:
+        return contact_class(contact.get("kind")).granular
+    except (AttributeError, KeyError):
+        return False
 
 
 def _wall_time_s(run: Any) -> float:

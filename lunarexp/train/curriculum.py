@@ -44,17 +44,21 @@ def _scaled(n: int, factor: float) -> int:
 
 def schedule_from_config(cfg) -> Schedule:
     """The run's :class:`Schedule`: the curriculum's report-scale counts scaled to
-    ``scale.iterations`` (module docstring)."""
+    ``scale.iterations`` (a granular run's ``scale.soft_iterations`` where set; module
+    docstring)."""
     cur = cfg.curriculum
-    total = int(cfg.scale.iterations)
-    factor = total / float(cur.reference_iterations)
     soft = is_granular(cfg)
+    twin_total = int(cfg.scale.iterations)
+    own = cfg.scale.get("soft_iterations") if soft else None
+    total = twin_total if own is None else int(own)
+    factor = total / float(cur.reference_iterations)
     perlin = option_value(cfg.terrain.kind) == "perlin"
     start = cur.terrain_start_soft if soft else cur.terrain_start_rigid
+    # The transfer iteration is a count of the twin's, which trains scale.iterations.
     transfer = cfg.scale.transfer_iteration
     if transfer is None:
-        transfer = _scaled(cur.transfer_iteration, factor)
-    transfer = min(int(transfer), total)
+        transfer = _scaled(cur.transfer_iteration, twin_total / float(cur.reference_iterations))
+    transfer = min(int(transfer), twin_total)
     continues = option_value(cur.soft_count) == "continue_twin"
     return Schedule(
         total_iterations=total,

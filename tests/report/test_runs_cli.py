@@ -47,6 +47,18 @@ def test_json_gives_wall_time_from_start_to_finish(gait_db, capsys):
     assert "13:04" in capsys.readouterr().out
 
 
+def test_planned_iterations_of_a_soft_run_are_its_soil_phases(gait_db, capsys):
+    url, engine = gait_db
+    both = {"seed": 0, "scale": {"name": "quick", "iterations": 20, "soft_iterations": 12}}
+    with engine.begin() as conn:
+        for run_id, name, kind in ((1, "rigid", "mujoco"), (2, "soft", "rft")):
+            conn.execute(update(Run).where(Run.id == run_id).values(
+                config={**both, "contact": {"name": name, "kind": kind}}))
+    assert main(["--db", url, "--format", "json"]) == 0
+    runs = {r["id"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
+    assert (runs[1]["iterations_planned"], runs[2]["iterations_planned"]) == (20, 12)
+
+
 def test_csv_has_one_row_per_run(gait_db, capsys):
     assert main(["--db", gait_db[0], "--format", "csv"]) == 0
     rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))

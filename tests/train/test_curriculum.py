@@ -47,3 +47,28 @@ def test_from_zero_soft_run_trains_2000_iterations_with_restarted_curricula():
 def test_soft_count_is_checked_when_the_config_is_composed():
     with pytest.raises(Exception, match="soft_count"):
         compose(["curriculum.soft_count=from_twenty"])
+
+
+def test_soft_iterations_give_the_soil_phase_its_own_length_and_curricula():
+    s = _schedule("contact=soft", "curriculum.soft_count=from_zero", "scale.soft_iterations=1000")
+    # 1000 soft iterations: counts scale by 1000 / 2000 (terrain 1100 -> 550, smoothing off
+    # 200 -> 100, difficulty rate doubled); the transfer stays the twin's: 800 of its 2000.
+    assert (s.start_iteration, s.total_iterations, s.terrain_start) == (0, 1000, 550)
+    assert (s.transfer_iteration, s.smoothing_off) == (800, 100)
+    assert s.terrain_rate_per_iteration == pytest.approx(2 * 0.75e-3)
+    # Counting on from the twin's 800: 1500 ends the soft run after 700 of its own.
+    s = _schedule("contact=soft", "scale.soft_iterations=1500")
+    assert (s.start_iteration, s.total_iterations) == (800, 1500)
+
+
+def test_soft_iterations_leave_a_rigid_run_alone():
+    assert _schedule("contact=rigid", "scale.soft_iterations=1000").total_iterations == 2000
+
+
+def test_a_soil_phase_that_would_end_before_the_twins_count_starts_is_refused():
+    with pytest.raises(Exception, match=r"scale\.soft_iterations = 700: must be >= the "
+                                        r"transfer iteration 800"):
+        _schedule("contact=soft", "scale.soft_iterations=700")
+    with pytest.raises(Exception, match=r"scale\.soft_iterations = -1: must be null or an "
+                                        r"integer >= 0"):
+        _schedule("contact=soft", "scale.soft_iterations=-1")
