@@ -37,6 +37,8 @@ from lunarexp.train.trainer import Trainer
 _GRANULAR_ONLY_KEYS = ("curriculum.terrain_start_soft", "curriculum.soft_count",
                        "curriculum.transfer_iteration", "scale.transfer_iteration",
                        "scale.soft_iterations")
+#: With ``env.cmd_speed_soil_only`` the speed draw is granular-only too.
+_SOIL_SPEED_KEYS = ("env.cmd_speed_max_m_s", "env.cmd_speed_share", "env.cmd_speed_soil_only")
 
 
 def twin_config(cfg: DictConfig) -> DictConfig:
@@ -55,7 +57,8 @@ def twin_config(cfg: DictConfig) -> DictConfig:
         default = compose(["contact=rigid"], validate_config=False)
     twin.contact = default.contact
     needed = schedule_from_config(cfg).transfer_iteration
-    for key in _GRANULAR_ONLY_KEYS:
+    soil_speed = _SOIL_SPEED_KEYS if cfg.env.get("cmd_speed_soil_only") else ()
+    for key in (*_GRANULAR_ONLY_KEYS, *soil_speed):
         OmegaConf.update(twin, key, OmegaConf.select(default, key), merge=False)
     canonical = schedule_from_config(twin)
     kept = {canonical.transfer_iteration, canonical.total_iterations}

@@ -165,6 +165,11 @@ class EnvConfig:
     cmd_speed_share: float = 1.0
     """With ``cmd_speed_max_m_s`` set: the share of planar commands drawn as a speed, each
     draw independently; the rest come from the vx, vy box as with null. 1 = all."""
+    cmd_speed_soil_only: bool = False
+    """With ``cmd_speed_max_m_s`` set: only granular (soil) runs draw speeds; rigid runs, a
+    soft run's rigid twin among them, draw from the box, so the twin is the plain rigid run.
+    A named asymmetry of the training commands (docs/fair-comparison.md); evaluation fixes
+    its commands either way."""
     policy_sees_base_linvel: bool = False
     """Give the policy the base linear velocity (base frame, m/s; 3 values after the
     angular-velocity history). The report's policy sees none (the critic always does);

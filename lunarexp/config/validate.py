@@ -279,6 +279,9 @@ def _check_env(c: _Checker) -> None:
         c.check("env.cmd_speed_share", lambda v: v == 1.0,
                 "1 (its default) while env.cmd_speed_max_m_s is null: a share of speed draws "
                 "needs the speed they are drawn up to")
+        c.check("env.cmd_speed_soil_only", lambda v: not v,
+                "false (its default) while env.cmd_speed_max_m_s is null: there is no speed "
+                "draw to keep to the soil")
 
 
 def _disc_fits(c: _Checker, speed: float) -> bool:

@@ -12,19 +12,21 @@ from __future__ import annotations
 import numpy as np
 
 
-def sample_commands(env_cfg, n: int, rng: np.random.Generator) -> np.ndarray:
+def sample_commands(env_cfg, n: int, rng: np.random.Generator, *,
+                    speed_draw: bool = True) -> np.ndarray:
     """(n, 3) commands. With ``env_cfg.cmd_speed_max_m_s`` null (the report's), uniform in
     the configured box (report: U[-1, 1] m/s for vx and vy, U[-0.75, 0.75] rad/s for the
     yaw rate). With a speed, the planar part is a speed uniform in [0, speed] along a
     heading uniform in [0, 2 pi): in the box a command slower than a quarter of its
     half-width is drawn 5 % of the time (pi / 64), here 25 %. With
     ``env_cfg.cmd_speed_share`` below 1, each command is drawn that way with that
-    probability and from the box otherwise."""
+    probability and from the box otherwise. ``speed_draw`` false ignores the speed (a rigid
+    run under ``env_cfg.cmd_speed_soil_only``)."""
     lo = np.array([env_cfg.cmd_vx_range[0], env_cfg.cmd_vy_range[0], env_cfg.cmd_yaw_rate_range[0]])
     hi = np.array([env_cfg.cmd_vx_range[1], env_cfg.cmd_vy_range[1], env_cfg.cmd_yaw_rate_range[1]])
     commands = rng.uniform(lo, hi, size=(n, 3))
     speed_max = env_cfg.cmd_speed_max_m_s
-    if speed_max is not None:
+    if speed_max is not None and speed_draw:
         # Drawn after the box so that the yaw rate is the same draw in both modes.
         speed = rng.uniform(0.0, float(speed_max), size=n)
         heading = rng.uniform(0.0, 2.0 * np.pi, size=n)
@@ -52,8 +54,9 @@ class Commands:
     ``value`` is updated in place, so a view of it stays current.
     """
 
-    def __init__(self, env_cfg, n: int, control_dt_s: float):
+    def __init__(self, env_cfg, n: int, control_dt_s: float, *, speed_draw: bool = True):
         self.env_cfg = env_cfg
+        self.speed_draw = speed_draw
         self.ramp_steps = int(round(float(env_cfg.command_ramp_s) / control_dt_s))
         self.target = np.zeros((n, 3))
         self.value = np.zeros((n, 3))
@@ -66,7 +69,8 @@ class Commands:
         if len(env_ids) == 0:
             return
         if not self.fixed:
-            self.target[env_ids] = sample_commands(self.env_cfg, len(env_ids), rng)
+            self.target[env_ids] = sample_commands(self.env_cfg, len(env_ids), rng,
+                                                    speed_draw=self.speed_draw)
         self.ramp(env_ids, episode_steps)
 
     def fix(self, commands: np.ndarray, episode_steps: np.ndarray) -> None:

@@ -99,3 +99,28 @@ def test_a_share_outside_zero_to_one_is_refused(value):
 def test_a_share_without_a_speed_is_refused():
     with pytest.raises(ConfigError, match=r"env.cmd_speed_share.*env.cmd_speed_max_m_s is null"):
         _env("env.cmd_speed_share=0.5")
+
+
+def test_without_the_speed_draw_the_stream_is_the_box_alone():
+    speed = _env("env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5")
+    rng, ref = np.random.default_rng(3), np.random.default_rng(3)
+    np.testing.assert_array_equal(sample_commands(speed, 500, rng, speed_draw=False),
+                                  sample_commands(_env(), 500, ref))
+    assert rng.uniform() == ref.uniform()
+
+
+def test_soil_only_speed_draws_reach_the_soft_env_and_not_the_rigid_one():
+    from lunarexp.envs.quadruped_env import QuadrupedEnv
+
+    speed = ["runtime.sim_threads=1", "env.cmd_vx_range=[-0.5,0.5]",
+             "env.cmd_vy_range=[-0.5,0.5]", "env.cmd_speed_max_m_s=0.5"]
+    for contact, draws in (("rigid", False), ("soft", True)):
+        only = QuadrupedEnv(compose([*speed, f"contact={contact}", "env.cmd_speed_soil_only=true"]),
+                            num_envs=1)
+        both = QuadrupedEnv(compose([*speed, f"contact={contact}"]), num_envs=1)
+        assert (only.command.speed_draw, both.command.speed_draw) == (draws, True), contact
+
+
+def test_soil_only_without_a_speed_is_refused():
+    with pytest.raises(ConfigError, match=r"env.cmd_speed_soil_only.*no speed draw"):
+        _env("env.cmd_speed_soil_only=true")
