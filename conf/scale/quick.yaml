@@ -51,7 +51,15 @@
 #    policy, driven with the command ramped over 1 s, fell in none;
 #  - the soil phase starts from the finished rigid policy (scale.transfer_iteration 600)
 #    and runs 600 iterations with every curriculum restarted (curriculum.soft_count
-#    from_zero), 1.7x the default's 360: with the depth charge it is what steps.
+#    from_zero), 1.7x the default's 360: with the depth charge it is what steps;
+#  - in the soil phase only, half the planar commands drawn as a speed uniform in
+#    [0, 0.5] m/s and half from the box (env.cmd_speed_max_m_s 0.5, cmd_speed_share 0.5,
+#    cmd_speed_soil_only: the rigid twin draws from the box and is the plain rigid run):
+#    35 % of the soil phase's commands slower than 0.25 m/s instead of 20 %. With the box
+#    alone (code 08408ce, seeds 0-2) the soil policies tracked the slow command within
+#    0.143 / 0.042 / 0.136 with seed 2's feet 0.9 cm clear of the soil in the fast
+#    traversal; with the mixture 0.105 / 0.073 / 0.032, every seed 1.6-3.4 cm clear and 0
+#    falls. The same mixture in both phases made rigid seed 1 overshoot (docs/ablations.md).
 defaults:
   - override /physics: fast
   - override /reward: tuned_quick
@@ -71,6 +79,9 @@ ppo:
 env:
   policy_sees_base_linvel: true
   command_ramp_s: 1.0
+  cmd_speed_max_m_s: 0.5
+  cmd_speed_share: 0.5
+  cmd_speed_soil_only: true
   cmd_vx_range: [-0.5, 0.5]
   cmd_vy_range: [-0.5, 0.5]
   cmd_yaw_rate_range: [-0.5, 0.5]

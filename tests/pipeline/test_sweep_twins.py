@@ -51,10 +51,10 @@ def test_soft_runs_that_differ_only_in_their_soil_phase_share_the_plain_rigid_tw
 
 def test_a_speed_draw_kept_to_the_soil_leaves_the_twin_the_plain_rigid_run():
     rigid, _ = twin_key(compose(["contact=rigid", "scale=quick"]))
-    speed = ["contact=soft", "scale=quick", "env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5"]
+    speed = ["contact=soft", "scale=quick", "env.cmd_speed_max_m_s=0.4", "env.cmd_speed_share=0.3"]
     assert twin_key(compose([*speed, "env.cmd_speed_soil_only=true"]))[1] == rigid
     # Drawn in both phases, the speed is the twin's too.
-    assert twin_key(compose(speed))[1] != rigid
+    assert twin_key(compose([*speed, "env.cmd_speed_soil_only=false"]))[1] != rigid
 
 
 def test_a_transfer_where_the_rigid_run_keeps_no_checkpoint_gets_its_own_twin():
