@@ -121,8 +121,9 @@ def contact_class(kind) -> type[ContactModel]:
 
 def is_granular(cfg) -> bool:
     """Whether the config's contact model has a soil layer (soft runs train from a rigid
-    twin, start the terrain curriculum later, record sinkage)."""
-    return contact_class(cfg.contact.kind).granular
+    twin, start the terrain curriculum later, record sinkage). ``cfg``: a composed config
+    or any mapping of the same shape, e.g. a run's stored config."""
+    return contact_class(cfg["contact"]["kind"]).granular
 
 
 def make_contact(cfg, num_envs: int) -> ContactModel:

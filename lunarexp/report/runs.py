@@ -19,7 +19,7 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Connection, Float, Integer, String, Text, bindparam, text
 
-from lunarexp.contact.model import contact_class
+from lunarexp.contact.model import is_granular
 from lunarexp.db.evaluations import home_evaluation_sql
 from lunarexp.db.models import JSONDoc, UTCDateTime
 from lunarexp.report.queries import Filter
@@ -223,10 +223,10 @@ def _planned_iterations(config: Mapping[str, Any]) -> int | None:
 
 
 def _granular(config: Mapping[str, Any]) -> bool:
-    contact = config.get("contact")
+    """Whether a stored config is a granular run's (False where it names no known model)."""
     try:
-        return contact_class(contact.get("kind")).granular
-    except (AttributeError, KeyError):
+        return is_granular(config)
+    except (KeyError, TypeError):
         return False
 
 

@@ -19,6 +19,8 @@ def test_each_preset_gets_its_model_and_only_the_soil_model_is_granular():
         cfg = compose([f"contact={preset}"])
         model = make_contact(cfg, num_envs=3)
         assert type(model) is cls and is_granular(cfg) is granular
+        # a run's stored config, as the report reads it back: a plain mapping
+        assert is_granular({"contact": {"kind": cfg.contact.kind.value}}) is granular
         assert model.soil_offset_m == (float(cfg.contact.soil_depth_m) if granular else 0.0)
         assert model.initial_friction(np.random.default_rng(0)).shape == (3,)
 
