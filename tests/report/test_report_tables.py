@@ -146,16 +146,30 @@ def test_planted_outlier_is_listed_with_its_replay_keys():
         "rollout_id": range(1, 8), "run_id": 3, "contact": "soft", "seed": 4, "scenario": "fast",
         "traversal_index": range(7), "eval_seed": 99, "total_energy_j": energies,
     })
-    partials = pd.DataFrame({"rollout_id": range(1, 8), "total_power_max": [5.0] * 6 + [5.1]})
+    partials = pd.DataFrame({"rollout_id": range(1, 8), "total_power_max": [5.0] * 6 + [5.3]})
     found = outliers_table(rollouts, partials).data
-    # median 10, |x - 10| = {0, 1, 1, 0, .5, .5, 40} -> MAD 0.5; threshold 10 + 3 x 1.4826 x 0.5.
+    # median 10, |x - 10| = {0, 1, 1, 0, .5, .5, 40} -> MAD 0.5; threshold 10 + 3 x 1.4826 x 0.5
+    # = 12.22 J (above 10 + 5 % of 10 = 10.5).
     assert len(found) == 2
     energy = found[found["metric"] == "total_energy_j"].iloc[0]
     assert (energy["rollout_id"], energy["traversal_index"], energy["eval_seed"],
             energy["seed"]) == (7, 6, 99, 4)
     assert energy["threshold"] == pytest.approx(10 + 3 * MAD_TO_SD * 0.5)
-    # Peak power: six equal values (MAD 0), so anything above the median stands out.
-    assert found[found["metric"] == "total_power_max"].iloc[0]["rollout_id"] == 7
+    # Peak power: six equal values (MAD 0), so the threshold is 5 % over the median, 5.25 W.
+    power = found[found["metric"] == "total_power_max"].iloc[0]
+    assert power["rollout_id"] == 7 and power["threshold"] == pytest.approx(5.25)
+
+
+def test_a_saturated_peak_lists_no_traversal_a_hair_above_it():
+    # A peak pinned at a ceiling, as the soil policies' peak total power at 138.8 W: MAD
+    # 0.01 W, so 3 MAD alone would list 139.4 W; it is 0.4 % above the median, under 5 %.
+    peaks = [138.80, 138.81, 138.82, 138.80, 138.83, 138.81, 139.40]
+    rollouts = pd.DataFrame({
+        "rollout_id": range(1, 8), "run_id": 1, "contact": "soft", "seed": 0, "scenario": "slow",
+        "traversal_index": range(7), "eval_seed": 1, "total_energy_j": 100.0,
+    })
+    partials = pd.DataFrame({"rollout_id": range(1, 8), "total_power_max": peaks})
+    assert outliers_table(rollouts, partials).data.empty
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,8 @@ gets), ``display`` the formatted table (what markdown and LaTeX get). One module
   drives' constant electronics draw taken out of the loss, total power and total energy);
 - :mod:`.seeds`: the across-seeds table (Welch interval over per-run means);
 - :mod:`.gait`: the gait table, stance by the evaluation's stance rule;
-- :mod:`.outliers`: traversals above median + 3 MAD (scaled to sd) of their group;
+- :mod:`.outliers`: traversals above median + 3 MAD (scaled to sd) of their group
+  and 5 % above its median;
 - :mod:`.formats`: rendering to markdown, LaTeX or CSV.
 
 Every name is importable from here.
@@ -31,7 +32,13 @@ from lunarexp.report.tables.gait import (
     rollout_gait,
     rollout_stance,
 )
-from lunarexp.report.tables.outliers import MAD_TO_SD, OUTLIER_MADS, OUTLIER_METRICS, outliers_table
+from lunarexp.report.tables.outliers import (
+    MAD_TO_SD,
+    OUTLIER_MADS,
+    OUTLIER_METRICS,
+    OUTLIER_MIN_EXCESS,
+    outliers_table,
+)
 from lunarexp.report.tables.seeds import SEED_METRICS, per_run_means, seeds_table
 from lunarexp.report.tables.stats import (
     WelchInterval,
@@ -54,6 +61,7 @@ __all__ = [
     "MAD_TO_SD",
     "METRIC_LABELS",
     "OUTLIER_MADS",
+    "OUTLIER_MIN_EXCESS",
     "OUTLIER_METRICS",
     "REFERENCE_CONTACT",
     "SEED_METRICS",
