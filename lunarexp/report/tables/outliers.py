@@ -6,8 +6,9 @@ Leys et al. 2013, J. Exp. Soc. Psychol. 49:764), so "3 MAD" is a robust "3 sd".
 
 An outlier must also lie at least 5 % above its group's median. A peak that saturates has
 almost no spread: the soil policies of the quick preset reach a per-robot peak total power
-of 138.8-138.9 W in nearly every traversal (MAD 0.03 W), and under the bare 3-MAD rule a
-traversal peaking 0.5 W higher was listed, a quarter of them in a 100-traversal evaluation.
+of 138.8-140 W in every traversal (MAD 0.03 W), and under the bare 3-MAD rule the
+traversals peaking a fraction of a watt higher were listed: 35 of the 200 of seed 0's
+medium evaluation.
 """
 
 from __future__ import annotations
