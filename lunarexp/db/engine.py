@@ -28,7 +28,7 @@ from sqlalchemy.exc import ArgumentError, DBAPIError, NoSuchModuleError, Operati
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
 from lunarexp.db.moments import rollout_moments_sql
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 """The schema version this code reads and writes."""
 
 Migration = Callable[[Connection], None]
@@ -197,9 +197,16 @@ def _add_evaluations(conn: Connection) -> None:
                       '(run_id, scenario, "index") WHERE evaluation_id IS NULL'))
 
 
+def _add_run_machine(conn: Connection) -> None:
+    """5 -> 6: column ``runs.machine`` (the CPU a run started on); NULL (not recorded) for
+    existing runs."""
+    json_type = _V5_EVALUATIONS[conn.dialect.name][1]
+    conn.execute(text(f"ALTER TABLE runs ADD COLUMN machine {json_type}"))
+
+
 MIGRATIONS: dict[int, Migration] = {
     1: _add_rollout_moments, 2: _add_rollout_diverged, 3: _add_fair_comparison_columns,
-    4: _add_evaluations,
+    4: _add_evaluations, 5: _add_run_machine,
 }
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
 transaction it is given. Version 1 is the first released schema."""

@@ -99,9 +99,11 @@ class Run(Base):
     """One training run, identified by the sha256 of its resolved config.
 
     ``code_version`` is ``code_commit`` plus ``"-dirty"`` when the work tree had
-    uncommitted changes; ``pid_start_ticks`` is the owner's start time in clock ticks
-    after boot (Linux ``/proc/<pid>/stat`` field 22), to tell a live owner from a new
-    process that reuses its pid.
+    uncommitted changes; ``machine`` the CPU the run was started on
+    (:func:`lunarexp.db.provenance.machine`: a seed fixes a training on one CPU, not
+    across CPUs; NULL for runs recorded before schema 6); ``pid_start_ticks`` is the
+    owner's start time in clock ticks after boot (Linux ``/proc/<pid>/stat`` field 22), to
+    tell a live owner from a new process that reuses its pid.
     """
 
     __tablename__ = "runs"
@@ -124,6 +126,7 @@ class Run(Base):
     code_commit: Mapped[str | None] = mapped_column(String(40))
     code_dirty: Mapped[bool | None] = mapped_column(Boolean)
     package_versions: Mapped[dict[str, Any] | None]
+    machine: Mapped[dict[str, Any] | None]
     host: Mapped[str | None] = mapped_column(String(255))
     pid: Mapped[int | None] = mapped_column(Integer)
     pid_start_ticks: Mapped[int | None] = mapped_column(BigInteger)

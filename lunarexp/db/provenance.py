@@ -1,7 +1,10 @@
-"""What code produced a run: the git commit of lunarexp and the versions of key packages."""
+"""What produced a run: the git commit of lunarexp, the versions of key packages and the
+CPU it ran on."""
 
 from __future__ import annotations
 
+import os
+import platform
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -53,6 +56,33 @@ def package_versions(names: tuple[str, ...] = TRACKED_PACKAGES) -> dict[str, str
         except metadata.PackageNotFoundError:
             versions[name] = None
     return versions
+
+
+def machine() -> dict[str, str | int | None]:
+    """The CPU this process runs on: ``cpu`` (model name), ``cpus`` (logical cores),
+    ``torch_cpu_capability`` (the vector instruction set torch's kernels dispatch to, e.g.
+    ``AVX512``) and ``platform``. Float kernels may round differently on another CPU, so a
+    seed reproduces a training bit for bit on one machine, not necessarily on another."""
+    import torch  # here: provenance is read where a run starts, after torch is loaded anyway
+
+    return {
+        "cpu": _cpu_model(),
+        "cpus": os.cpu_count(),
+        "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "platform": platform.platform(),
+    }
+
+
+def _cpu_model() -> str | None:
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name":
+                    return value.strip()
+    except OSError:
+        pass
+    return platform.processor() or None
 
 
 def _git(*args: str) -> str:

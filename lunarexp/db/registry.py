@@ -32,7 +32,7 @@ from sqlalchemy.exc import IntegrityError
 
 from lunarexp.db.engine import begin_write, with_retry
 from lunarexp.db.models import Run
-from lunarexp.db.provenance import code_version, code_version_label, package_versions
+from lunarexp.db.provenance import code_version, code_version_label, machine, package_versions
 from lunarexp.db.server_clock import read_server_now, server_now
 from lunarexp.db.writes import delete_run_results
 
@@ -61,6 +61,7 @@ class RunRecord:
     code_commit: str | None
     code_dirty: bool | None
     package_versions: dict[str, Any] | None
+    machine: dict[str, Any] | None
     host: str | None
     pid: int | None
     pid_start_ticks: int | None
@@ -170,6 +171,7 @@ class RunRegistry:
             "code_dirty": dirty,
             "code_version": code_version_label(commit, dirty),
             "package_versions": package_versions(),
+            "machine": machine(),
         }
         for _ in range(20):
             try:

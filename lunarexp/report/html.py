@@ -28,7 +28,12 @@ from lunarexp.db.models import utc_now
 from lunarexp.db.provenance import code_version, code_version_label
 from lunarexp.report import Report, ReportTable, published_tables
 from lunarexp.report.figures import ReportFigure
-from lunarexp.report.runs import config_differences, listing_display, package_differences
+from lunarexp.report.runs import (
+    config_differences,
+    listing_display,
+    machine_label,
+    package_differences,
+)
 
 CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'"
 
@@ -125,6 +130,7 @@ def provenance_section(page: PageInput) -> Section:
     listing["traversals"] = [str(int(traversals.get(i, 0))) for i in runs["id"]]
     listing["code version"] = runs["code_version"].fillna("").to_list()
     listing["host"] = runs["host"].fillna("").to_list()
+    listing["CPU"] = [machine_label(m) for m in runs["machine"]]
     if not listing["error"].astype(bool).any():
         listing = listing.drop(columns="error")
     rollouts = page.report.rollouts

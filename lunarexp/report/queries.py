@@ -29,7 +29,7 @@ from lunarexp.db.models import (
 )
 from lunarexp.db.moments import MOMENT_COLUMNS, moments_sql, rollout_moments_sql
 
-_EXCLUDED_COLUMNS = {"config", "package_versions"}  # JSON documents: not comparable in SQL
+_EXCLUDED_COLUMNS = {"config", "package_versions", "machine"}  # JSON documents: not comparable
 _RUN_COLUMNS = {c.name: c for c in Run.__table__.columns if c.name not in _EXCLUDED_COLUMNS}
 _ROLLOUT_COLUMNS = {c.name: c for c in Rollout.__table__.columns}
 _TABLE_ALIASES = {"runs": ("r", _RUN_COLUMNS), "rollouts": ("ro", _ROLLOUT_COLUMNS)}

@@ -30,7 +30,7 @@ _LISTING_TYPES = {
     "created_at": UTCDateTime(), "started_at": UTCDateTime(), "finished_at": UTCDateTime(),
     "heartbeat_at": UTCDateTime(), "error": Text(), "parent_run_id": Integer(),
     "study_name": String(), "trial_number": Integer(), "iterations_done": Integer(),
-    "rollouts": Integer(), "package_versions": JSONDoc,
+    "rollouts": Integer(), "package_versions": JSONDoc, "machine": JSONDoc,
 }
 
 
@@ -39,8 +39,9 @@ def run_listing(conn: Connection, flt: Filter = Filter(),
     """One row per selected run (``flt``, and among ``run_ids`` when given), ordered by id.
 
     Columns: the runs columns id, contact, seed, status, config (dict), package_versions
-    (dict), code_version, host, created_at, started_at, finished_at, heartbeat_at (UTC,
-    aware), error (full text), parent_run_id, study_name, trial_number; and
+    (dict), machine (dict, empty before schema 6), code_version, host, created_at,
+    started_at, finished_at, heartbeat_at (UTC, aware), error (full text), parent_run_id,
+    study_name, trial_number; and
     ``iterations_done`` (highest iteration in ``train_iterations``, 0 without any),
     ``iterations_planned`` (the config's ``scale.iterations``), ``wall_time_s`` (start to
     finish, or to the last heartbeat while running; NaN before the start), ``rollouts``
@@ -52,7 +53,8 @@ def run_listing(conn: Connection, flt: Filter = Filter(),
         if not params["run_ids"]:
             return pd.DataFrame(columns=[*_LISTING_TYPES, "iterations_planned", "wall_time_s"])
     sql = text(f"""
-        SELECT r.id, r.contact, r.seed, r.status, r.config, r.package_versions, r.code_version,
+        SELECT r.id, r.contact, r.seed, r.status, r.config, r.package_versions, r.machine,
+               r.code_version,
                r.host, r.created_at, r.started_at, r.finished_at, r.heartbeat_at, r.error,
                r.parent_run_id, r.study_name, r.trial_number,
                (SELECT MAX(ti.iteration) FROM train_iterations ti WHERE ti.run_id = r.id)
@@ -71,6 +73,7 @@ def run_listing(conn: Connection, flt: Filter = Filter(),
     frame = pd.DataFrame([dict(r) for r in rows], columns=list(_LISTING_TYPES))
     frame["config"] = [_as_dict(c) for c in frame["config"]]
     frame["package_versions"] = [_as_dict(c) for c in frame["package_versions"]]
+    frame["machine"] = [_as_dict(c) for c in frame["machine"]]
     frame["iterations_done"] = frame["iterations_done"].fillna(0).astype(int)
     frame["iterations_planned"] = [_planned_iterations(c) for c in frame["config"]]
     frame["wall_time_s"] = [_wall_time_s(r) for r in frame.itertuples(index=False)]
@@ -203,6 +206,16 @@ def format_duration(seconds: float) -> str:
     hours, rest = divmod(total, 3600)
     minutes, secs = divmod(rest, 60)
     return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
+
+
+def machine_label(machine: Mapping[str, Any]) -> str:
+    """A run's ``machine`` in a few words, e.g. ``AMD EPYC (AVX512, 2 CPUs)``; empty where
+    the run recorded none."""
+    if not machine:
+        return ""
+    cpus = machine.get("cpus")
+    extra = [x for x in (machine.get("torch_cpu_capability"), cpus and f"{cpus} CPUs") if x]
+    return (machine.get("cpu") or "unknown CPU") + (f" ({', '.join(extra)})" if extra else "")
 
 
 def _as_dict(value: Any) -> dict[str, Any]:

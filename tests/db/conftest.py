@@ -63,6 +63,8 @@ def _create_v4_schema(conn: Connection, *, version: int = 4, without: tuple[str,
             conn.execute(text(V4_ROLLOUTS.format(id=_ID[dialect], time=_TIME[dialect])))
         else:
             table.create(conn)
+    if "runs" not in without:
+        conn.execute(text("ALTER TABLE runs DROP COLUMN machine"))  # added in version 6
     conn.execute(SchemaInfo.__table__.insert().values(version=version))
 
 

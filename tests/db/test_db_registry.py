@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import os
 import signal
 import socket
 import time
 from datetime import timedelta
 
 import pytest
+import torch
 from sqlalchemy import func, select, update
 
 from lunarexp.db import (
@@ -51,6 +53,10 @@ def test_new_run_is_claimed_with_provenance_and_artifact_dir(engine, tmp_path):
     assert run.started_at.tzinfo is not None and run.heartbeat_at.utcoffset() == timedelta(0)
     assert "sqlalchemy" in run.package_versions
     assert run.code_commit is None or len(run.code_commit) == 40
+    # the CPU, as this process sees it (a seed fixes a training on one CPU)
+    assert run.machine["cpus"] == os.cpu_count()
+    assert run.machine["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert run.machine["cpu"] is None or isinstance(run.machine["cpu"], str)
 
 
 def test_completed_run_is_cached_without_change(engine, tmp_path):

@@ -186,12 +186,12 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url, cr
     engine.dispose()
 
 
-def test_version_1_database_migrates_through_5_leaving_unrecorded_columns_null(
+def test_version_1_database_migrates_through_6_leaving_unrecorded_columns_null(
         db_url, create_v4_schema):
     engine, ids, _ = _version_1_database(db_url, create_v4_schema)
     assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
     assert "start_x_m" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
-    assert init_db(engine) == SCHEMA_VERSION == 5
+    assert init_db(engine) == SCHEMA_VERSION == 6
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
         rows = conn.execute(select(rollouts.diverged, rollouts.start_x_m, rollouts.friction,
@@ -199,7 +199,9 @@ def test_version_1_database_migrates_through_5_leaving_unrecorded_columns_null(
         assert [tuple(r) for r in rows] == [(None, None, None, None)] * 2
         samples = conn.execute(text("SELECT COUNT(*), COUNT(torque_abs_max_nm) FROM joint_samples"))
         assert tuple(samples.one()) == (480, 0)
-    for table in ("rollouts", "joint_samples", "foot_samples"):
+        # version 6: the machine of a run recorded before it is not known
+        assert conn.execute(select(Run.__table__.c.machine)).scalars().all() == [None]
+    for table in ("runs", "rollouts", "joint_samples", "foot_samples"):
         reflected = {c["name"] for c in inspect(engine).get_columns(table)}
         assert reflected == {c.name for c in Base.metadata.tables[table].columns}, table
     engine.dispose()
@@ -234,7 +236,7 @@ def _version_4_database(db_url, create_v4_schema):
 def test_version_4_database_migrates_to_5_with_a_home_evaluation_per_run_with_rollouts(
         db_url, create_v4_schema):
     engine, (done, failed, empty), (r0, r1, r2) = _version_4_database(db_url, create_v4_schema)
-    assert init_db(engine) == SCHEMA_VERSION == 5
+    assert init_db(engine) == SCHEMA_VERSION == 6
     evaluations = Evaluation.__table__.c
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:

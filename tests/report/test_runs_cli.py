@@ -14,6 +14,7 @@ from sqlalchemy import update
 
 from lunarexp.cli.runs import main
 from lunarexp.db import Run
+from lunarexp.report.runs import machine_label
 
 
 def test_table_lists_every_run_with_iterations_parent_and_first_error_line(gait_db, capsys):
@@ -108,3 +109,11 @@ def test_postgres_listing_matches_sqlite(gait_db, pg_gait_db, capsys):
         runs = json.loads(capsys.readouterr().out)["runs"]
         listings.append([{k: v for k, v in r.items() if k != "created_at"} for r in runs])
     assert listings[0] == listings[1] and [r["id"] for r in listings[0]] == [1, 3]
+
+
+def test_machine_label_names_cpu_vector_set_and_cores_and_nothing_for_old_runs():
+    assert machine_label({"cpu": "AMD EPYC", "cpus": 2, "torch_cpu_capability": "AVX512",
+                          "platform": "Linux"}) == "AMD EPYC (AVX512, 2 CPUs)"
+    assert machine_label({"cpu": None, "cpus": 16, "torch_cpu_capability": None}) == \
+        "unknown CPU (16 CPUs)"
+    assert machine_label({}) == ""   # a run recorded before schema 6
