@@ -25,6 +25,7 @@ import argparse
 import json
 import tempfile
 import time
+from collections.abc import Sequence
 
 import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
 
@@ -55,16 +56,16 @@ def _kind(name: str) -> str:
 
 
 def _variant(scale: str, contact: str, threads: int, report_iteration: int, workdir: str,
-             overrides: list[str] = ()):
+             overrides: Sequence[str] = ()):
     cfg = compose([f"scale={scale}", f"contact={contact}", f"runtime.sim_threads={threads}",
                    f"runtime.torch_threads={threads}", "runtime.progress=false", *overrides])
     iteration = int(report_iteration * int(cfg.scale.iterations) / 2000)
-    set_threads(cfg)
     trainer = Trainer(cfg, workdir, progress=False)
     env = make_env(cfg)
     runner = make_runner(env, cfg)
     runner.alg.train_mode()
-    state = {"obs": env.get_observations(), "stats": EpisodeStats(env.num_envs), "parts": []}
+    state = {"obs": env.get_observations(), "stats": EpisodeStats(env.num_envs), "parts": [],
+             "runner": runner}
 
     def one() -> None:
         set_threads(cfg)   # process-wide: each variant runs under its own count
@@ -73,7 +74,6 @@ def _variant(scale: str, contact: str, threads: int, report_iteration: int, work
                                               iteration)
         state["parts"].append((rec.extra["collect_s"], rec.extra["learn_s"],
                                time.process_time() - t_cpu))
-    state["runner"] = runner
     return cfg, one, state
 
 
@@ -121,6 +121,8 @@ def main() -> None:
             cases[name], states[name] = fn, state
             sizes[name] = (int(cfg.scale.num_envs), int(cfg.scale.iterations))
         times = interleaved(cases, args.rounds)
+        # the timed rounds' parts, before a profiled breakdown iteration appends its own
+        parts_of = {name: np.array(states[name]["parts"][-args.rounds:]) for name in cases}
         if args.breakdown:
             breakdowns = {name: update_breakdown(cases[name], states[name]["runner"].alg)
                           for name in cases}
@@ -129,7 +131,7 @@ def main() -> None:
     print(f"{'variant':<14} {'envs':>5} {'s/it':>7} {'collect':>8} {'update':>7} "
           f"{'share':>6} {'cpu s/it':>8} {'vs ' + first:>12}")
     for name, t in times.items():
-        parts = np.array(states[name]["parts"][-args.rounds:])
+        parts = parts_of[name]
         ratio = summary("ratio", t / times[first])
         row = {"num_envs": sizes[name][0], "iterations": sizes[name][1],
                "s_per_iteration": float(np.median(t)),
