@@ -25,7 +25,7 @@ import argparse
 import json
 import time
 
-import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
+import lunarexp  # noqa: F401  (first: sets GOMP_SPINCOUNT before torch loads libgomp)
 
 # isort: split
 import numpy as np

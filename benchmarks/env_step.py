@@ -30,7 +30,7 @@ import json
 import os
 import time
 
-import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
+import lunarexp  # noqa: F401  (first: sets GOMP_SPINCOUNT before torch loads libgomp)
 
 # isort: split
 import mujoco
@@ -189,6 +189,7 @@ def main() -> None:
                      f"{1 / med[f'soft_variant_{name}']:,.1f} steps/s",
                      f"{med[f'soft_variant_{name}'] / e.substeps * 1e3:.3f} ms"))
     print(f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
+          f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')} "
           f"rounds={args.rounds} load average: start {load_start}, end {loadavg()}")
     print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm; medians over rounds")
     print(f"{'case':38s} {'rate':>22s} {'time per substep':>18s}")

@@ -45,7 +45,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import lunarexp  # noqa: F401  (first: sets OMP_WAIT_POLICY before torch loads libgomp)
+import lunarexp  # noqa: F401  (first: sets GOMP_SPINCOUNT before torch loads libgomp)
 
 # isort: split
 import numpy as np
