@@ -126,14 +126,19 @@ def test_power_sampling_defaults_to_physics_and_refuses_other_readings():
         compose(["eval.power_sampling=hourly"])
 
 
-def test_medium_is_quick_with_the_reports_evaluation_sample_and_no_other_change():
-    # docs/quick-preset.md: a medium run's policy is the quick run's of the same seed, which
-    # holds only while no training key differs.
+def test_medium_is_quick_with_a_longer_soil_phase_and_the_reports_evaluation_sample():
+    # docs/quick-preset.md, "medium": a medium rigid run's policy is the quick run's of the
+    # same seed, which holds only while no key the rigid training reads differs; the soil
+    # phase's length is a granular-only key.
     from omegaconf import OmegaConf
+
+    from lunarexp.pipeline import _GRANULAR_ONLY_KEYS
 
     medium = OmegaConf.to_container(compose(["scale=medium", "contact=soft"]))
     quick = OmegaConf.to_container(compose(["scale=quick", "contact=soft"]))
     assert {k for k in medium if medium[k] != quick[k]} == {"scale"}
     assert {k for k in medium["scale"] if medium["scale"][k] != quick["scale"][k]} == {
-        "name", "eval_traversals"}
+        "name", "eval_traversals", "soft_iterations"}
+    assert "scale.soft_iterations" in _GRANULAR_ONLY_KEYS
     assert medium["scale"]["eval_traversals"] == 100
+    assert (medium["scale"]["soft_iterations"], medium["scale"]["iterations"]) == (1200, 600)
