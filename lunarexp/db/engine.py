@@ -89,11 +89,16 @@ def _add_fair_comparison_columns(conn: Connection) -> None:
             conn.execute(text(f"ALTER TABLE {table} ADD COLUMN {name} {sql_type}"))
 
 
-_V5_EVALUATIONS = {
+_DIALECT_TYPES = {
     "sqlite": ("INTEGER NOT NULL", "JSON", "DATETIME"),
     "postgresql": ("SERIAL NOT NULL", "JSONB", "TIMESTAMP WITH TIME ZONE"),
 }
-"""Dialect spellings of the id, JSON and time columns of ``evaluations`` at version 5."""
+"""Dialect spellings of an id, a JSON and a time column, as migrations write their DDL."""
+
+
+def _dialect_types(conn: Connection) -> tuple[str, str, str]:
+    """(id, JSON, time) column spellings of ``conn``'s dialect (SQLite's for others)."""
+    return _DIALECT_TYPES.get(conn.dialect.name, _DIALECT_TYPES["sqlite"])
 
 # The columns rollouts had at version 4, in the order the v5 SQLite table keeps them.
 _V4_ROLLOUT_COLUMNS = (
@@ -138,7 +143,7 @@ def _add_evaluations(conn: Connection) -> None:
     table deletes no samples). DDL spelled out as at version 5.
     """
     dialect = conn.dialect.name
-    id_type, json_type, time_type = _V5_EVALUATIONS.get(dialect, _V5_EVALUATIONS["sqlite"])
+    id_type, json_type, time_type = _dialect_types(conn)
     statuses = ", ".join(f"'{s}'" for s in ("pending", "running", "completed", "failed",
                                             "interrupted"))
     conn.execute(text(f"""
@@ -200,7 +205,7 @@ def _add_evaluations(conn: Connection) -> None:
 def _add_run_machine(conn: Connection) -> None:
     """5 -> 6: column ``runs.machine`` (the CPU a run started on); NULL (not recorded) for
     existing runs."""
-    json_type = _V5_EVALUATIONS[conn.dialect.name][1]
+    _, json_type, _ = _dialect_types(conn)
     conn.execute(text(f"ALTER TABLE runs ADD COLUMN machine {json_type}"))
 
 

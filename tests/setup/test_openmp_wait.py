@@ -11,10 +11,11 @@ PROBE = ("import lunarexp, os; "
          "print(os.environ.get('GOMP_SPINCOUNT'), os.environ.get('OMP_WAIT_POLICY'))")
 
 
-def _probe(**env_vars: str) -> str:
+def _probe(code: str = PROBE, **env_vars: str) -> str:
+    """``code``'s output in a fresh interpreter, neither variable set but for ``env_vars``."""
     env = {k: v for k, v in os.environ.items() if k not in ("GOMP_SPINCOUNT", "OMP_WAIT_POLICY")}
     env.update(env_vars)
-    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True,
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True)
     return out.stdout.strip()
 
@@ -36,6 +37,4 @@ def test_it_is_set_before_torch_loads_libgomp():
     """lunarexp's ``__init__`` sets the variable without importing torch or numba, so
     libgomp is not loaded yet when it does."""
     code = "import lunarexp, sys; print('torch' in sys.modules, 'numba' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert out.stdout.strip() == "False False"
+    assert _probe(code) == "False False"
