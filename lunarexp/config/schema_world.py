@@ -155,7 +155,7 @@ class ContactConfig:
     zeta: float = 2.1e5
     """RFT stress density, N/m^3: alpha_z of the medium for a horizontal plate pushed
     straight down, i.e. vertical stress (Pa) per metre of depth. For rft3d it is the 3D-RFT
-    media scale xi_n (vertical stress 0.875 xi_n per metre under a plate pushed straight
+    media scale xi_n (vertical stress 0.876 xi_n per metre under a plate pushed straight
     down; lunarexp.contact.rft3d). See conf/contact/*.yaml for the derivation of each preset.
     Must be > 0 and finite (unused for rigid)."""
     zeta_range: list[float] | None = None

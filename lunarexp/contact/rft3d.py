@@ -14,8 +14,9 @@ depth are those of the planar model; s is the unit soil normal (out of the soil)
 the vertical ``z`` of the paper.
 
 **Element and invariants.** The fit describes a plate element, whatever side of it leads:
-it uses the element normal that faces into the soil, n' = n if n . s < 0 else -n. The only
-scalars alpha may depend on are the three invariants of (n', v, s):
+it uses the element normal that faces into the soil, n' = n if n . s <= 0 else -n (an
+exactly vertical face keeps its outward normal: the paper's frame at beta = 90 deg, see
+docs/rft3d.md). The only scalars alpha may depend on are the three invariants of (n', v, s):
 
     x1 = -v . s = sin(gamma)       gamma: angle of the motion below the surface plane
     x2 = -n' . s = cos(beta)       beta in [0, pi/2]: tilt of the element from horizontal
@@ -48,24 +49,22 @@ f1 sin b sin p, which the planar model drops by construction.
 **Scale.** xi_n = rho g (894 mu^3 - 386 mu^2 + 89 mu) N/m^3, rho the bulk density (kg/m^3),
 g the gravity (m/s^2), mu = tan(friction angle) of the medium (:func:`xi_n_n_m3`; the
 preset's derivation is in conf/contact/rft3d.yaml). For a horizontal plate pushed straight
-down alpha_z = 0.875, so the vertical-intrusion stress per unit depth is 0.875 xi_n (the
+down alpha_z = 0.87574, so the vertical-intrusion stress per unit depth is 0.876 xi_n (the
 planar model's zeta).
 
-**Left out.** The paper's limit on the tangential stress by the intruder's surface friction
-is not applied: the foot is taken as rough (that limit at or above the medium's own
-friction). No sign corrections are applied to the fitted stress: on leading elements the
-fit dissipates (alpha . v <= 0) to within 0.005 of the vertical-intrusion value at the few
-near-grazing orientations where it does not (tests/contact/test_rft3d.py).
+**Left out.** The paper's limit on the tangential stress by the intruder's surface
+friction (:func:`cap_by_surface_friction`) is not applied in the kernel: the foot is taken as
+rough, that limit at or above the medium's own friction. No sign corrections are applied to
+the fitted stress: on leading elements the fit dissipates (alpha . v <= 0) to within 0.005
+of the vertical-intrusion value at the few near-grazing orientations where it does not
+(tests/contact/test_rft3d.py).
 
-**Coefficients.** The paper's table of the 60 coefficients could not be read here; the
-values below are those of a public implementation that cites the paper (repository
-KKKobefeng/3D-RFT, ``RFT3D.m``), checked against the paper's structure: on vertical plates,
-where the two sides of the element meet, the fitted response changes by at most 6 % of the
-vertical-intrusion value (the symmetry the fit should have), and in plane its signs and
-sizes follow Li's independent fit. Other transcriptions, one read from the paper's
-supplementary table, have 0.18519 for the x2^2 x3 coefficient of f2 where ``C2`` has
-0.18589 (at most 0.08 % of the vertical-intrusion stress; docs/rft3d.md, "Published
-intruder cases").
+**Coefficients.** :data:`C1`-:data:`C3` are the paper's supplementary Table S3. The two
+entries in which public transcriptions disagree were settled against a full-precision fit
+vector published with one implementation; the whole table reproduces the published
+single-plate cases (tests/contact/test_rft3d_published.py). A horizontal plate pushed
+straight down gets alpha_z = 0.87574, minus the sum of the 60 coefficients (provenance:
+docs/rft3d.md, "Where the coefficients come from").
 """
 
 from __future__ import annotations
@@ -82,10 +81,12 @@ __all__ = [
     "C3",
     "MONOMIALS",
     "RFTParams",
+    "cap_by_surface_friction",
     "fitted_f",
     "generic_alpha3d",
     "rft3d_foot_wrenches",
     "rft3d_foot_wrenches_numpy",
+    "xi_n_from_mu_n_m3",
     "xi_n_n_m3",
 ]
 
@@ -93,8 +94,29 @@ __all__ = [
 def xi_n_n_m3(density_kg_m3: float, gravity_m_s2: float, friction_angle_deg: float) -> float:
     """The paper's media scale xi_n = rho g (894 mu^3 - 386 mu^2 + 89 mu), N/m^3, with
     mu = tan(friction angle)."""
-    mu = np.tan(np.deg2rad(friction_angle_deg))
+    return xi_n_from_mu_n_m3(density_kg_m3, gravity_m_s2,
+                             np.tan(np.deg2rad(friction_angle_deg)))
+
+
+def xi_n_from_mu_n_m3(density_kg_m3: float, gravity_m_s2: float, mu_internal: float) -> float:
+    """xi_n (N/m^3) from the medium's internal friction coefficient mu itself (the paper
+    fits the relation for mu in [0, 0.9])."""
+    mu = float(mu_internal)
     return float(density_kg_m3 * gravity_m_s2 * (894.0 * mu**3 - 386.0 * mu**2 + 89.0 * mu))
+
+
+def cap_by_surface_friction(force, normal, mu_surface: float):
+    """The paper's limit on the tangential part of a face's force, (..., 3), by the
+    intruder's surface friction: the part along the face's unit ``normal`` kept, the part
+    across it scaled to at most ``mu_surface`` times it. Not used by the kernel (a rough
+    foot); a reference for the published single-face cases."""
+    force, normal = np.asarray(force, float), np.asarray(normal, float)
+    f_n = np.sum(force * normal, axis=-1, keepdims=True) * normal
+    f_t = force - f_n
+    t_len = np.linalg.norm(f_t, axis=-1, keepdims=True)
+    limit = mu_surface * np.linalg.norm(f_n, axis=-1, keepdims=True)
+    scale = np.where(t_len > limit, limit / np.where(t_len > 0.0, t_len, 1.0), 1.0)
+    return f_n + scale * f_t
 
 
 def fitted_f(x1, x2, x3):
@@ -124,7 +146,8 @@ def _unit_stress3d_numpy(n, u, s, leading_cos_min):
     """Generic stress (xi_n = 1) on faces with outward normals n, unit velocities u over soil
     normals s, (..., 3), from the angles in the local frame."""
     dot = lambda a, b: np.sum(a * b, axis=-1)  # noqa: E731
-    into = np.where((dot(n, s) < 0.0)[..., None], n, -n)  # n', the soil-facing normal
+    # n', the soil-facing normal; an exactly vertical face keeps its outward normal.
+    into = np.where((dot(n, s) <= 0.0)[..., None], n, -n)
     u_s = dot(u, s)
     t = u - u_s[..., None] * s
     t_len = np.linalg.norm(t, axis=-1)

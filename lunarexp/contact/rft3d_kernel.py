@@ -38,7 +38,7 @@ C1 = np.array([0.00212, -0.02320, -0.20890, -0.43083, -0.00259, 0.48872, -0.0041
                -0.09269, 0.01892, 0.01033, 0.15120])
 C2 = np.array([-0.06796, -0.10941, 0.04725, -0.06914, -0.05835, -0.65880, -0.11985, -0.25739,
                -0.26834, 0.02692, -0.00736, 0.63758, 0.08997, 0.21069, 0.04748, 0.20406,
-               0.18589, 0.04934, 0.13527, -0.33207])
+               0.18519, 0.04934, 0.13527, -0.33207])
 C3 = np.array([-0.02634, -0.03436, 0.45256, 0.00835, 0.02553, -1.31290, -0.05532, 0.06790,
                -0.16404, 0.02287, 0.02927, 0.95406, -0.00131, -0.11028, 0.01487, -0.02730,
                0.10911, -0.04097, 0.07881, -0.27519])
@@ -93,8 +93,9 @@ def _face_stress(lead_min, n0, n1, n2, u0, u1, u2, s0, s1, s2, n_s):
     speed2 = u0 * u0 + u1 * u1 + u2 * u2
     inv_speed = _ONE / np.sqrt(max(speed2, _TINY2))
     n_u = n0 * u0 + n1 * u1 + n2 * u2
-    # The soil-facing element normal n' = side n (reference: "into").
-    side = _ONE if n_s < _Z else -_ONE
+    # The soil-facing element normal n' = side n (reference: "into"); an exactly vertical
+    # face keeps its own outward normal (docs/rft3d.md, "Vertical elements").
+    side = _ONE if n_s <= _Z else -_ONE
     x1 = -(u0 * s0 + u1 * s1 + u2 * s2) * inv_speed
     x2 = -side * n_s
     x3 = side * n_u * inv_speed

@@ -47,10 +47,10 @@ def test_soft_agarwal_preset_takes_zeta_from_the_3d_rft_media_scale():
     # 894 x 0.4518 - 386 x 0.5888 + 89 x 0.7673 = 403.9 - 227.3 + 68.3 = 244.9,
     # xi_n = 1500 x 1.62 x 244.9 = 2430 x 244.9 = 5.951e5 N/m^3.
     # zeta = 3D-RFT's vertical stress per depth on a horizontal face pushed straight down,
-    # 0.27614 + 0.31422 + 0.28468 = 0.87504 of xi_n: 5.207e5 N/m^3.
-    assert cfg.contact.zeta == pytest.approx(0.87504 * 2430 * 244.9, rel=1e-3)
+    # 0.87574 of xi_n (the published table, SI Table S3): 5.212e5 N/m^3.
+    assert cfg.contact.zeta == pytest.approx(0.87574 * 2430 * 244.9, rel=1e-3)
     # Inside the estimate for friction angles 35-40 deg (mu 0.7002 -> 180.0, 0.8391 -> 331.1).
-    assert 0.87504 * 2430 * 180.0 < cfg.contact.zeta < 0.87504 * 2430 * 331.1
+    assert 0.87574 * 2430 * 180.0 < cfg.contact.zeta < 0.87574 * 2430 * 331.1
 
 
 @pytest.mark.parametrize(

@@ -78,7 +78,7 @@ def test_media_scale_is_the_papers_relation_for_the_lunar_simulant():
 def test_vertical_intrusion_of_a_horizontal_plate_is_the_coefficient_sum():
     a_r, a_t, a_z = generic_alpha3d(0.0, np.pi / 2, 0.0)
     assert float(a_z) == pytest.approx(A_DOWN, abs=1e-12)
-    assert A_DOWN == pytest.approx(0.87504, abs=1e-5)
+    assert A_DOWN == pytest.approx(0.87574, abs=1e-5)
     assert abs(float(a_r)) < 1e-12 and float(a_t) == 0.0
     force = one_face([0.0, 0.0, -1.0], [0.0, 0.0, -0.2])
     np.testing.assert_allclose(force, [0.0, 0.0, A_DOWN * 0.01 * 1e-4], rtol=F32_REL, atol=1e-15)

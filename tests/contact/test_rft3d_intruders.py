@@ -77,16 +77,16 @@ def test_a_plate_moving_in_its_vertical_plane_gets_the_planar_stress_on_area_tim
 @pytest.mark.parametrize("psi_deg", [0.0, 30.0, 60.0, 80.0])
 def test_a_vertical_plate_dragged_out_of_its_plane_gets_the_x3_cubics(psi_deg):
     # Vertical plate, leading normal n = (cos p, sin p, 0) at yaw p from the horizontal motion
-    # v = x. A vertical element is read from its other side, n' = -n (n . s = 0 is not
-    # "facing into the soil"), so x = (0, 0, n' . v = -cos p) and the stress
-    # f1 n' + f2 v - f3 z is (f2 - f1 cos p, -f1 sin p, -f3): a side force away from the
-    # leading normal's sideways part, which Li's planar model cannot give. Li's model sees
-    # the same plate in the plane of motion with its area projected on that plane, A cos p:
-    # drag and lift both fall as cos p and the side force is zero.
+    # v = x. An exactly vertical element keeps its outward normal, n' = n (the paper's frame
+    # at beta = 90 deg; docs/rft3d.md, "Vertical elements"), so x = (0, 0, n . v = cos p)
+    # and the stress f1 n' + f2 v - f3 z is (f2 + f1 cos p, f1 sin p, -f3): a side force
+    # along the leading normal's sideways part times f1, which Li's planar model cannot
+    # give. Li's model sees the same plate in the plane of motion with its area projected on
+    # that plane, A cos p: drag and lift both fall as cos p and the side force is zero.
     p = np.deg2rad(psi_deg)
     faces = thin_plate([np.cos(p), np.sin(p), 0.0])
-    f1, f2, f3 = x3_cubics(-np.cos(p))
-    expected = XI * SIDE_M**2 * DEPTH_M * np.array([f2 - f1 * np.cos(p), -f1 * np.sin(p), -f3])
+    f1, f2, f3 = x3_cubics(np.cos(p))
+    expected = XI * SIDE_M**2 * DEPTH_M * np.array([f2 + f1 * np.cos(p), f1 * np.sin(p), -f3])
     got = plate_force(faces, [0.1, 0.0, 0.0])
     np.testing.assert_allclose(got, expected, atol=F32_REL * np.linalg.norm(expected))
     assert got[0] < 0.0 and got[2] > 0.0  # drag opposes the motion; the plate is lifted

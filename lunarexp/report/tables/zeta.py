@@ -9,7 +9,7 @@ override): those zetas are marked on the figure with the preset's name.
 
 zeta means a different thing in each granular model (Li's RFT: the vertical stress per
 metre of depth of a horizontal plate; 3D-RFT: the media scale xi_n, of which a horizontal
-plate gets 0.875), so each model is a line of its own: a policy's points on 3D-RFT
+plate gets 0.876), so each model is a line of its own: a policy's points on 3D-RFT
 ground are never joined to its points on Li's RFT ground.
 """
 
