@@ -7,7 +7,7 @@
 # it stays pending, holding no node, until that twin is trained.
 # Edit for your cluster: partition (and account/qos if it needs them), cpus_per_task (one
 # node's cores: collection threads scale with them), mem_gb, timeout_min (a paper-scale soft
-# run is ~7 h on 2 cores; see the README's scale-out section).
+# run is ~7 h on 2 cores; see docs/scale-out.md).
 defaults:
   - config
   - override hydra/launcher: lunarexp_slurm

@@ -1,7 +1,7 @@
 # @package _global_
 # The report's scale: 1000 envs x 2000 iterations, 100 traversals per scenario.
 # An iteration is one PPO rollout of 24 control steps per env (docs/conventions.md, "What
-# an episode is"): 4.8e7 control steps per run; a cluster job (see README, "Scale-out").
+# an episode is"): 4.8e7 control steps per run; a cluster job (docs/scale-out.md).
 scale:
   name: paper
   num_envs: 1000
