@@ -3,6 +3,8 @@
 # one-node SLURM cluster for the scale-out tests (.ci/slurm.sh), installs Chromium for the
 # report's browser test, lints with ruff (pyproject.toml's rules; a finding fails the run)
 # and runs the whole test suite. This is the README's test command and what .ci/run calls.
+# On exit, also on failure or Ctrl-C, it stops the servers it started (.ci/stop.sh); a
+# server that was already running before is left running.
 #   bash scripts/test.sh [--latest] [pytest arguments]
 # --latest sets up the newest versions pyproject.toml allows instead of requirements.lock.
 set -euo pipefail
@@ -10,6 +12,11 @@ cd "$(dirname "$0")/.."
 setup_args=()
 if [ "${1:-}" = --latest ]; then setup_args=(--latest); shift; fi
 bash scripts/setup.sh "${setup_args[@]}"
+alive() { [ -s "$1" ] && kill -0 "$(head -n 1 "$1")" 2>/dev/null; }
+started=()
+alive "${LUNAREXP_PG_DIR:-/tmp/lunarexp-pg}/data/postmaster.pid" || started+=(postgres)
+alive "${LUNAREXP_SLURM_DIR:-/tmp/lunarexp-slurm}/run/slurmctld.pid" || started+=(slurm)
+trap 'bash .ci/stop.sh "${started[@]}"' EXIT
 if pg_env=$(bash .ci/postgres.sh); then
   eval "$pg_env"
 else
@@ -28,4 +35,4 @@ if ! bash .ci/chromium.sh; then
   echo "test: chromium could not be installed; the report's browser test will be skipped" >&2
 fi
 .venv/bin/ruff check .
-exec .venv/bin/python -m pytest "$@"
+.venv/bin/python -m pytest "$@"
