@@ -70,6 +70,15 @@ def check_foot_mesh(cfg) -> None:
         raise InputError(f"contact.foot_mesh: {exc}") from exc
 
 
+def check_schedule(cfg) -> None:
+    """The run's iteration plan holds together (a soil phase that counts on from its twin
+    must not end before the twin's count starts it)."""
+    try:
+        schedule_from_config(cfg)
+    except ValueError as exc:
+        raise ConfigError(f"invalid lunarexp config:\n  {exc}") from exc
+
+
 def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
     """A completed twin (served from the database) still has the checkpoint that the soft
     run transfers from; a twin still to be trained is not checked here."""
@@ -89,6 +98,7 @@ def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:
     """Check ``cfg`` and its twin ``twin_cfg`` (None for a run with no twin) before any
     work; returns the opened database engine (``engine`` if one was given)."""
     validate(cfg)
+    check_schedule(cfg)
     check_foot_mesh(cfg)
     check_results_dir(cfg.results_dir)
     if twin_cfg is not None:

@@ -25,6 +25,7 @@ from lunarexp.config.schema_evaluation import (  # noqa: F401  (re-exported: the
 from lunarexp.config.schema_learning import (  # noqa: F401  (re-exported: the schema's public names)
     CurriculumConfig,
     EnvConfig,
+    Mirror,
     PPOConfig,
     RewardConfig,
     ScaleConfig,

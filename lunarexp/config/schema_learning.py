@@ -25,6 +25,14 @@ class SoftIterationCount(str, Enum):
     from_zero = "from_zero"
 
 
+class Mirror(str, Enum):
+    """A reflection of the base frame that maps the robot onto itself (``ppo.symmetry``;
+    the maps themselves: lunarexp.robot.symmetry)."""
+
+    left_right = "left_right"
+    front_back = "front_back"
+
+
 @dataclass
 class RewardConfig:
     """Reward terms (lunarexp.rewards.terms) and their weights.
@@ -109,8 +117,8 @@ class PPOConfig:
     """Stop training when observations, rewards or losses hold NaN / inf (rsl-rl's
     ``check_for_nan``); the environment already resets diverged simulations itself."""
     symmetry: list[str] = field(default_factory=list)
-    """Mirror symmetries of the robot for rsl-rl's symmetry extension: any of
-    ``left_right``, ``front_back`` (lunarexp.robot.symmetry); empty: off (report)."""
+    """Mirror symmetries of the robot for rsl-rl's symmetry extension: distinct
+    :class:`Mirror` names (``left_right``, ``front_back``); empty: off (report)."""
     symmetry_augmentation: bool = True
     """With ``symmetry``: append the mirror images of every sample to each mini-batch."""
     symmetry_mirror_loss_coeff: float = 0.0

@@ -12,6 +12,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from lunarexp.config.schema_learning import Mirror
 from lunarexp.rewards.terms import CLOCK_TERMS, TERMS, gait_clock_hz, term_param_problems
 
 
@@ -179,12 +180,9 @@ def _check_ppo(c: _Checker) -> None:
     c.positive("ppo.init_std", "ppo.learning_rate", "ppo.clip_param", "ppo.max_grad_norm",
                "ppo.desired_kl")
     c.nonneg("ppo.entropy_coef", "ppo.value_loss_coef", "ppo.symmetry_mirror_loss_coeff")
-    # Here, not at the top: the mirrors module loads torch and MuJoCo (seconds), which
-    # importing the config package (every CLI's start, --help) should not.
-    from lunarexp.robot.symmetry import MIRRORS
-
-    c.check("ppo.symmetry", lambda v: all(m in MIRRORS for m in v) and len(set(v)) == len(v),
-            f"a list of distinct mirrors among {', '.join(MIRRORS)}")
+    mirrors = [m.value for m in Mirror]
+    c.check("ppo.symmetry", lambda v: all(m in mirrors for m in v) and len(set(v)) == len(v),
+            f"a list of distinct mirrors among {', '.join(mirrors)}")
     # A mirrored trot is the same trot half a cycle on; the mirror maps know the report's
     # observations only and would leave the gait clock's phase where it is.
     clock = gait_clock_hz(c.get("reward")) > 0
@@ -208,34 +206,15 @@ def _check_scale(c: _Checker) -> None:
     if c.get("scale.transfer_iteration") is not None:
         c.check("scale.transfer_iteration", lambda v: isinstance(v, int) and v >= 0,
                 "null or an integer >= 0")
-    soft_its = c.get("scale.soft_iterations")
-    if soft_its is not None:
+    if c.get("scale.soft_iterations") is not None:
         c.check("scale.soft_iterations", lambda v: isinstance(v, int) and v >= 0,
                 "null or an integer >= 0")
-        _check_soft_count(c, soft_its)
     if _finite(c.get("scale.num_envs")) and _finite(c.get("ppo.num_mini_batches")):
         batch = c.get("scale.num_envs") * c.get("ppo.num_steps_per_env")
         if batch < c.get("ppo.num_mini_batches"):
             c.problems.append(
                 f"ppo.num_mini_batches = {c.get('ppo.num_mini_batches')}: must be <= "
                 f"scale.num_envs x ppo.num_steps_per_env = {batch}")
-
-
-def _check_soft_count(c: _Checker, soft_its: Any) -> None:
-    """A soil phase that counts on from the twin (continue_twin) must end after it starts."""
-    if not (isinstance(soft_its, int) and isinstance(c.get("scale.iterations"), int)):
-        return
-    from lunarexp.train.curriculum import schedule_from_config
-
-    try:
-        s = schedule_from_config(c.cfg)
-    except (KeyError, TypeError, ValueError):
-        return  # an invalid contact or curriculum value, reported by its own check
-    if s.start_iteration and soft_its < s.start_iteration:
-        c.problems.append(
-            f"scale.soft_iterations = {soft_its}: must be >= the transfer iteration "
-            f"{s.start_iteration} with curriculum.soft_count continue_twin (the soil phase "
-            "counts on from the twin's iteration)")
 
 
 def _check_eval(c: _Checker) -> None:

@@ -28,11 +28,12 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict
 
+from lunarexp.config.schema_learning import Mirror
 from lunarexp.robot.model import LEGS
 
 MIRRORS: dict[str, tuple[float, float, float]] = {
-    "left_right": (1.0, -1.0, 1.0),
-    "front_back": (-1.0, 1.0, 1.0),
+    Mirror.left_right.value: (1.0, -1.0, 1.0),
+    Mirror.front_back.value: (-1.0, 1.0, 1.0),
 }
 """The diagonal of each reflection of the base frame."""
 

@@ -45,7 +45,8 @@ def _scaled(n: int, factor: float) -> int:
 def schedule_from_config(cfg) -> Schedule:
     """The run's :class:`Schedule`: the curriculum's report-scale counts scaled to
     ``scale.iterations`` (a granular run's ``scale.soft_iterations`` where set; module
-    docstring)."""
+    docstring). Raises ValueError, naming the key, for a soil phase that would end before
+    the twin's count it continues from."""
     cur = cfg.curriculum
     soft = is_granular(cfg)
     twin_total = int(cfg.scale.iterations)
@@ -60,6 +61,12 @@ def schedule_from_config(cfg) -> Schedule:
         transfer = _scaled(cur.transfer_iteration, twin_total / float(cur.reference_iterations))
     transfer = min(int(transfer), twin_total)
     continues = option_value(cur.soft_count) == "continue_twin"
+    start_iteration = transfer if soft and continues and total > 0 else 0
+    if own is not None and start_iteration and total < start_iteration:
+        raise ValueError(
+            f"scale.soft_iterations = {total}: must be >= the transfer iteration "
+            f"{start_iteration} with curriculum.soft_count continue_twin (the soil phase "
+            "counts on from the twin's iteration)")
     return Schedule(
         total_iterations=total,
         smoothing_off=_scaled(cur.smoothing_off_iterations, factor),
@@ -69,7 +76,7 @@ def schedule_from_config(cfg) -> Schedule:
         terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor
                                     if factor > 0 else 0.0),
         transfer_iteration=transfer,
-        start_iteration=transfer if soft and continues and total > 0 else 0,
+        start_iteration=start_iteration,
     )
 
 

@@ -196,3 +196,10 @@ def test_symmetry_with_the_gait_clock_is_refused_at_start_up():
     with pytest.raises(ConfigError, match="ppo.symmetry .*gait clock"):
         compose(["ppo.symmetry=[left_right]", "+reward.weights.gait_phase=1.0"])
     compose(["ppo.symmetry=[left_right]", "+reward.weights.gait_phase=0.0"])  # clock off: fine
+
+
+def test_the_config_schema_names_exactly_the_mirrors_that_have_maps():
+    # The validator reads the names from the schema, the maps live here: they must agree.
+    from lunarexp.config.schema import Mirror
+
+    assert set(MIRRORS) == {m.value for m in Mirror}
