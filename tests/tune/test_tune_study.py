@@ -6,6 +6,7 @@ Times on 2 shared cores: a trial (rigid + soft run) takes 10-25 s.
 from __future__ import annotations
 
 import shutil
+from datetime import UTC, datetime
 
 import optuna
 import pytest
@@ -245,12 +246,19 @@ def test_sigterm_to_the_parent_stops_every_worker_and_requeues_their_trials(db_u
         running = [r for r in _runs(db_url, "term") if r.status == "running"] \
             if (tmp_path / "lunarexp.db").exists() else []
     assert len(running) == 2, "both workers should be training"
+    signalled_at = datetime.now(UTC)
     proc.send_signal(signal.SIGTERM)
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 130, out
     for run in running:  # no worker left training as an orphan
         with pytest.raises(ProcessLookupError):
             os.kill(run.pid, 0)
-    assert {r.status for r in _runs(db_url, "term")} == {"interrupted"}
+    # A worker may have finished its trial's rigid run before the signal (its soft run is
+    # then the one caught): that run stays completed. Nothing completes after the signal,
+    # nothing is left running, and each worker's current run is interrupted.
+    after = _runs(db_url, "term")
+    assert {r.status for r in after} <= {"interrupted", "completed"}
+    assert all(r.finished_at <= signalled_at for r in after if r.status == "completed")
+    assert sum(r.status == "interrupted" for r in after) == 2
     trials = _trials(db_url, "term")
     assert sorted(t.state.name for t in trials) == ["FAIL", "FAIL", "WAITING", "WAITING"]
