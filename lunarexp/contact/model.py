@@ -77,9 +77,11 @@ class ContactModel:
     granular = False
     """True for a model with a soil layer (sinkage defined, soil surface above terrain)."""
 
-    def __init__(self, contact_cfg, robot_cfg, num_envs: int) -> None:
+    def __init__(self, contact_cfg, robot_cfg, num_envs: int, threads: int = 0) -> None:
         self.cfg = contact_cfg
         self.num_envs = int(num_envs)
+        self.threads = int(threads)
+        """Threads the model's own kernels may use (``runtime.sim_threads``; 0 = all cores)."""
 
     @property
     def soil_offset_m(self) -> float:
@@ -128,4 +130,5 @@ def is_granular(cfg) -> bool:
 
 def make_contact(cfg, num_envs: int) -> ContactModel:
     """The contact model of a composed config, for ``num_envs`` environments."""
-    return contact_class(cfg.contact.kind)(cfg.contact, cfg.robot, num_envs)
+    return contact_class(cfg.contact.kind)(cfg.contact, cfg.robot, num_envs,
+                                           threads=int(cfg.runtime.sim_threads))

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -291,6 +292,16 @@ def build_foot_kernel(face_stress, probe_setup, probe_force):
             depth_m[b] = deepest
 
     return foot_wrenches
+
+
+def set_kernel_threads(threads: int) -> None:
+    """The foot kernels launched from the calling thread use ``threads`` numba threads (0 =
+    every thread numba has, ``NUMBA_NUM_THREADS``: all cores unless set). Results do not
+    depend on it: each foot is summed by one thread in a fixed order."""
+    available = numba.config.NUMBA_NUM_THREADS
+    wanted = available if threads <= 0 else min(int(threads), available)
+    if numba.get_num_threads() != wanted:
+        numba.set_num_threads(wanted)
 
 
 def call_foot_kernel(kernel, faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_w,

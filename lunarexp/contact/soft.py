@@ -24,6 +24,8 @@ from lunarexp.contact.rft_kernel import (
     pack_faces,
     rft_foot_wrenches_packed,
 )
+from lunarexp.contact.rft_loop import set_kernel_threads
+from lunarexp.train.signals import during
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):
@@ -57,12 +59,15 @@ class RFTContact(ContactModel):
     """The per-substep wrench function on packed faces (the granular model itself)."""
     kernel_compiler = staticmethod(compile_kernel)
 
-    def __init__(self, contact_cfg, robot_cfg, num_envs: int, num_feet: int = 4):
-        super().__init__(contact_cfg, robot_cfg, num_envs)
+    def __init__(self, contact_cfg, robot_cfg, num_envs: int, threads: int = 0,
+                 num_feet: int = 4):
+        super().__init__(contact_cfg, robot_cfg, num_envs, threads)
         self.mesh = foot_mesh_from_config(contact_cfg, float(robot_cfg.foot_radius_m))
         self.faces = pack_faces(*mesh_faces(self.mesh))
-        compile_rest(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr, flush=True),
-                     kernel=self.kernel, kernel_compiler=self.kernel_compiler)
+        with during("the RFT kernel compile"):
+            compile_rest(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr,
+                                                  flush=True),
+                         kernel=self.kernel, kernel_compiler=self.kernel_compiler)
         self.params = rft_params(contact_cfg)
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
@@ -134,6 +139,8 @@ class RFTContact(ContactModel):
         stick anchors (``lunarexp.contact.rest``).
         """
         n, k = self.shape
+        # numba's thread count is per calling thread, so it is set where the kernel runs.
+        set_kernel_threads(self.threads)
         soil_point = self._soil_point
         soil_point[..., :2] = foot_pos_w[..., :2]
         soil_point[..., 2] = ground_z_m

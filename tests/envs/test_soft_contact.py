@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 import torch
 
+from lunarexp.config import compose
 from lunarexp.envs import make_env
 
 from .conftest import env_cfg
@@ -206,3 +207,16 @@ def test_environment_applies_the_single_foot_wrench():
             scale = max(np.linalg.norm(force), 1e-9)
             np.testing.assert_allclose(wrench[i, k, :3], force, atol=5e-5 * scale)
             np.testing.assert_allclose(wrench[i, k, 3:], torque, atol=5e-5 * scale * R)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 0])
+def test_the_soil_kernel_runs_on_the_configured_simulation_threads(threads):
+    # runtime.sim_threads bounds numba's threads for the RFT kernel as it bounds MuJoCo's
+    # (0: every thread numba has). The fixture above has set numba to 1 thread.
+    import numba
+
+    env = make_env(compose([f"runtime.sim_threads={threads}", "contact=soft", "terrain=flat"]),
+                   num_envs=2, seed=0)
+    env.step(torch.zeros(2, 12))
+    available = numba.config.NUMBA_NUM_THREADS
+    assert numba.get_num_threads() == (min(threads, available) if threads else available)
