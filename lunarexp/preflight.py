@@ -76,7 +76,7 @@ def check_schedule(cfg) -> None:
     try:
         schedule_from_config(cfg)
     except ValueError as exc:
-        raise ConfigError(f"invalid lunarexp config:\n  {exc}") from exc
+        raise ConfigError(f"invalid lunarexp config: {exc}") from exc
 
 
 def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:

@@ -21,6 +21,7 @@ import hydra
 from omegaconf import DictConfig
 
 from lunarexp.config import CONF_DIR, ConfigError, finalize
+from lunarexp.config.overrides import check_overrides, override_args
 from lunarexp.train.signals import RunInterrupted
 
 _EXIT_INTERRUPTED = 130
@@ -58,7 +59,12 @@ def _want_traceback() -> bool:
 
 
 def main() -> None:
-    """Entry point of ``lunarexp``: Hydra's app, one run per job (exit status: module docstring)."""
+    """Entry point of ``lunarexp``: Hydra's app, one run per job (exit status: module
+    docstring). Misspelt keys, groups and presets are refused first, in one line."""
+    overrides = override_args(sys.argv[1:])
+    if overrides is not None:
+        with exit_status("lunarexp"):
+            check_overrides(overrides, CONF_DIR)
     _app()
 
 

@@ -69,6 +69,8 @@ def validate(cfg: DictConfig) -> None:
     for check_section in _SECTIONS:
         check_section(c)
     if c.problems:
+        if len(c.problems) == 1:
+            raise ConfigError(f"invalid lunarexp config: {c.problems[0]}")
         raise ConfigError("invalid lunarexp config:\n  " + "\n  ".join(c.problems))
 
 
