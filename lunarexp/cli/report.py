@@ -4,8 +4,14 @@ with ``--html``, also one self-contained page (``report.html``) with all of it. 
 ``--matrix`` (the transfer matrix: every policy on every ground it was evaluated on) and
 ``--zeta`` (soil sensitivity) print and write only themselves.
 
-Exit status: 0 success; 1 nothing to report (no rollouts, or none match ``--where``);
-2 bad input (arguments, filter, database URL or file, schema).
+A report shows one experiment family (the runs' configs less the seed and the contact
+model; docs/report.md, "Experiments"): a selection of several is refused with one line
+that names the ``--config`` filters selecting each.
+
+Exit status: 0 success; 1 nothing to report (no rollouts, or none match the filters; for
+``--published`` alone, runs at a scale not set beside the publication); 2 bad input
+(arguments, filter, database URL or file, schema, a selection of several experiment
+families).
 """
 
 from __future__ import annotations
@@ -13,12 +19,9 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
-from sqlalchemy import Engine
-from sqlalchemy.engine import make_url
-from sqlalchemy.exc import ArgumentError, SQLAlchemyError
+from lunarexp.db.credentials import move_passwords_to_env
 
 EXIT_OK, EXIT_EMPTY, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_DB = "sqlite:///results/lunarexp.db"
@@ -34,11 +37,18 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--db", default=DEFAULT_DB, help=f"database URL (default {DEFAULT_DB})")
     parser.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown",
                         help="table format on stdout and in the files (default markdown)")
-    parser.add_argument("--out", type=Path, default=Path("results/report"),
-                        help="folder for the table files and PNGs (default results/report)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="folder for the table files and PNGs (default: report/ beside a "
+                             "SQLite --db, e.g. results/report; results/report for a server)")
     parser.add_argument("--where", default=None,
                         help="filter on runs/rollouts columns, "
-                             "e.g. \"seed < 3 AND scenario = 'slow'\"")
+                             "e.g. \"seed < 3 AND scenario = 'slow'\" or "
+                             "\"study_name = 'tune' AND trial_number = 3\"")
+    parser.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
+                        help="keep the runs whose stored config has this value at this dotted "
+                             "key (KEY!=VALUE: has not), e.g. scale.name=quick, "
+                             "terrain.name=flat, contact.zeta=2.15e7 (repeatable; all must "
+                             "hold)")
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
     parser.add_argument("--html", action="store_true",
                         help="also write --out/report.html: one self-contained page (figures "
@@ -49,7 +59,8 @@ def _parser() -> argparse.ArgumentParser:
                              "(default 4 s)")
     parser.add_argument("--videos", action="store_true",
                         help="also render one clip per contact model and scenario into --out "
-                             "(replayed from checkpoints; needs an offscreen GL backend)")
+                             "(replayed from checkpoints; needs an offscreen GL backend), "
+                             "with a still of each on the --html page")
     parser.add_argument("--rollout", type=int, action="append", metavar="ID",
                         help="trace this rollout's traversal, next to the same scenario, seed and "
                              "index under the other contact models (repeatable; default: per "
@@ -79,7 +90,13 @@ def _views(engine, flt, args) -> tuple[list, list]:
 
     tables, figures = [], []
     if args.published:
-        tables += published_tables(build_report(engine, flt, gait=False))
+        report = build_report(engine, flt, gait=False)
+        refusal = report.selection.published_refusal
+        if refusal is not None and not (args.matrix or args.zeta):
+            raise EmptyReport(f"--published: {refusal}")
+        if refusal is not None:
+            print(f"lunarexp-report: --published: {refusal}", file=sys.stderr)
+        tables += published_tables(report)
     if args.matrix or args.zeta:
         rollouts = cross_rollouts(engine, flt)
         for wanted, build in ((args.matrix, transfer_report), (args.zeta, zeta_report)):
@@ -109,43 +126,85 @@ def print_stdout(text_: str) -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
-def open_record(db: str, fail: Callable[[str, int], int]) -> Engine | int:
-    """The engine of an existing record, or ``fail(message, EXIT_BAD_INPUT)``'s exit code
-    for a bad URL, a missing SQLite file (never created: a reader must not leave an empty
-    database behind) or a database that cannot be opened."""
-    # Here, not at the top: the database models take half a second --help does not need.
-    from lunarexp.db import SchemaError, open_db
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    """The arguments; ``--out`` defaults to report/ beside a SQLite ``--db``, so that the
+    report of a database lies with it (results/report for a server or a bad URL, which
+    is refused next)."""
+    args = _parser().parse_args(argv)
+    if args.out is None:
+        # Here, not at the top: the database package takes half a second --help does not need.
+        from lunarexp.db.location import results_folder
 
-    try:
-        url = make_url(db)
-    except ArgumentError:
-        return fail(f"not a database URL: {db!r}", EXIT_BAD_INPUT)
-    if (url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:")
-            and not Path(url.database).expanduser().is_file()):
-        return fail(f"no database file {url.database!r} (from --db {db})", EXIT_BAD_INPUT)
-    try:
-        return open_db(db)
-    except (ValueError, SchemaError, SQLAlchemyError) as exc:
-        return fail(f"cannot open {db}: {exc}", EXIT_BAD_INPUT)
+        try:
+            folder = results_folder(args.db)
+        except ValueError:
+            folder = None
+        args.out = (folder or Path("results")) / "report"
+    return args
+
+
+def _open_record(db: str):
+    """:func:`lunarexp.cli.database.open_record` for this command."""
+    # Here, not at the top: the database package takes half a second --help does not need.
+    from lunarexp.cli.database import open_record
+
+    return open_record("lunarexp-report", db)
+
+
+def _figures_and_page(engine, report, flt, args, stills) -> tuple[list, Path | None]:
+    """The report's figures (of the runs of its experiment family, each labelled by its
+    arm) and, with ``--html``, the page written to ``--out``."""
+    from lunarexp.report.figures import DEFAULT_WINDOW_S, report_figures
+    from lunarexp.report.runs import run_listing
+
+    selection = report.selection
+    with engine.connect() as conn:
+        runs = run_listing(conn, run_ids=report.rollouts["run_id"].unique().tolist())
+        runs["contact"] = runs["id"].map(selection.arms)
+        figures = report_figures(conn, report.rollouts, runs, args.rollout,
+                                 args.window or DEFAULT_WINDOW_S,
+                                 selection.published_refusal)
+    page = None
+    if args.html:
+        from lunarexp.report.cross import cross_rollouts, transfer_report, zeta_report
+        from lunarexp.report.html import PageInput, build_page
+
+        # The page alone gets the cross-evaluation views (files: --matrix, --zeta).
+        cross = cross_rollouts(engine, selection.filter)
+        (matrix, matrix_figures), (zeta, zeta_figures) = (transfer_report(cross),
+                                                          zeta_report(cross))
+        page = args.out / "report.html"
+        page.write_text(build_page(PageInput(
+            report, runs, [*figures, *matrix_figures, *zeta_figures], db_url=args.db,
+            where=flt.description or None, cross_tables=[*matrix, *zeta], stills=stills)),
+            encoding="utf-8")
+    return figures, page
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lunarexp-report``; returns the exit status (module docstring)."""
-    args = _parser().parse_args(argv)
+    args = _parse(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     # Imported here: the report's pandas and SciPy (seconds) are not needed for --help.
-    from lunarexp.report import EmptyReport, FilterError, build_report, parse_filter, render
+    from lunarexp.report import (
+        EmptyReport,
+        FilterError,
+        MixedExperiments,
+        build_report,
+        parse_filter,
+        render,
+    )
     from lunarexp.report.tables import FILE_SUFFIXES
 
     if args.window is not None and not args.window > 0:
         return _fail(f"--window {args.window}: must be a positive number of seconds",
                      EXIT_BAD_INPUT)
     try:
-        flt = parse_filter(args.where)
+        flt = parse_filter(args.where, args.config)
     except FilterError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
-    engine = open_record(args.db, _fail)
-    if isinstance(engine, int):
-        return engine
+    engine = _open_record(args.db)
+    if engine is None:
+        return EXIT_BAD_INPUT
     try:
         if args.published or args.matrix or args.zeta:
             tables, figures = _views(engine, flt, args)
@@ -165,36 +224,20 @@ def main(argv: list[str] | None = None) -> int:
             (args.out / f"{table.name}{FILE_SUFFIXES[args.format]}").write_text(text_)
             texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv"
                          else text_)
+        clips, stills = [], []
+        if args.videos:
+            # Here only: rendering must pick its GL platform before MuJoCo first loads.
+            from lunarexp.render.video import png_bytes, render_report_clips
+            from lunarexp.report.html import Still
+
+            clips = render_report_clips(engine, args.out)
+            stills = [Still(c.label(), png_bytes(c.still), c.path.name) for c in clips]
         page = None
         if report is not None and (args.html or not args.no_plots):
-            from lunarexp.report.figures import DEFAULT_WINDOW_S, report_figures
-            from lunarexp.report.runs import run_listing
-
-            with engine.connect() as conn:
-                runs = run_listing(conn, run_ids=report.rollouts["run_id"].unique().tolist())
-                figures = report_figures(conn, report.rollouts, runs, args.rollout,
-                                         args.window or DEFAULT_WINDOW_S)
-            if args.html:
-                from lunarexp.report.cross import cross_rollouts, transfer_report, zeta_report
-                from lunarexp.report.html import PageInput, build_page
-
-                # The page alone gets the cross-evaluation views (files: --matrix, --zeta).
-                cross = cross_rollouts(engine, flt)
-                (matrix, matrix_figures), (zeta, zeta_figures) = (transfer_report(cross),
-                                                                  zeta_report(cross))
-                page = args.out / "report.html"
-                page.write_text(build_page(PageInput(
-                    report, runs, [*figures, *matrix_figures, *zeta_figures], db_url=args.db,
-                    where=args.where, cross_tables=[*matrix, *zeta])), encoding="utf-8")
+            figures, page = _figures_and_page(engine, report, flt, args, stills)
         if not args.no_plots:
             for figure in figures:
                 figure.save(args.out)
-        clips = []
-        if args.videos:
-            # Here only: rendering must pick its GL platform before MuJoCo first loads.
-            from lunarexp.render.video import render_report_clips
-
-            clips = render_report_clips(engine, args.out)
         pngs = 0 if args.no_plots else len(figures)
         print(f"lunarexp-report: {len(tables)} tables, {pngs} figures and "
               f"{len(clips)} videos in {args.out}"
@@ -202,6 +245,8 @@ def main(argv: list[str] | None = None) -> int:
         print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)
+    except MixedExperiments as exc:
+        return _fail(str(exc), EXIT_BAD_INPUT)
     finally:
         engine.dispose()
     return EXIT_OK

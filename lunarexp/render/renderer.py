@@ -179,6 +179,22 @@ class FrameRenderer:
 
     def render(self, qpos: np.ndarray, foot_contact: np.ndarray | None = None) -> np.ndarray:
         """Frame of the robot at ``qpos``; ``foot_contact`` (4,) bool colours the feet."""
+        self._update_scene(qpos, foot_contact)
+        return self.renderer.render()
+
+    def geom_ids(self, qpos: np.ndarray) -> np.ndarray:
+        """(height, width) int: the id of the geom seen at each pixel of the frame at
+        ``qpos``, -1 where none is (the background): what a frame shows, by geom."""
+        self._update_scene(qpos, None)
+        self.renderer.enable_segmentation_rendering()
+        try:
+            seg = self.renderer.render()
+        finally:
+            self.renderer.disable_segmentation_rendering()
+        is_geom = seg[..., 1] == self._mj.mjtObj.mjOBJ_GEOM
+        return np.where(is_geom, seg[..., 0], -1)
+
+    def _update_scene(self, qpos: np.ndarray, foot_contact: np.ndarray | None) -> None:
         mj = self._mj
         self.data.qpos[:] = qpos
         # Positions only: bodies, geoms, the centre of mass the camera tracks, cameras.
@@ -191,7 +207,6 @@ class FrameRenderer:
             self._colour_feet(scene, np.asarray(foot_contact, bool))
         if self.soil_offset_m is not None:
             self._add_soil(scene)
-        return self.renderer.render()
 
     def _colour_feet(self, scene, contact: np.ndarray) -> None:
         colour = {}

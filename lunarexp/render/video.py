@@ -9,6 +9,7 @@ its 12 drives in W (report's loss model).
 
 from __future__ import annotations
 
+import io
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +38,24 @@ class Clip:
     render_fps: float
     """Frames rendered (and overlaid) per second of wall time, encoding excluded."""
     replays: tuple[Replay, ...]
+    still: np.ndarray
+    """(height, width, 3) uint8: the clip's middle frame, overlay included (the report
+    page shows it for the clip)."""
+    still_time_s: float
+    """Time of the still, as its overlay gives it (end of the control step shown)."""
+
+    def label(self) -> str:
+        """What the clip shows: runs, scenario and traversal, the still's time."""
+        r = self.replays[0]
+        runs = " vs ".join(f"run {x.run.id} ({x.run.contact})" for x in self.replays)
+        return f"{runs}, {r.scenario}/{r.index}, t = {self.still_time_s:.2f} s"
+
+
+def png_bytes(frame: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 frame as PNG file bytes."""
+    out = io.BytesIO()
+    Image.fromarray(frame).save(out, format="PNG")
+    return out.getvalue()
 
 
 def frame_steps(steps: int, dt_s: float, fps: int) -> np.ndarray:
@@ -112,6 +131,8 @@ def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
     if any(abs(r.dt_s - dt) > 1e-12 for r in replays):
         raise ValueError("replays with different control rates cannot share a clock")
     shown = frame_steps(max(r.steps for r in replays), dt, fps)
+    middle = len(shown) // 2
+    still = []
     renderers = []
     elapsed = [0.0]
     try:
@@ -119,7 +140,7 @@ def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
             renderers.append(FrameRenderer(r.model, width, height, soil_offset_m=r.soil_offset_m))
 
         def frames():
-            for step in shown:
+            for k, step in enumerate(shown):
                 t0 = time.perf_counter()
                 panels = []
                 for r, fr in zip(replays, renderers, strict=True):
@@ -127,14 +148,18 @@ def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
                     img = fr.render(r.qpos[s], r.foot_contact[s])
                     panels.append(draw_overlay(img, overlay_lines(r, s)))
                 elapsed[0] += time.perf_counter() - t0
-                yield np.concatenate(panels, axis=1) if len(panels) > 1 else panels[0]
+                frame = np.concatenate(panels, axis=1) if len(panels) > 1 else panels[0]
+                if k == middle:
+                    still.append(frame)
+                yield frame
 
         count = write_video(frames(), path, fps)
     finally:
         for fr in renderers:
             fr.close()
     return Clip(path=Path(path), frames=count, width=width * len(replays), height=height,
-                fps=fps, render_fps=count / max(elapsed[0], 1e-9), replays=tuple(replays))
+                fps=fps, render_fps=count / max(elapsed[0], 1e-9), replays=tuple(replays),
+                still=still[0], still_time_s=(int(shown[middle]) + 1) * dt)
 
 
 def _max_steps(max_seconds: float | None, dt_s: float) -> int | None:
@@ -176,8 +201,9 @@ def render_report_clips(engine, out_dir: str | Path, *, width: int = 320, height
     """One clip per contact model and scenario: traversal 0 of the first completed run of
     each contact (lowest run id), the first ``max_seconds`` of it (None: all of it).
 
-    Files: ``<out_dir>/<contact>_<scenario>.mp4``. The replay of a paper-scale run steps all
-    ``eval_traversals`` environments of the scenario's batch, hence the default cut.
+    Files: ``<out_dir>/<contact>_<scenario>.mp4`` and its still ``<contact>_<scenario>.png``
+    (:attr:`Clip.still`). The replay of a paper-scale run steps all ``eval_traversals``
+    environments of the scenario's batch, hence the default cut.
     """
     with engine.connect() as conn:
         runs = conn.execute(select(Run.id, Run.contact).where(Run.status == "completed")
@@ -192,6 +218,11 @@ def render_report_clips(engine, out_dir: str | Path, *, width: int = 320, height
                 .order_by(Rollout.id)).scalars().all()
             jobs.extend((contact, rid, s) for s in scenarios)
     out = Path(out_dir)
-    return [render_rollout(engine, rid, out / f"{contact}_{scenario}.mp4", scenario=scenario,
-                           index=0, width=width, height=height, fps=fps, max_seconds=max_seconds)
-            for contact, rid, scenario in jobs]
+    clips = []
+    for contact, rid, scenario in jobs:
+        clip = render_rollout(engine, rid, out / f"{contact}_{scenario}.mp4", scenario=scenario,
+                              index=0, width=width, height=height, fps=fps,
+                              max_seconds=max_seconds)
+        clip.path.with_suffix(".png").write_bytes(png_bytes(clip.still))
+        clips.append(clip)
+    return clips

@@ -27,6 +27,7 @@ from lunarexp.analysis.plots import PNG_DPI
 from lunarexp.db.models import utc_now
 from lunarexp.db.provenance import code_version, code_version_label
 from lunarexp.report import Report, ReportTable, published_tables
+from lunarexp.report.experiments import scale_text
 from lunarexp.report.figures import ReportFigure
 from lunarexp.report.runs import (
     config_differences,
@@ -52,6 +53,8 @@ class PageInput:
     cross_tables: list[ReportTable] = field(default_factory=list)
     """Transfer-matrix and soil-sensitivity tables (:mod:`lunarexp.report.cross`); their
     figures are among ``figures``."""
+    stills: list[Still] = field(default_factory=list)
+    """One frame per clip of ``lunarexp-report --videos`` (contact model x scenario)."""
 
     @property
     def shown_url(self) -> str:
@@ -63,6 +66,16 @@ class PageInput:
 
     def table(self, name: str) -> ReportTable | None:
         return next((t for t in self.report.tables if t.name == name), None)
+
+
+@dataclass(frozen=True)
+class Still:
+    """A frame of a replayed traversal's video, as PNG file bytes, and what it shows."""
+
+    label: str
+    png: bytes
+    video: str
+    """The video's file name, beside the page."""
 
 
 @dataclass(frozen=True)
@@ -134,9 +147,11 @@ def provenance_section(page: PageInput) -> Section:
     if not listing["error"].astype(bool).any():
         listing = listing.drop(columns="error")
     rollouts = page.report.rollouts
+    selection = page.report.selection
     facts = [
         ("database", page.shown_url),
         ("filter", page.where or "none (every rollout)"),
+        *([("experiment", " ".join(selection.notes))] if selection is not None else []),
         ("runs", f"{len(runs)}; seeds {', '.join(map(str, sorted(runs['seed'].unique())))}"),
         ("traversals", ", ".join(f"{s}: {n}"
                                  for s, n in rollouts.groupby("scenario").size().items())),
@@ -179,8 +194,14 @@ def seeds_section(page: PageInput) -> Section | None:
 
 
 def published_section(page: PageInput) -> Section | None:
-    """Our rigid-vs-other differences beside the publication's (``--published``); None
-    without rigid and another contact."""
+    """Our rigid-vs-other differences beside the publication's (``--published``); one line
+    saying why not at a scale not set beside it (smoke); None without rigid and another
+    contact."""
+    selection = page.report.selection
+    refusal = None if selection is None else selection.published_refusal
+    if refusal is not None:
+        return Section("published", "Beside the published tables",
+                       f'<p class="note">Not shown: {esc(refusal)}.</p>')
     tables = published_tables(page.report)
     if not tables:
         return None
@@ -243,6 +264,18 @@ def outliers_section(page: PageInput) -> Section | None:
     return Section("outliers", "Outliers", report_table_html(shown, raw_columns=("replay",)) + note)
 
 
+def stills_section(page: PageInput) -> Section | None:
+    """One still per video (``--videos``), embedded as PNG; None without videos."""
+    if not page.stills:
+        return None
+    body = "".join(
+        f'<figure><img src="data:image/png;base64,'
+        f'{base64.b64encode(s.png).decode("ascii")}" alt="{esc(s.label)}">'
+        f"<figcaption>{esc(s.label)}; video <code>{esc(s.video)}</code></figcaption></figure>"
+        for s in page.stills)
+    return Section("stills", "Video stills", body)
+
+
 def _figures_section(kind: str, id_: str, title: str) -> SectionBuilder:
     def build(page: PageInput) -> Section | None:
         numbered = [(n, f) for n, f in enumerate(page.figures, start=1) if f.kind == kind]
@@ -273,6 +306,7 @@ SECTIONS: tuple[SectionBuilder, ...] = (
     training_section,
     transfer_section,
     zeta_section,
+    stills_section,
 )
 """The page's sections in order; a builder returning None leaves its section out."""
 
@@ -303,12 +337,14 @@ def build_page(page: PageInput, sections: Sequence[SectionBuilder] = SECTIONS) -
     body = "".join(f'<section id="{esc(s.id)}"><h2>{esc(s.title)}</h2>{s.body}</section>'
                    for s in built)
     contacts = ", ".join(sorted(page.report.rollouts["contact"].unique()))
+    selection = page.report.selection
+    scale = "" if selection is None else f"; {scale_text(selection.family_config)}"
     return (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>lunarexp report: {esc(contacts)}</title><style>{_STYLE}</style></head><body>"
-        f"<header><h1>lunarexp report</h1><p>Contact models {esc(contacts)}; database "
+        f"<header><h1>lunarexp report</h1><p>Contact models {esc(contacts)}{esc(scale)}; database "
         f"<code>{esc(page.shown_url)}</code>"
         + (f", filter <code>{esc(page.where)}</code>" if page.where else "")
         + f".</p><nav><ol>{nav}</ol></nav></header><main>{body}</main></body></html>\n"

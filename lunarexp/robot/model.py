@@ -51,6 +51,13 @@ UNDESIRED_CONTACT_BODIES: tuple[str, ...] = ("base",) + tuple(
     f"{leg}_{part}" for leg in LEGS for part in ("thigh", "shank")
 )
 
+VIEW_EXTENT_M: float = 2.0
+"""The model's ``stat.extent``: the size of the scene a camera frames (the robot and a
+stride around it), not of the ground. MuJoCo scales the clip planes by it (near
+``vis.map.znear x extent`` = 2 cm, far ``vis.map.zfar x extent`` = 100 m); computed from
+a Perlin field's 50 m edge ring it was 208 m, which put the near plane 2.1 m from every
+camera and clipped the robot's base and the nearer half of the ground (issue 37)."""
+
 _ROBOT = dict(contype=1, conaffinity=0)
 _NO_COLLISION = dict(contype=0, conaffinity=0)
 
@@ -187,6 +194,7 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
         _set_solver_options(spec.option, physics)
     spec.visual.global_.offwidth = 640
     spec.visual.global_.offheight = 480
+    spec.stat.extent = VIEW_EXTENT_M
 
     world = spec.worldbody
     if add_ground is not None:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import base64
+import io
 import math
+import re
 import shutil
 import subprocess
 import sys
@@ -10,15 +13,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 from sqlalchemy import create_engine, text
 
 LUNAREXP_VIDEO = str(Path(sys.executable).parent / "lunarexp-video")
 
 
 def _orange(frame: np.ndarray) -> np.ndarray:
-    """Pixels of the base's colour (rgba 0.85, 0.55, 0.2: red high, blue low)."""
+    """Pixels of the base's colour (rgba 0.85, 0.55, 0.2, lit: about 212, 137, 50): red high,
+    blue low, green in between. Not the soil (about 200, 180, 137: red - blue 63) nor a
+    swing foot (0.85, 0.15, 0.15: green under 0.4 red)."""
     f = frame.astype(int)
-    return (f[..., 0] > 120) & (f[..., 0] - f[..., 2] > 60)
+    red, green, blue = f[..., 0], f[..., 1], f[..., 2]
+    return (red > 120) & (red - blue > 100) & (green > 0.4 * red)
+
+
+def _assert_shows_the_robot_on_its_ground(frame: np.ndarray) -> None:
+    """The base's colour covers at least 0.5 % of the frame (its top alone projects to
+    ~2 %, test_track_camera_shows_the_base_and_the_ground_to_the_bottom_edge) and the
+    lower half is ground, not the black background (grey ground ~125, soil ~180)."""
+    assert _orange(frame).mean() > 0.005
+    lower = frame[frame.shape[0] // 2:]
+    assert lower.mean() > 60.0
+    assert (lower.max(axis=-1) < 16).mean() < 0.01
 
 
 def _engine(url: str):
@@ -74,6 +91,35 @@ def test_frame_shows_the_robot_and_not_once_it_is_moved_away(gl_backend):
     assert _orange(tracked).mean() > 0.01  # the track camera follows the robot away
 
 
+@pytest.mark.parametrize("terrain", ["flat", "perlin_gentle"])
+def test_track_camera_shows_the_base_and_the_ground_to_the_bottom_edge(gl_backend, terrain):
+    from lunarexp.config import compose
+    from lunarexp.envs import make_env
+    from lunarexp.render.renderer import FrameRenderer
+    from lunarexp.robot.model import FOOT_NAMES
+
+    env = make_env(compose([f"terrain={terrain}"]), num_envs=1)
+    model, qpos = env.model, env.qpos[0].copy()
+    with FrameRenderer(model, 160, 120) as fr:
+        ids = fr.geom_ids(qpos)
+        frame = fr.render(qpos)
+    # The track camera sits 1.6 m behind and 0.9 m above the centre of mass (1.84 m away,
+    # 29 degrees up), fovy 45 degrees: 120 rows span 2 x 1.84 x tan(22.5) = 1.52 m, 79 px/m.
+    # The 0.3 x 0.3 x 0.1 m base then projects to 0.3 m x (0.3 sin 29 + 0.1 cos 29) m =
+    # 24 x 18 px, 2.2 % of the frame; half of that allows for the legs in front of it. It
+    # had none: the near clip plane lay 2.1 m out (lunarexp.robot.model.VIEW_EXTENT_M).
+    base_share = (ids == model.geom("base").id).mean()
+    assert base_share > 0.011, f"the base covers {base_share:.2%} of the frame"
+    for foot in FOOT_NAMES:
+        assert (ids == model.geom(foot).id).any(), f"{foot} not in the frame"
+    # The camera looks 27 degrees down and the frame's top edge is 4.5 degrees below the
+    # horizon: every pixel sees a geom, the bottom row the ground.
+    assert (ids >= 0).all(), f"{(ids < 0).mean():.1%} of the frame is background"
+    ground = np.flatnonzero(model.geom_bodyid == 0)
+    assert np.isin(ids[-1], ground).all()
+    _assert_shows_the_robot_on_its_ground(frame)
+
+
 def test_clip_holds_one_frame_per_frame_time(gl_backend, tiny_record, tmp_path):
     import imageio.v3 as iio
 
@@ -83,8 +129,9 @@ def test_clip_holds_one_frame_per_frame_time(gl_backend, tiny_record, tmp_path):
     out = tmp_path / "rigid_fast.mp4"
     engine = _engine(url)
     try:
+        # The default size: at 96 x 64 the overlay's band covers the whole frame.
         clip = render_rollout(engine, runs["rigid"], out, scenario="fast", index=0,
-                              width=96, height=64, fps=25)
+                              width=320, height=240, fps=25)
     finally:
         engine.dispose()
     # T steps of 0.02 s shown at 25 fps: frames at 0, 0.04, ... < 0.02 T -> ceil(T / 2)
@@ -92,8 +139,10 @@ def test_clip_holds_one_frame_per_frame_time(gl_backend, tiny_record, tmp_path):
     steps = clip.replays[0].steps
     frames = list(iio.imiter(out))
     assert clip.frames == len(frames) == math.ceil(steps / 2)
-    assert frames[0].shape == (64, 96, 3)
-    print(f"render: {clip.render_fps:.1f} frames/s at 96 x 64")
+    assert frames[0].shape == (240, 320, 3)
+    for frame in frames:  # as decoded from the MP4
+        _assert_shows_the_robot_on_its_ground(frame)
+    print(f"render: {clip.render_fps:.1f} frames/s at 320 x 240")
 
 
 @pytest.mark.parametrize("contact", ["rigid", "soft"])
@@ -148,14 +197,17 @@ def test_comparison_shows_rigid_and_soft_side_by_side_on_one_command(gl_backend,
     engine = _engine(url)
     try:
         clip = render_comparison(engine, [runs["rigid"], runs["soft"]], out, scenario="fast",
-                                 index=1, width=96, height=64, fps=25, max_seconds=0.2)
+                                 index=1, width=320, height=240, fps=25, max_seconds=0.2)
     finally:
         engine.dispose()
     rigid, soft = clip.replays
     assert np.array_equal(rigid.command, soft.command)
     frames = list(iio.imiter(out))
     assert len(frames) == clip.frames == 5  # 0.2 s x 25 fps
-    assert frames[0].shape == (64, 192, 3)
+    assert frames[0].shape == (240, 640, 3)
+    for frame in frames:
+        _assert_shows_the_robot_on_its_ground(frame[:, :320])  # rigid
+        _assert_shows_the_robot_on_its_ground(frame[:, 320:])  # soft, on its soil
 
 
 def test_comparison_refuses_runs_with_different_commands(tiny_record, tmp_path):
@@ -186,6 +238,30 @@ def test_report_clips_cover_each_contact_and_scenario(gl_backend, tiny_record, t
     names = sorted(c.path.name for c in clips)
     assert names == ["rigid_fast.mp4", "rigid_slow.mp4", "soft_fast.mp4", "soft_slow.mp4"]
     assert all(c.path.stat().st_size > 0 and c.frames == 2 for c in clips)
+    for clip in clips:  # frames at 0 and 0.04 s: the still is the second, step 2 (t 0.06 s)
+        still = np.asarray(Image.open(clip.path.with_suffix(".png")))
+        np.testing.assert_array_equal(still, clip.still)
+        assert still.shape == (48, 64, 3) and clip.still_time_s == pytest.approx(0.06)
+
+
+def test_report_page_shows_one_still_per_video_with_the_robot_on_its_ground(
+        gl_backend, tiny_record, tmp_path):
+    from lunarexp.cli.report import main
+
+    url, _ = tiny_record
+    out = tmp_path / "report"
+    assert main(["--db", url, "--out", str(out), "--html", "--no-plots", "--videos"]) == 0
+    text = (out / "report.html").read_text(encoding="utf-8")
+    section = re.search(r'<section id="stills">(.*?)</section>', text, re.S).group(1)
+    labels = re.findall(r"<figcaption>(.*?); video <code>(.*?)</code>", section)
+    assert [video for _, video in labels] == [
+        f"{c}_{s}.mp4" for c in ("rigid", "soft") for s in ("slow", "fast")]
+    stills = re.findall(r'src="data:image/png;base64,([^"]+)"', section)
+    assert len(stills) == 4
+    for label, data in zip(labels, stills, strict=True):
+        frame = np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB"))
+        assert frame.shape == (240, 320, 3), label
+        _assert_shows_the_robot_on_its_ground(frame)
 
 
 @pytest.mark.slow
