@@ -1,11 +1,14 @@
 """``lunarexp-runs``: list the runs of a lunarexp database.
 
-    lunarexp-runs --db URL [--where "status = 'failed'"] [--format table|csv|json]
+    lunarexp-runs --db URL [--where "status = 'failed'"] [--config scale.name=quick]
+                  [--format table|csv|json]
 
 One row per run: id, contact, seed, status, iterations done / planned, wall time, parent
-(the rigid twin of a soft run), study/trial, created (UTC) and, for a run that failed,
-the first line of its error. ``--where`` is the report's filter (runs and rollouts
-columns; a run without rollouts is listed unless the filter names a rollouts column).
+(the rigid twin of a soft run), study/trial, family and experiment (the report compares
+the runs of one family: their configs less the seed and the contact model), created
+(UTC) and, for a run that failed, the first line of its error. ``--where`` and
+``--config`` are the report's filters (runs and rollouts columns, stored config keys; a
+run without rollouts is listed unless the filter names a rollouts column).
 
 Exit status: 0 listed (also when nothing matches: an empty table); 2 bad input (arguments,
 filter, database URL or file, schema).
@@ -20,7 +23,8 @@ import sys
 import pandas as pd
 from tabulate import tabulate
 
-from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, open_record, print_stdout
+from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, print_stdout
+from lunarexp.db.credentials import move_passwords_to_env
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--where", default=None,
                         help="filter on runs/rollouts columns, "
                              "e.g. \"status = 'failed' OR seed > 2\"")
+    parser.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
+                        help="keep the runs whose stored config has this value at this dotted "
+                             "key (KEY!=VALUE: has not), e.g. scale.name=quick (repeatable)")
     parser.add_argument("--format", choices=("table", "csv", "json"), default="table",
                         help="terminal table (default), CSV or JSON ({\"runs\": [...]})")
     return parser
@@ -62,19 +69,20 @@ def render_listing(runs: pd.DataFrame, fmt: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lunarexp-runs``; returns the exit status (module docstring)."""
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     # Here, not at the top: the report package loads SciPy and MuJoCo (seconds), which
     # --help and bad arguments do not need.
+    from lunarexp.cli.database import open_record
     from lunarexp.report import FilterError, parse_filter
     from lunarexp.report.runs import run_listing
 
     try:
-        flt = parse_filter(args.where)
+        flt = parse_filter(args.where, args.config)
     except FilterError as exc:
         return _fail(str(exc), EXIT_BAD_INPUT)
-    engine = open_record(args.db, _fail)
-    if isinstance(engine, int):
-        return engine
+    engine = open_record("lunarexp-runs", args.db)
+    if engine is None:
+        return EXIT_BAD_INPUT
     try:
         with engine.connect() as conn:
             runs = run_listing(conn, flt)

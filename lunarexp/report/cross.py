@@ -1,7 +1,9 @@
 """Cross-evaluation reports from the record: the transfer matrix and the soil sensitivity.
 
 :func:`cross_rollouts` reads every rollout of a completed evaluation
-(:func:`lunarexp.report.evaluations.evaluated_rollouts`); :func:`transfer_report` and
+(:func:`lunarexp.report.evaluations.evaluated_rollouts`) of the policies of one
+experiment family (:mod:`lunarexp.report.experiments`: a mixture is refused, a seed
+counts once); :func:`transfer_report` and
 :func:`zeta_report` turn them into tables (:mod:`.tables.transfer`, :mod:`.tables.zeta`)
 and figures (:mod:`lunarexp.analysis.plots.evaluations`), one of each per scenario.
 ``lunarexp-report --matrix`` and ``--zeta`` print and write them.
@@ -14,17 +16,24 @@ from sqlalchemy import Engine
 
 from lunarexp.analysis.plots.evaluations import plot_transfer_matrix, plot_zeta_sensitivity
 from lunarexp.report.evaluations import evaluated_rollouts
+from lunarexp.report.experiments import select_experiment
 from lunarexp.report.figures import ReportFigure
-from lunarexp.report.queries import Filter
+from lunarexp.report.queries import NO_FILTER, Filter, resolve_config
 from lunarexp.report.tables import ReportTable
 from lunarexp.report.tables.transfer import MATRIX_METRICS, matrix_rollouts, transfer_tables
 from lunarexp.report.tables.zeta import ZETA_METRICS, zeta_points, zeta_tables
 
 
-def cross_rollouts(engine: Engine, flt: Filter = Filter()) -> pd.DataFrame:
-    """:func:`evaluated_rollouts` of the rollouts ``flt`` selects."""
+def cross_rollouts(engine: Engine, flt: Filter = NO_FILTER) -> pd.DataFrame:
+    """:func:`evaluated_rollouts` of the rollouts ``flt`` selects, of the kept runs of their
+    experiment family; raises :class:`lunarexp.report.MixedExperiments` for several."""
     with engine.connect() as conn:
-        return evaluated_rollouts(conn, flt)
+        flt = resolve_config(conn, flt)
+        rollouts = evaluated_rollouts(conn, flt)
+        if rollouts.empty:
+            return rollouts
+        selection = select_experiment(conn, flt, rollouts["run_id"].unique())
+    return rollouts[rollouts["run_id"].isin(selection.kept["id"])].reset_index(drop=True)
 
 
 def transfer_report(rollouts: pd.DataFrame, plots: bool = True

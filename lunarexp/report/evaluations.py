@@ -23,20 +23,19 @@ import numpy as np
 import pandas as pd
 from sqlalchemy import Connection, text
 
-from lunarexp.report.queries import Filter
+from lunarexp.report.queries import (
+    NO_FILTER,
+    Filter,
+    json_document,
+    power_partials_of,
+    resolve_config,
+)
 
 EVALUATION_METRICS = ("fell", "net_tracking_error", "total_energy_j", "mcot", "mean_sinkage_m")
 """Per-traversal metrics the cross-evaluation reports summarise (``fell`` as 0/1)."""
 
 _KEYS = ["run_id", "seed", "trained_on", "trained_zeta", "evaluation_id", "home",
          "evaluated_on", "eval_kind", "eval_zeta", "override_keys", "scenario"]
-
-
-def _document(value: Any) -> dict:
-    """A JSON column as read by either backend (text on SQLite, decoded on PostgreSQL)."""
-    if value is None:
-        return {}
-    return json.loads(value) if isinstance(value, str | bytes) else dict(value)
 
 
 def config_zeta(config: dict) -> float:
@@ -59,13 +58,14 @@ def override_keys(overrides: list[str] | None) -> tuple[str, ...]:
     return tuple(sorted(o.split("=", 1)[0].lstrip("+~") for o in overrides or ()))
 
 
-def evaluated_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame:
+def evaluated_rollouts(conn: Connection, flt: Filter = NO_FILTER) -> pd.DataFrame:
     """One row per rollout of a completed evaluation (or of none: home) selected by
     ``flt`` (columns of ``runs`` and ``rollouts``): policy run, seed, trained and
     evaluated ground (preset name ``evaluated_on`` and model kind ``eval_kind``), whether it
     is the home evaluation, override keys, scenario, index
     and :data:`EVALUATION_METRICS`; ``mean_sinkage_m`` is the mean sinkage of the foot
     samples with the foot in the soil (sinkage > 0), NaN on rigid ground."""
+    flt = resolve_config(conn, flt)
     sql = f"""
         SELECT ro.id AS rollout_id, ro.run_id, r.seed, r.contact AS trained_on,
                r.config AS run_config, ro.evaluation_id,
@@ -81,8 +81,8 @@ def evaluated_rollouts(conn: Connection, flt: Filter = Filter()) -> pd.DataFrame
         ORDER BY ro.run_id, ro.evaluation_id, ro.scenario, ro."index"
     """
     raw = pd.read_sql(text(sql), conn, params=flt.params)
-    run_configs = raw["run_config"].map(_document)
-    eval_configs = [_document(e) if pd.notna(eid) else run
+    run_configs = raw["run_config"].map(json_document)
+    eval_configs = [json_document(e) if pd.notna(eid) else run
                     for e, eid, run in zip(raw["eval_config"], raw["evaluation_id"],
                                            run_configs, strict=True)]
     home = raw["evaluation_id"].isna() | raw["eval_home"].fillna(False).astype(bool)
@@ -113,3 +113,45 @@ def per_policy_means(rollouts: pd.DataFrame) -> pd.DataFrame:
     grouped = rollouts.groupby(_KEYS, dropna=False, sort=True)
     means = grouped[list(EVALUATION_METRICS)].mean()
     return means.assign(traversals=grouped.size()).reset_index()
+
+
+def policy_evaluations(conn: Connection, run_ids: list[int]) -> pd.DataFrame:
+    """One row per evaluation of the policies of ``run_ids``, any status: id,
+    policy_run_id, contact (the ground walked), home, overrides (a list) and status."""
+    ids = ", ".join(str(int(i)) for i in run_ids) or "-1"
+    raw = pd.read_sql(text(f"""
+        SELECT id, policy_run_id, contact, home, overrides, status FROM evaluations
+        WHERE policy_run_id IN ({ids}) ORDER BY id
+    """), conn)
+    return raw.assign(home=raw["home"].astype(bool),
+                      overrides=[_overrides(o) for o in raw["overrides"]])
+
+
+def _rollouts_of(evaluation_ids: list[int]) -> str:
+    ids = ", ".join(str(int(i)) for i in evaluation_ids) or "-1"
+    return f"SELECT ro.id FROM rollouts ro WHERE ro.evaluation_id IN ({ids})"
+
+
+def evaluation_rollouts(conn: Connection, evaluation_ids: list[int]) -> pd.DataFrame:
+    """One row per rollout of the evaluations ``evaluation_ids``, with the columns of
+    :func:`lunarexp.report.queries.select_rollouts` less the run's (plus its
+    ``evaluation_id``), ordered by evaluation, scenario and index."""
+    df = pd.read_sql(text(f"""
+        SELECT ro.id AS rollout_id, ro.run_id, ro.evaluation_id, ro.scenario,
+               ro."index" AS traversal_index, ro.eval_seed, ro.dt_s, ro.duration_s,
+               ro.distance_m, ro.mech_energy_j, ro.total_energy_j, ro.mcot,
+               ro.tracking_error, ro.net_tracking_error, ro.fell, ro.diverged,
+               ro.bottomed_fraction, ro.power_sampling
+        FROM rollouts ro WHERE ro.id IN ({_rollouts_of(evaluation_ids)})
+        ORDER BY ro.evaluation_id, ro.scenario, ro."index"
+    """), conn)
+    for flag in ("fell", "diverged"):
+        df[flag] = df[flag].astype("boolean")
+    return df
+
+
+def evaluation_power_partials(conn: Connection, evaluation_ids: list[int]) -> pd.DataFrame:
+    """:func:`lunarexp.report.queries.rollout_power_partials` of the rollouts of the
+    evaluations ``evaluation_ids``."""
+    return power_partials_of(conn, _rollouts_of(evaluation_ids))
+

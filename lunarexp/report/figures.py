@@ -246,10 +246,13 @@ def trace_figures(conn: Connection, pair: pd.DataFrame,
     return figures
 
 
-def distribution_figures(rollouts: pd.DataFrame) -> list[ReportFigure]:
+def distribution_figures(rollouts: pd.DataFrame,
+                         published_refusal: str | None = None) -> list[ReportFigure]:
     """Per scenario: the per-traversal metrics of :data:`DISTRIBUTION_METRICS`, contact
     models overlaid, published means marked where the traversals match the publication's
-    length (or the metric does not depend on it)."""
+    length (or the metric does not depend on it), and never with a ``published_refusal``
+    (:attr:`lunarexp.report.Selection.published_refusal`: a smoke run's numbers are not
+    set beside the publication's)."""
     figures = []
     for scenario in scenario_order(rollouts["scenario"]):
         grp = rollouts[rollouts["scenario"] == scenario]
@@ -261,10 +264,13 @@ def distribution_figures(rollouts: pd.DataFrame) -> list[ReportFigure]:
         published = PUBLISHED_SCENARIOS.get(scenario)
         comparable = (published is not None
                       and abs(duration_s - published.duration_s) <= 0.05 * published.duration_s)
-        marks = {m: published_means(scenario, m) for m in metrics if comparable or m == "mcot"}
+        marks = {m: published_means(scenario, m) for m in metrics
+                 if (comparable or m == "mcot") and published_refusal is None}
         counts = ", ".join(f"{n} {c}" for c, n in grp["contact"].value_counts().items())
-        note = ""
-        if published is not None and not comparable:
+        note, dashed = "", " dashed lines the published means (100 traversals per contact model)."
+        if published_refusal is not None:
+            note, dashed = f" Published means are not marked: {published_refusal}.", ""
+        elif published is not None and not comparable:
             note = (f" Published means are marked for MCOT only: these traversals last "
                     f"{duration_s:g} s, the publication's {published.duration_s:g} s, so "
                     f"energy and distance are not comparable.")
@@ -274,8 +280,8 @@ def distribution_figures(rollouts: pd.DataFrame) -> list[ReportFigure]:
             f"distributions_{scenario}",
             f"Per-traversal metrics, scenario '{scenario}' ({counts} traversals of "
             f"{duration_s:g} s, runs {', '.join(map(str, sorted(grp['run_id'].unique())))}): "
-            f"histograms per contact model on shared bins; solid lines are the means here, "
-            f"dashed lines the published means (100 traversals per contact model).{note}",
+            f"histograms per contact model on shared bins; solid lines are the means "
+            f"here{';' + dashed if dashed else '.'}{note}",
             plot_metric_overlay(grp, metrics, by="contact", marks=marks,
                                 title=f"Per-traversal metrics, scenario '{scenario}'"),
             "distributions"))
@@ -317,13 +323,15 @@ def training_figures(conn: Connection, runs: pd.DataFrame) -> list[ReportFigure]
 
 def report_figures(conn: Connection, rollouts: pd.DataFrame, runs: pd.DataFrame | None = None,
                    rollout_ids: list[int] | None = None,
-                   window_s: float = DEFAULT_WINDOW_S) -> list[ReportFigure]:
-    """Every figure: traces of the paired traversals, distributions, and the training of
-    ``runs`` (a :func:`lunarexp.report.runs.run_listing`; none when not given)."""
+                   window_s: float = DEFAULT_WINDOW_S,
+                   published_refusal: str | None = None) -> list[ReportFigure]:
+    """Every figure: traces of the paired traversals, distributions (published means
+    marked unless ``published_refusal``), and the training of ``runs`` (a
+    :func:`lunarexp.report.runs.run_listing`; none when not given)."""
     figures = []
     for pair in paired_traversals(rollouts, rollout_ids):
         figures += trace_figures(conn, pair, window_s)
-    figures += distribution_figures(rollouts)
+    figures += distribution_figures(rollouts, published_refusal)
     if runs is not None and not runs.empty:
         figures += training_figures(conn, runs)
     return figures
@@ -331,10 +339,12 @@ def report_figures(conn: Connection, rollouts: pd.DataFrame, runs: pd.DataFrame 
 
 def write_figures(conn: Connection, rollouts: pd.DataFrame, out_dir: Path,
                   rollout_ids: list[int] | None = None, runs: pd.DataFrame | None = None,
-                  window_s: float = DEFAULT_WINDOW_S) -> list[Path]:
+                  window_s: float = DEFAULT_WINDOW_S,
+                  published_refusal: str | None = None) -> list[Path]:
     """:func:`report_figures` as PNGs in ``out_dir``; returns the paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [f.save(out_dir) for f in report_figures(conn, rollouts, runs, rollout_ids, window_s)]
+    return [f.save(out_dir) for f in report_figures(conn, rollouts, runs, rollout_ids, window_s,
+                                                    published_refusal)]
 
 
 def _cut(frame: pd.DataFrame, window: Window, dt_s: float,

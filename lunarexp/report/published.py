@@ -77,3 +77,20 @@ def published_means(scenario: str, metric: str) -> dict[str, float]:
     return {f"published {terrain}": PUBLISHED_TRAVERSALS[(scenario, terrain)][metric].mean
             for terrain in PUBLISHED_TERRAINS
             if metric in PUBLISHED_TRAVERSALS.get((scenario, terrain), {})}
+
+
+UNCOMPARED_SCALES = ("smoke",)
+"""Scales whose runs are never set beside the publication: smoke proves the pipeline and
+learns nothing (conf/scale/smoke.yaml)."""
+
+
+def published_refusal(scale_name: str | None) -> str | None:
+    """Why runs of ``scale_name`` are not set beside the published tables; None when they
+    are (a scale the runs record, not in :data:`UNCOMPARED_SCALES`)."""
+    if scale_name is None:
+        return ("the runs record no scale.name, so nothing says they are meant to compare with "
+                "the publication")
+    if scale_name in UNCOMPARED_SCALES:
+        return (f"scale '{scale_name}' is not compared with the publication (it proves the "
+                "pipeline and learns nothing)")
+    return None

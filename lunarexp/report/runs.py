@@ -4,8 +4,11 @@ differs between their configs, and their training curves.
 Runs are selected with the report's ``--where`` filter (:func:`parse_filter`) evaluated
 over ``runs r LEFT JOIN rollouts ro``: a filter on runs columns lists every matching run,
 those without rollouts (failed, still training) included; a filter that names rollouts
-columns keeps the runs with at least one matching rollout. Rollouts are a run's home
-rollouts (its policy on its own ground), as in the report's tables.
+columns keeps the runs with at least one matching rollout; ``--config`` conditions keep
+the runs whose stored config meets them. Rollouts are a run's home rollouts (its policy
+on its own ground), as in the report's tables. Each run is listed with its experiment
+family and experiment (:mod:`lunarexp.report.experiments`): the report compares the
+runs of one family.
 """
 
 from __future__ import annotations
@@ -19,10 +22,10 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Connection, Float, Integer, String, Text, bindparam, text
 
-from lunarexp.contact.model import is_granular
 from lunarexp.db.evaluations import home_evaluation_sql
 from lunarexp.db.models import JSONDoc, UTCDateTime
-from lunarexp.report.queries import Filter
+from lunarexp.report.experiments import flatten_config, soil_phase_config, with_keys
+from lunarexp.report.queries import NO_FILTER, Filter, resolve_config
 
 _LISTING_TYPES = {
     "id": Integer(), "contact": String(), "seed": Integer(), "status": String(),
@@ -34,7 +37,7 @@ _LISTING_TYPES = {
 }
 
 
-def run_listing(conn: Connection, flt: Filter = Filter(),
+def run_listing(conn: Connection, flt: Filter = NO_FILTER,
                 run_ids: Iterable[int] | None = None) -> pd.DataFrame:
     """One row per selected run (``flt``, and among ``run_ids`` when given), ordered by id.
 
@@ -45,13 +48,15 @@ def run_listing(conn: Connection, flt: Filter = Filter(),
     ``iterations_done`` (highest iteration in ``train_iterations``, 0 without any),
     ``iterations_planned`` (the config's ``scale.iterations``), ``wall_time_s`` (start to
     finish, or to the last heartbeat while running; NaN before the start), ``rollouts``
-    (count).
+    (count), ``family`` and ``experiment`` (:func:`lunarexp.report.experiments.run_keys`).
     """
+    flt = resolve_config(conn, flt)
     ids_sql, params = "", dict(flt.params)
     if run_ids is not None:
         ids_sql, params["run_ids"] = "AND r.id IN :run_ids", [int(i) for i in run_ids]
         if not params["run_ids"]:
-            return pd.DataFrame(columns=[*_LISTING_TYPES, "iterations_planned", "wall_time_s"])
+            return pd.DataFrame(columns=[*_LISTING_TYPES, "iterations_planned", "wall_time_s",
+                                         "family", "experiment"])
     sql = text(f"""
         SELECT r.id, r.contact, r.seed, r.status, r.config, r.package_versions, r.machine,
                r.code_version,
@@ -77,7 +82,7 @@ def run_listing(conn: Connection, flt: Filter = Filter(),
     frame["iterations_done"] = frame["iterations_done"].fillna(0).astype(int)
     frame["iterations_planned"] = [_planned_iterations(c) for c in frame["config"]]
     frame["wall_time_s"] = [_wall_time_s(r) for r in frame.itertuples(index=False)]
-    return frame
+    return with_keys(frame)
 
 
 def listing_display(runs: pd.DataFrame) -> pd.DataFrame:
@@ -95,6 +100,8 @@ def listing_display(runs: pd.DataFrame) -> pd.DataFrame:
         "parent": runs["parent_run_id"].map(_id_or_blank),
         "study/trial": [_study_trial(s, t)
                         for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)],
+        "family": runs["family"],
+        "experiment": runs["experiment"],
         "created (UTC)": runs["created_at"].map(_utc_text),
         "error": runs["error"].map(first_line),
     })
@@ -113,6 +120,7 @@ def listing_records(runs: pd.DataFrame) -> list[dict[str, Any]]:
             "trial_number": _int_or_none(r.trial_number),
             "created_at": r.created_at.isoformat() if _present(r.created_at) else None,
             "code_version": _str_or_none(r.code_version), "rollouts": int(r.rollouts),
+            "family": r.family, "experiment": r.experiment,
             "error": first_line(r.error) or None,
         })
     return records
@@ -121,7 +129,7 @@ def listing_records(runs: pd.DataFrame) -> list[dict[str, Any]]:
 def config_differences(configs: Mapping[int, Mapping[str, Any]]) -> pd.DataFrame:
     """Config keys (dotted paths) whose values are not the same in every run, one row per
     key, one column per run (``run <id>``); a key a run lacks shows as "(absent)"."""
-    flat = {rid: _flatten(cfg) for rid, cfg in configs.items()}
+    flat = {rid: flatten_config(cfg) for rid, cfg in configs.items()}
     keys = sorted(set().union(*flat.values())) if flat else []
     rows = {}
     for key in keys:
@@ -225,22 +233,15 @@ def _as_dict(value: Any) -> dict[str, Any]:
 
 
 def _planned_iterations(config: Mapping[str, Any]) -> int | None:
-    """``scale.iterations``; a granular run's ``scale.soft_iterations`` where set."""
+    """``scale.iterations``; a soil phase's (a granular run's, or the rigid control's)
+    ``scale.soft_iterations`` where set."""
     scale = config.get("scale")
     if not isinstance(scale, Mapping):
         return None
     value = scale.get("iterations")
-    if scale.get("soft_iterations") is not None and _granular(config):
+    if scale.get("soft_iterations") is not None and soil_phase_config(config):
         value = scale["soft_iterations"]
     return int(value) if isinstance(value, (int, float)) else None
-
-
-def _granular(config: Mapping[str, Any]) -> bool:
-    """Whether a stored config is a granular run's (False where it names no known model)."""
-    try:
-        return is_granular(config)
-    except (KeyError, TypeError):
-        return False
 
 
 def _wall_time_s(run: Any) -> float:
@@ -253,17 +254,6 @@ def _wall_time_s(run: Any) -> float:
 
 def _present(value: Any) -> bool:
     return value is not None and not pd.isna(value)
-
-
-def _flatten(config: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in config.items():
-        path = f"{prefix}{key}"
-        if isinstance(value, Mapping) and value:
-            out.update(_flatten(value, path + "."))
-        else:
-            out[path] = value
-    return out
 
 
 def _utc_text(value: datetime | None) -> str:

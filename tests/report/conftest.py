@@ -2,7 +2,8 @@
 
 ``hand_db``: a record small enough that every table entry is derived by hand in the tests.
 
-- runs: rigid seeds 0 and 1, soft seeds 0 and 1, soft_report seed 0.
+- runs: rigid seeds 0 and 1, soft seeds 0 and 1, soft_report seed 0; one experiment
+  family (configs: :func:`run_config`, scale quick).
 - scenario "slow": 2 traversals per run; scenario "fast": 1 traversal per rigid/soft run.
 - joint samples, the same in every rollout of a contact, scaled by its factor
   m = 1 (rigid), 2 (soft), 3 (soft_report); two joints, fl_yaw and fl_pitch, two steps:
@@ -87,12 +88,20 @@ def foot_arrays(contact_model: str) -> dict[str, np.ndarray]:
     return out
 
 
-def add_run(engine, contact: str, seed: int, tag: str = "") -> int:
+def run_config(contact: str, seed: int, scale: str = "quick", **extra) -> dict:
+    """A stored config as small as the report reads: seed, contact (rigid, or Li's RFT for
+    the soft presets) and scale name, plus ``extra`` top-level groups."""
+    kind = "rigid" if contact == "rigid" else "rft"
+    return {"seed": seed, "contact": {"name": contact, "kind": kind}, "scale": {"name": scale},
+            **extra}
+
+
+def add_run(engine, contact: str, seed: int, tag: str = "", config: dict | None = None) -> int:
     with engine.begin() as conn:
         return conn.execute(
             insert(Run.__table__).returning(Run.__table__.c.id),
             [{"config_hash": f"{contact}-{seed}{tag}", "contact": contact, "seed": seed,
-              "status": "completed", "config": {}}],
+              "status": "completed", "config": config or run_config(contact, seed)}],
         ).scalar_one()
 
 
@@ -124,6 +133,35 @@ def hand_db(tmp_path):
     engine = build_hand_db(url)
     yield url, engine
     engine.dispose()
+
+
+@pytest.fixture
+def record_of(tmp_path):
+    """Builds small records: ``record_of(runs)`` with ``runs`` a list of (contact, seed,
+    stored config, slow-traversal distances in m) gives ``(url, engine)``; each traversal
+    has the hand record's samples (:func:`joint_arrays`, :func:`foot_arrays`) and its
+    energy by :func:`total_energy_j`. Run ids follow the list (1, 2, ...)."""
+    engines = []
+
+    def build(runs, name: str = "record"):
+        url = f"sqlite:///{tmp_path / f'{name}.db'}"
+        engine = open_db(url)
+        engines.append(engine)
+        for n, (contact, seed, config, distances_m) in enumerate(runs):
+            run_id = add_run(engine, contact, seed, tag=f"-{n}", config=config)
+            for index, distance in enumerate(distances_m):
+                row = {"run_id": run_id, "scenario": "slow", "index": index,
+                       "eval_seed": 1000 + seed, "dt_s": DT_S, "duration_s": FOOT_STEPS * DT_S,
+                       "distance_m": distance, "total_energy_j": total_energy_j(distance),
+                       "mech_energy_j": 1.0, "mcot": 0.5, "tracking_error": 0.1,
+                       "net_tracking_error": 0.05, "fell": False, "diverged": False}
+                store_rollout(engine, row, joint_arrays(SCALE.get(contact, 1.0)),
+                              foot_arrays(contact))
+        return url, engine
+
+    yield build
+    for engine in engines:
+        engine.dispose()
 
 
 def build_random_db(url: str, seed: int = 0, steps: int = 20):

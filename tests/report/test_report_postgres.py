@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from lunarexp.report import build_report
+from lunarexp.report import build_report, parse_filter
 
 
 @pytest.mark.postgres
@@ -17,6 +17,20 @@ def test_postgres_tables_equal_sqlite(hand_db, pg_hand_db):
         assert a.name == b.name
         pd.testing.assert_frame_equal(a.display, b.display)
         pd.testing.assert_frame_equal(a.data, b.data, check_dtype=False)
+
+
+@pytest.mark.postgres
+def test_postgres_config_filter_and_experiments_equal_sqlite(hand_db, pg_hand_db):
+    # The config is JSON text on SQLite and JSONB on PostgreSQL; decoded, it filters and
+    # hashes to the same families and experiments.
+    flt = parse_filter("NOT fell", ["scale.name=quick", "contact.name!=soft_report"])
+    on_pg, on_sqlite = build_report(pg_hand_db[1], flt), build_report(hand_db[1], flt)
+    assert set(on_sqlite.rollouts["contact"]) == {"rigid", "soft"}
+    pd.testing.assert_frame_equal(on_pg.selection.runs.drop(columns="config"),
+                                  on_sqlite.selection.runs.drop(columns="config"))
+    for a, b in zip(on_pg.tables, on_sqlite.tables, strict=True):
+        assert a.notes == b.notes
+        pd.testing.assert_frame_equal(a.display, b.display)
 
 
 @pytest.mark.postgres

@@ -16,6 +16,8 @@ of exactly 0 (as printed) has no sign and is not counted.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 
@@ -115,7 +117,7 @@ def published_table(stats: pd.DataFrame, values: pd.DataFrame, contact: str,
     if len(display):
         display = display.set_index(["Scenario", "Metric"])
     return ReportTable(
-        name=f"published_{contact}",
+        name=f"published_{re.sub(r'[^A-Za-z0-9]+', '_', contact).strip('_')}",
         title=f"Beside the published tables: ours {contact} - {REFERENCE_CONTACT} against the "
               f"publication's soft - rigid, per scenario and metric (torque and loss per joint, "
               f"powers per robot, loss, total power and energy without P_elec)",
