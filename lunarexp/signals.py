@@ -1,5 +1,12 @@
-"""Ways a run is told to stop: SIGTERM as an exception in the main thread (like Ctrl-C's
-KeyboardInterrupt), and :class:`StopTraining` from a per-iteration callback.
+"""Ways a run is told to stop: a signal as :class:`RunInterrupted` in the main thread, and
+:class:`StopTraining` from a per-iteration callback.
+
+SIGINT (Ctrl-C) and SIGTERM stop a run alike: inside :func:`stop_signals_raise` each raises
+RunInterrupted wherever the main thread is (compiling the RFT kernel, training, evaluating,
+writing rows), and whoever owns the run or evaluation marks it interrupted, so that the
+same command resumes it. :func:`during` names what the process was doing in an interrupt
+that passes through it, so that its message reads ``interrupted by SIGINT during the RFT
+kernel compile in training of run 3``.
 
 Inside a SLURM job, SIGUSR2 stops the run the same way: submitit asks SLURM to send it
 ``signal_delay_s`` before the job's time limit (``--signal=USR2@<delay>``; on sites with
@@ -21,6 +28,7 @@ import contextlib
 import os
 import signal
 import threading
+from collections.abc import Iterator
 
 _DATABASE_PACKAGES = ("sqlalchemy", "psycopg")
 _REDELIVER_S = 0.05
@@ -30,8 +38,27 @@ _MEANING = {signal.SIGUSR2: " (SLURM's warning before the job's time limit, or a
 """What a signal says about why the run is stopped, where its name alone does not."""
 
 
-class RunInterrupted(Exception):
-    """The run was asked to stop (SIGTERM or Ctrl-C)."""
+class RunInterrupted(KeyboardInterrupt):
+    """The run was asked to stop by the signal ``signal_name`` (SIGINT: Ctrl-C; SIGTERM;
+    SIGUSR2 in a SLURM job); ``detail`` says more (`` in SLURM job 42``).
+
+    A KeyboardInterrupt, as Ctrl-C's own is: code that catches Exception to record or wrap
+    an error (numba's compiler, a run's failure handler) lets it through, and code that
+    cleans up after Ctrl-C (Optuna marks the trial failed) does the same for SIGTERM."""
+
+    def __init__(self, signal_name: str = "SIGINT", detail: str = ""):
+        super().__init__(signal_name, detail)
+        self.signal_name = signal_name
+        self.detail = detail
+        self.stages: list[str] = []
+        """What the process was doing, innermost first (:func:`during`)."""
+        self.progress = ""
+        """How far the interrupted work got, e.g. ``after 9 iterations; checkpoint saved``."""
+
+    def __str__(self) -> str:
+        where = f" during {' in '.join(self.stages)}" if self.stages else ""
+        done = f" {self.progress}" if self.progress else ""
+        return f"interrupted by {self.signal_name}{self.detail}{where}{done}"
 
 
 class StopTraining(Exception):
@@ -40,10 +67,32 @@ class StopTraining(Exception):
     stop, and the pipeline marks the run failed with the message as its error."""
 
 
+def as_interrupted(exc: KeyboardInterrupt) -> RunInterrupted:
+    """``exc`` as a RunInterrupted: itself, or for the KeyboardInterrupt of Python's own
+    Ctrl-C handler (raised outside :func:`stop_signals_raise`) one of SIGINT."""
+    return exc if isinstance(exc, RunInterrupted) else RunInterrupted("SIGINT")
+
+
 @contextlib.contextmanager
-def sigterm_raises():
-    """Context in which SIGTERM (and SIGUSR2 in a SLURM job) raises :class:`RunInterrupted`
-    (main thread only; elsewhere it changes nothing)."""
+def during(what: str) -> Iterator[None]:
+    """Context whose interrupts name ``what`` (``training of run 3``) as a stage of theirs."""
+    try:
+        yield
+    except RunInterrupted as exc:
+        exc.stages.append(what)
+        raise
+    except KeyboardInterrupt as exc:
+        stop = as_interrupted(exc)
+        stop.stages.append(what)
+        raise stop from exc
+
+
+@contextlib.contextmanager
+def stop_signals_raise() -> Iterator[None]:
+    """Context in which SIGINT, SIGTERM (and SIGUSR2 in a SLURM job) raise
+    :class:`RunInterrupted` (main thread only; elsewhere it changes nothing). A signal this
+    process ignores when the context is entered (SIGINT in a shell's background job) stays
+    ignored."""
     job = os.environ.get("SLURM_JOB_ID")
     where = f" in SLURM job {slurm_job_label()}" if job else ""
 
@@ -53,12 +102,12 @@ def sigterm_raises():
             timer.daemon = True
             timer.start()
             return
-        raise RunInterrupted(f"received signal {signal.Signals(signum).name}{where}"
-                             f"{_MEANING.get(signum, '')}")
+        raise RunInterrupted(signal.Signals(signum).name, f"{where}{_MEANING.get(signum, '')}")
 
-    signums = [signal.SIGTERM, signal.SIGUSR2] if job else [signal.SIGTERM]
+    signums = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGUSR2] if job else [])
     try:
-        previous = {s: signal.signal(s, handler) for s in signums}
+        previous = {s: signal.signal(s, handler) for s in signums
+                    if signal.getsignal(s) is not signal.SIG_IGN}
     except ValueError:  # not the main thread: leave signals alone
         yield
         return

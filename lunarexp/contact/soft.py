@@ -25,7 +25,7 @@ from lunarexp.contact.rft_kernel import (
     rft_foot_wrenches_packed,
 )
 from lunarexp.contact.rft_loop import set_kernel_threads
-from lunarexp.train.signals import during
+from lunarexp.signals import during
 
 
 def foot_mesh_from_config(contact_cfg, foot_radius_m: float):

@@ -33,9 +33,9 @@ from lunarexp.db.registry import Heartbeat
 from lunarexp.envs import make_env
 from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.preflight import InputError
+from lunarexp.signals import as_interrupted, during, stop_signals_raise
 from lunarexp.stored_run import load_actor, load_run
 from lunarexp.train.checkpoints import latest_checkpoint
-from lunarexp.train.signals import RunInterrupted, sigterm_raises
 
 POLICY_INTERFACE: dict[str, str] = {
     "robot": "the robot the policy was trained on (its joints, links, default pose, limits "
@@ -190,14 +190,16 @@ def evaluate_stored_policy(engine, run_id: int, overrides: list[str], *,
     if policy is None:
         policy, mass_kg = _load_policy(run)
     verb = "redoing" if res.action == "resume" else "starting"
-    _say(f"{verb} evaluation {ev.id}: {what}, hash {h[:10]}")
     try:
-        with sigterm_raises(), Heartbeat(registry, ev.id):
+        with (stop_signals_raise(), Heartbeat(registry, ev.id),
+              during(f"evaluation {ev.id} of run {run.id}'s policy")):
+            _say(f"{verb} evaluation {ev.id}: {what}, hash {h[:10]}")
             evaluate_run(ecfg, policy, engine, run.id, mass_kg, progress=progress,
                          evaluation_id=ev.id)
-    except RunInterrupted as exc:
-        registry.interrupt(ev.id, str(exc))
-        _say(f"evaluation {ev.id} interrupted; its rollouts are deleted, run it again to redo")
+    except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: at any stage, never a failure
+        stop = as_interrupted(exc)
+        registry.interrupt(ev.id, str(stop))
+        _say(f"evaluation {ev.id}: {stop}; its rollouts are deleted, run it again to redo")
         raise
     except BaseException as exc:
         registry.fail(ev.id, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=20)}")

@@ -26,7 +26,7 @@ import optuna
 
 from lunarexp.config import compose
 from lunarexp.db import open_db
-from lunarexp.train.signals import RunInterrupted, StopTraining
+from lunarexp.signals import RunInterrupted, StopTraining
 from lunarexp.tune.score import (
     IterationStats,
     ScoreSpec,
@@ -59,7 +59,7 @@ class Objective:
         except RunInterrupted as exc:
             # Queue the same weights: the next start resumes this trial's runs from their
             # checkpoints instead of losing them.
-            trial.set_user_attr("error", f"interrupted: {exc}")
+            trial.set_user_attr("error", str(exc))
             trial.study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
             raise
         except Exception as exc:

@@ -19,7 +19,7 @@ from typing import Any
 import optuna
 from optuna.trial import FrozenTrial, TrialState
 
-from lunarexp.train.signals import RunInterrupted, sigterm_raises
+from lunarexp.signals import stop_signals_raise
 from lunarexp.tune.objective import Objective
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import load_space
@@ -84,9 +84,7 @@ def work(settings: TuneSettings, n_trials: int, *, worker: int = 0, workers: int
         objective.last_trial_number = None
         try:
             study.optimize(objective, n_trials=1, callbacks=[on_finished], gc_after_trial=True)
-        except RunInterrupted:
-            raise
-        except Exception:
+        except Exception:  # not RunInterrupted (a KeyboardInterrupt): that stops the worker
             number = objective.last_trial_number
             trial = next((t for t in reversed(study.get_trials(deepcopy=False))
                           if t.number == number), None)
@@ -132,10 +130,10 @@ def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
     for p in procs:
         p.start()
     try:
-        with sigterm_raises():  # SIGTERM to this parent stops the workers as Ctrl-C does
+        with stop_signals_raise():  # SIGTERM to this parent stops the workers as Ctrl-C does
             for p in procs:
                 p.join()
-    except (KeyboardInterrupt, RunInterrupted):
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM as RunInterrupted
         for p in procs:
             p.terminate()  # SIGTERM: each worker's runs are marked interrupted
         for p in procs:

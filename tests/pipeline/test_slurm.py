@@ -245,8 +245,9 @@ def test_scancel_and_the_time_limit_signal_are_recorded_and_the_relaunch_resumes
         # The checkpoint the interrupt saved holds every iteration done, and training was
         # stopped well before its end.
         assert first[seed] <= it < ITERATIONS
-        assert error == (f"received signal {signal} in SLURM job {jobs[seed]}{meaning}: "
-                         f"interrupted after {it} iterations; checkpoint saved"), error
+        said = re.escape(f"interrupted by {signal} in SLURM job {jobs[seed]}{meaning}")
+        assert re.fullmatch(rf"{said} during training of run \d+ after {it} iterations; "
+                            "checkpoint saved", error), error
     before = dict(_q(pg_url, "select r.seed, array_agg(t.iteration_time_s order by "
                              "t.iteration) from runs r join train_iterations t "
                              "on t.run_id = r.id where t.iteration <= r.last_checkpoint_iteration "
@@ -341,9 +342,10 @@ def test_a_time_limit_that_expires_is_recorded_and_the_relaunch_resumes(slurm, p
 
     assert status == "interrupted", (f"{status}, {error}: a run that completes before the "
                                      "warning trains too fast for LIMIT_ITERATIONS")
-    assert error == (f"received signal SIGUSR2 in SLURM job {job} (SLURM's warning before "
-                     f"the job's time limit, or a preemption): interrupted after {it} "
-                     "iterations; checkpoint saved")
+    said = re.escape(f"interrupted by SIGUSR2 in SLURM job {job} (SLURM's warning before "
+                     "the job's time limit, or a preemption)")
+    assert re.fullmatch(rf"{said} during training of run \d+ after {it} iterations; "
+                        "checkpoint saved", error), error
     assert 0 < it < LIMIT_ITERATIONS, "stopped by the warning, not by running out of work"
     assert checkpoint_path(artifact_dir, it).is_file()
     # Warned no earlier than signal_delay_s + 30 s before the limit (sacct's start is
