@@ -16,7 +16,12 @@ from hydra import initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
-from lunarexp.config.schema import RUN_IRRELEVANT_KEYS, Config, register_configs
+from lunarexp.config.schema import (
+    HASH_OMITTED_AT_DEFAULT,
+    RUN_IRRELEVANT_KEYS,
+    Config,
+    register_configs,
+)
 from lunarexp.config.validate import ConfigError, validate
 
 __all__ = [
@@ -27,6 +32,7 @@ __all__ = [
     "config_hash",
     "hashable_config",
     "option_value",
+    "quoted_override",
     "to_container",
     "validate",
 ]
@@ -92,6 +98,13 @@ def option_value(option) -> str:
     return str(getattr(option, "value", option))
 
 
+def quoted_override(key: str, value: str) -> str:
+    """The Hydra override ``key='value'``, quoted so that a value with commas, ``=``,
+    spaces or quotes (a URL, a path) stays one string and is never read as a sweep."""
+    escaped = str(value).replace("\\", "\\\\").replace("'", "\\'")
+    return f"{key}='{escaped}'"
+
+
 def to_container(cfg: DictConfig) -> dict[str, Any]:
     """Plain JSON-able dict of a config (enums as their values)."""
     container = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
@@ -101,10 +114,18 @@ def to_container(cfg: DictConfig) -> dict[str, Any]:
 
 
 def hashable_config(cfg: DictConfig | dict[str, Any]) -> dict[str, Any]:
-    """The part of a config that determines a run's results (RUN_IRRELEVANT_KEYS removed)."""
+    """The part of a config that determines a run's results (RUN_IRRELEVANT_KEYS removed,
+    and the HASH_OMITTED_AT_DEFAULT keys that hold their default)."""
     d = to_container(cfg) if isinstance(cfg, DictConfig) else json.loads(json.dumps(cfg))
     for key in RUN_IRRELEVANT_KEYS:
         d.pop(key, None)
+    for key, default in HASH_OMITTED_AT_DEFAULT.items():
+        *parents, leaf = key.split(".")
+        node = d
+        for part in parents:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and node.get(leaf, default) == default:
+            node.pop(leaf, None)
     return d
 
 

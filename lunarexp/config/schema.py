@@ -45,6 +45,10 @@ from lunarexp.config.schema_world import (  # noqa: F401  (re-exported: the sche
     TerrainKind,
 )
 
+DEFAULT_RESULTS_DIR = "results"
+"""The default ``results_dir`` (and folder of the default SQLite database), relative to the
+directory lunarexp starts in."""
+
 
 @dataclass
 class DBConfig:
@@ -53,6 +57,10 @@ class DBConfig:
     name: str = "sqlite"
     url: str = "sqlite:///results/lunarexp.db"
     """SQLAlchemy URL. A relative SQLite path is taken from the directory lunarexp starts in."""
+    create_dirs: bool = False
+    """Create the missing folder of a SQLite ``url``. Off, such a URL is refused (a mistyped
+    path would start a new, empty database); the default folder ``results/`` is created
+    either way."""
 
 
 @dataclass
@@ -75,8 +83,9 @@ class Config:
     """Seeds numpy, torch, commands, friction and terrain; a seed fixes a run on CPU."""
     force: bool = False
     """Re-run even if a completed run with the same config hash exists."""
-    results_dir: str = "results"
-    """Artifact root (checkpoints, TensorBoard, plots); run-irrelevant."""
+    results_dir: str = DEFAULT_RESULTS_DIR
+    """Artifact root (checkpoints, TensorBoard, plots); run-irrelevant. Each database's runs
+    get a folder of their own under it (``lunarexp.db.location.artifact_root``)."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
@@ -93,6 +102,10 @@ class Config:
 
 #: Keys left out of the config hash: where results go and how fast they are made, not what.
 RUN_IRRELEVANT_KEYS: tuple[str, ...] = ("db", "force", "results_dir", "runtime", "defaults")
+
+#: Keys added after runs were recorded, left out of the config hash while they hold this
+#: default: every run recorded before keeps its hash (and stays served from the database).
+HASH_OMITTED_AT_DEFAULT: dict[str, object] = {"curriculum.soil_phase_on_rigid": False}
 
 
 def register_configs() -> None:

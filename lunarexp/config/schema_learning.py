@@ -82,6 +82,13 @@ class CurriculumConfig:
     """Where the transferred soft run's own count starts (see SoftIterationCount):
     continue_twin (default: same PPO iteration budget for both models) or from_zero (the
     report's reading)."""
+    soil_phase_on_rigid: bool = False
+    """Train a rigid run as a soil phase, with rigid contact: it starts from its twin (the
+    same config with this key false) at the transfer iteration and trains exactly as a
+    granular run would (``scale.soft_iterations``, ``soft_count``, ``terrain_start_soft``,
+    the speed draw of ``env.cmd_speed_soil_only``). The budget-matched rigid control of
+    the rigid-vs-soil study (docs/study.md); rigid contact only. Left out of the config
+    hash while false (``HASH_OMITTED_AT_DEFAULT``), so earlier runs keep their hashes."""
 
 
 @dataclass
@@ -143,10 +150,11 @@ class ScaleConfig:
     transfer_iteration: int | None = None
     """Absolute override of the scaled curriculum.transfer_iteration."""
     soft_iterations: int | None = None
-    """Iterations a granular run trains to, on its own count (curriculum.soft_count), its
-    curricula scaled to it; null = ``iterations``. The rigid twin trains ``iterations``
-    either way (and its transfer iteration scales with those), so a soil phase of its own
-    length can start from a longer rigid run."""
+    """Iterations a granular run (or a soil phase on rigid ground,
+    ``curriculum.soil_phase_on_rigid``) trains to, on its own count
+    (curriculum.soft_count), its curricula scaled to it; null = ``iterations``. The rigid
+    twin trains ``iterations`` either way (and its transfer iteration scales with those),
+    so a soil phase of its own length can start from a longer rigid run."""
 
 
 @dataclass

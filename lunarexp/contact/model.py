@@ -128,6 +128,15 @@ def is_granular(cfg) -> bool:
     return contact_class(cfg["contact"]["kind"]).granular
 
 
+def trains_soil_phase(cfg) -> bool:
+    """Whether the run trains as a soil phase (from its rigid twin, on the soil phase's
+    schedule and command draw): a granular run, or a rigid one with
+    ``curriculum.soil_phase_on_rigid`` (the budget-matched rigid control). ``cfg`` as for
+    :func:`is_granular`."""
+    curriculum = cfg.get("curriculum") or {}
+    return is_granular(cfg) or bool(curriculum.get("soil_phase_on_rigid", False))
+
+
 def make_contact(cfg, num_envs: int) -> ContactModel:
     """The contact model of a composed config, for ``num_envs`` environments."""
     return contact_class(cfg.contact.kind)(cfg.contact, cfg.robot, num_envs,

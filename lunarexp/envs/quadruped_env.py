@@ -39,7 +39,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from lunarexp.analysis.power import JointIntervalMeans
-from lunarexp.contact.model import is_granular, make_contact
+from lunarexp.contact.model import make_contact, trains_soil_phase
 from lunarexp.envs.commands import Commands
 from lunarexp.envs.divergence import INSTABILITY_WARNINGS, unphysical, warning_counts
 from lunarexp.envs.gait_clock import GaitClock
@@ -89,8 +89,8 @@ class QuadrupedEnv(VecEnv):
 
         n = self.num_envs
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
-        self.command = Commands(cfg.env, n, self.control_dt,
-                                speed_draw=not cfg.env.cmd_speed_soil_only or is_granular(cfg))
+        speed_draw = not cfg.env.cmd_speed_soil_only or trains_soil_phase(cfg)
+        self.command = Commands(cfg.env, n, self.control_dt, speed_draw=speed_draw)
         self.commands = self.command.value  # in force (ramped), updated in place
         self.actions = np.zeros((n, 12))
         self.last_actions = np.zeros((n, 12))

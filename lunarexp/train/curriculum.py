@@ -8,7 +8,9 @@ iterations completed"; the factors apply to the iteration about to run.
 
 A soft run transferred from its rigid twin counts its iterations by
 ``curriculum.soft_count``: from the transfer iteration on (``continue_twin``) or from 0
-(``from_zero``); every curriculum reads that count.
+(``from_zero``); every curriculum reads that count. A rigid run with
+``curriculum.soil_phase_on_rigid`` has the soil phase's schedule too
+(:func:`lunarexp.contact.model.trains_soil_phase`).
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from lunarexp.config import option_value
-from lunarexp.contact.model import is_granular
+from lunarexp.contact.model import is_granular, trains_soil_phase
 
 
 @dataclass(frozen=True)
@@ -44,11 +46,11 @@ def _scaled(n: int, factor: float) -> int:
 
 def schedule_from_config(cfg) -> Schedule:
     """The run's :class:`Schedule`: the curriculum's report-scale counts scaled to
-    ``scale.iterations`` (a granular run's ``scale.soft_iterations`` where set; module
+    ``scale.iterations`` (a soil phase's ``scale.soft_iterations`` where set; module
     docstring). Raises ValueError, naming the key, for a soil phase that would end before
     the twin's count it continues from."""
     cur = cfg.curriculum
-    soft = is_granular(cfg)
+    soft = trains_soil_phase(cfg)
     twin_total = int(cfg.scale.iterations)
     own = cfg.scale.get("soft_iterations") if soft else None
     total = twin_total if own is None else int(own)
@@ -60,6 +62,17 @@ def schedule_from_config(cfg) -> Schedule:
     if transfer is None:
         transfer = _scaled(cur.transfer_iteration, twin_total / float(cur.reference_iterations))
     transfer = min(int(transfer), twin_total)
+    if cur.get("soil_phase_on_rigid"):
+        # Checked here, where training plans, not in validation: an evaluation of such a
+        # policy on soil keeps the run's curriculum and must stay a valid config.
+        if is_granular(cfg):
+            raise ValueError("curriculum.soil_phase_on_rigid: only with rigid contact (a "
+                             "granular run is a soil phase already)")
+        if total <= 0 or transfer <= 0:
+            raise ValueError(
+                "curriculum.soil_phase_on_rigid: the run starts from its twin's checkpoint, "
+                f"so it needs a transfer iteration > 0 (got {transfer}) and iterations > 0 "
+                f"(got {total})")
     continues = option_value(cur.soft_count) == "continue_twin"
     start_iteration = transfer if soft and continues and total > 0 else 0
     if own is not None and start_iteration and total < start_iteration:
