@@ -2,8 +2,9 @@
 as a soft run's rigid twin) needs from outside its config is there and usable.
 
 Config values are checked by :func:`lunarexp.config.validate`; this module checks what the
-values point to: the foot mesh file is read and validated, the database is reached and
-its schema accepted, the results folder is writable, and a completed twin still has the
+values point to: the foot mesh file is read and validated, a SQLite database's folder
+exists (:func:`check_database_folder`), the database is reached and its schema accepted,
+the results folder is writable, and a completed twin still has the
 checkpoint the transfer starts from. A problem raises :class:`InputError` naming the key,
 file or URL, so a soft run with a broken mesh fails in seconds instead of after training
 its twin for hours.
@@ -14,16 +15,15 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from sqlalchemy.engine import Engine, make_url
+from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 
 from lunarexp.config import ConfigError, config_hash, validate
-from lunarexp.contact.foot_mesh import FootMeshError
+from lunarexp.config.schema import DEFAULT_RESULTS_DIR
 from lunarexp.contact.model import is_granular
-from lunarexp.contact.soft import foot_mesh_from_config
 from lunarexp.db import RunRegistry, open_db
 from lunarexp.db.engine import SchemaError
-from lunarexp.train.checkpoints import checkpoint_path
+from lunarexp.db.location import display_url, sqlite_file
 from lunarexp.train.curriculum import schedule_from_config
 
 
@@ -39,14 +39,30 @@ def open_database(url: str) -> Engine:
         return open_db(url)
     except (SQLAlchemyError, SchemaError, ValueError, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"db.url={_redacted(url)}: cannot open the database: {first}") from exc
+        raise InputError(f"db.url={display_url(url)}: cannot open the database: {first}") from exc
 
 
-def _redacted(url: str) -> str:
+def check_database_folder(db) -> None:
+    """The folder of a SQLite ``db.url`` (``db`` is the config's ``db`` section) exists, or
+    is created: with ``db.create_dirs``, or when it is the default ``results/``. Any other
+    missing folder is refused, naming it: a mistyped path would otherwise start a new,
+    empty database and retrain everything. A server URL is not checked here."""
+    url = str(db.url)
     try:
-        return make_url(url).render_as_string(hide_password=True)
-    except Exception:  # an unparsable URL has no password to hide worth a second error
-        return url
+        path = sqlite_file(url)
+    except ValueError as exc:
+        raise InputError(f"db.url={display_url(url)}: {exc}") from exc
+    if path is None or path.parent.is_dir():
+        return
+    if not (db.create_dirs or path.parent == Path(DEFAULT_RESULTS_DIR)):
+        raise InputError(
+            f"db.url={display_url(url)}: folder {path.parent} does not exist (a mistyped "
+            "path would start a new, empty database); create it, or set db.create_dirs=true")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"db.url={display_url(url)}: cannot create folder {path.parent} "
+                         f"({exc.strerror or exc})") from exc
 
 
 def check_results_dir(results_dir: str | Path) -> None:
@@ -64,6 +80,11 @@ def check_foot_mesh(cfg) -> None:
     """The configured foot mesh of a granular contact model loads and passes validation."""
     if not is_granular(cfg) or not cfg.contact.foot_mesh:
         return
+    # Here, not at the top (as in check_twin_checkpoint): the mesh code loads trimesh and
+    # numba, the checkpoints torch; the checks before them must stay quick.
+    from lunarexp.contact.foot_mesh import FootMeshError
+    from lunarexp.contact.soft import foot_mesh_from_config
+
     try:
         foot_mesh_from_config(cfg.contact, float(cfg.robot.foot_radius_m))
     except (FootMeshError, OSError) as exc:
@@ -82,6 +103,8 @@ def check_schedule(cfg) -> None:
 def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
     """A completed twin (served from the database) still has the checkpoint that the soft
     run transfers from; a twin still to be trained is not checked here."""
+    from lunarexp.train.checkpoints import checkpoint_path
+
     schedule = schedule_from_config(cfg)
     twin = RunRegistry(engine).find(config_hash(twin_cfg))
     if twin is None or twin.status != "completed" or bool(twin_cfg.force):
@@ -100,6 +123,8 @@ def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:
     validate(cfg)
     check_schedule(cfg)
     check_foot_mesh(cfg)
+    if engine is None:  # before results_dir is created: it may be the database's folder
+        check_database_folder(cfg.db)
     check_results_dir(cfg.results_dir)
     if twin_cfg is not None:
         validate(twin_cfg)

@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from lunarexp.db.credentials import move_passwords_to_env
+
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lunarexp-export", description=__doc__.split("\n")[0])
@@ -24,15 +26,18 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``lunarexp-export``; exit status 0 written, 4 run or checkpoint missing."""
-    args = _parser().parse_args(argv)
+    """Entry point of ``lunarexp-export``; exit status 0 written, 2 bad arguments or a
+    database that is missing or cannot be opened, 4 run or checkpoint missing."""
+    args = _parser().parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     # Here, not at the top: the policy export loads torch, MuJoCo and the env (seconds),
     # which --help and bad arguments do not need.
-    from lunarexp.db import open_db
+    from lunarexp.cli.database import open_record
     from lunarexp.export import default_export_path, export_actor
     from lunarexp.stored_run import load_actor, load_run
 
-    engine = open_db(args.db)
+    engine = open_record("lunarexp-export", args.db)
+    if engine is None:
+        return 2
     try:
         run = load_run(engine, args.run)
         actor, checkpoint = load_actor(run)

@@ -7,11 +7,15 @@
 
 Each trial trains a rigid run and its soft run (by transfer) with sampled weights and
 scores both (lunarexp.tune). Running the same command again resumes the study and
-adds ``--trials`` more. ``--export`` writes the best weights to
-``conf/reward/tuned_<study>.yaml`` (use them as ``reward=tuned_<study>``); ``--table``
-prints every trial's weights, scores and evaluation summary. ``--enqueue-base`` makes the
-composed weights themselves the study's first trial. Trailing
-arguments are Hydra overrides applied to every run, as for ``lunarexp``.
+adds ``--trials`` more. What it writes outside the database (but ``--csv``) goes under
+the study's results folder: ``results_dir=`` among the overrides, else the SQLite
+database's folder (results/ for a server URL); the runs' artifacts are in its runs/.
+``--export`` writes the best weights to ``<results folder>/presets/reward/tuned_<study>.yaml``
+(use them as ``lunarexp --config-dir <results folder>/presets reward=tuned_<study>``, or copy
+the file into conf/reward/); ``--table`` prints every trial's weights, scores and
+evaluation summary. ``--enqueue-base`` makes the composed weights themselves the study's
+first trial. Trailing arguments are Hydra overrides applied to every run, as for
+``lunarexp``; ``db.create_dirs=true`` lets it create a SQLite ``--db``'s missing folder.
 """
 
 from __future__ import annotations
@@ -23,12 +27,15 @@ import optuna
 import pandas as pd
 from hydra.errors import HydraException
 
-from lunarexp.config import ConfigError
-from lunarexp.train.signals import RunInterrupted
+from lunarexp.cli.database import announce, announce_run_database, missing_record
+from lunarexp.config import ConfigError, compose
+from lunarexp.db.credentials import move_passwords_to_env
+from lunarexp.db.location import sqlite_file
+from lunarexp.signals import RunInterrupted
 from lunarexp.tune.export import export_best
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import SpaceError
-from lunarexp.tune.study import load_study
+from lunarexp.tune.study import check_settings, load_study, run_overrides
 from lunarexp.tune.table import trials_table
 from lunarexp.tune.workers import best_line, run_study
 
@@ -90,16 +97,35 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="PATH", default=None,
                    help="after the trials, write the same table as CSV to PATH")
     p.add_argument("--export", action="store_true",
-                   help="after the trials, write the best weights to "
-                        "conf/reward/tuned_<study>.yaml")
+                   help="after the trials, write the best weights to <results folder>/presets/"
+                        "reward/tuned_<study>.yaml (the results folder: results_dir=, else "
+                        "the SQLite database's folder)")
     p.add_argument("overrides", nargs="*", help="Hydra overrides for every run, e.g. scale=smoke")
     return p
+
+
+def _say_database(settings: TuneSettings, writing: bool) -> None:
+    """Say the database on stderr, first: for a study to run, after checking (or creating,
+    with ``db.create_dirs=true`` among the overrides) its folder, with where the runs'
+    artifacts go; to read a study, only an existing database (none is created)."""
+    if not writing:
+        problem = missing_record(settings.db_url)
+        if problem is not None:
+            raise TuneError(problem)
+        announce("lunarexp-tune", settings.db_url)
+        return
+    try:
+        sqlite_file(settings.db_url)
+    except ValueError as exc:
+        raise TuneError(f"--db: {exc}") from exc
+    space = check_settings(settings)
+    announce_run_database("lunarexp-tune", compose(run_overrides(settings, space)))
 
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point of ``lunarexp-tune``: run or resume the study and/or export its best weights;
     exits 2 on a bad setting, 130 when interrupted."""
-    args = parser().parse_args(argv)
+    args = parser().parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the progress lines say it
     settings = TuneSettings(
         db_url=args.db, study=args.study, overrides=tuple(args.overrides), space=args.space,
@@ -113,7 +139,9 @@ def main(argv: list[str] | None = None) -> None:
         enqueue_trials_of=args.enqueue_trials_of)
     try:
         only_reading = args.export or args.table or args.csv
-        if args.trials > 0 or not only_reading:
+        writing = args.trials > 0 or not only_reading
+        _say_database(settings, writing)
+        if writing:
             study = run_study(settings, args.trials, args.workers)
             print(f"[tune] study {args.study}: {len(study.trials)} trials; "
                   f"best: {best_line(study)}", flush=True)
@@ -128,7 +156,8 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"[tune] wrote {args.csv}", flush=True)
         if args.export:
             path = export_best(args.db, args.study)
-            print(f"[tune] wrote {path}; use reward=tuned_{args.study}", flush=True)
+            print(f"[tune] wrote {path}; use: lunarexp --config-dir {path.parents[1]} "
+                  f"reward=tuned_{args.study}", flush=True)
     except (ConfigError, HydraException, SpaceError, TuneError) as exc:
         print(f"lunarexp-tune: {exc}", file=sys.stderr)
         sys.exit(_EXIT_USAGE)

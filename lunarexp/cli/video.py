@@ -3,8 +3,9 @@
     lunarexp-video --db URL --run ID [--scenario slow] [--index K] [--out FILE.mp4]
     lunarexp-video --db URL --compare RUN_A RUN_B [...]   # side by side, same command
 
-Exit codes: 0 written; 2 bad arguments or no GL backend; 3 the replay does not reproduce
-the stored samples (code or config changed since the run); 4 run or rollout not found.
+Exit codes: 0 written; 2 bad arguments, no GL backend, or a database that is missing or
+cannot be opened; 3 the replay does not reproduce the stored samples (code or config
+changed since the run); 4 run or rollout not found.
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from lunarexp.db.credentials import move_passwords_to_env
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -36,7 +39,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lunarexp-video``; returns the exit status (module docstring)."""
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     # Before anything imports mujoco: the GL platform is fixed at its first import.
     from lunarexp.render.renderer import RenderUnavailable, select_gl_backend
 
@@ -54,12 +57,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     # Only now, after select_gl_backend: these import MuJoCo.
-    from lunarexp.db import open_db
+    from lunarexp.cli.database import open_record
     from lunarexp.render.replay import ReplayMismatch
     from lunarexp.render.video import render_comparison, render_rollout
     from lunarexp.stored_run import load_run
 
-    engine = open_db(args.db)
+    engine = open_record("lunarexp-video", args.db)
+    if engine is None:
+        return 2
     runs = args.compare or [args.run]
     try:
         out = args.out

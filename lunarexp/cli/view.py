@@ -18,6 +18,8 @@ import time
 
 import numpy as np
 
+from lunarexp.db.credentials import move_passwords_to_env
+
 EXIT_NO_DISPLAY = 2
 
 # GLFW key codes (the viewer passes them to key_callback).
@@ -98,19 +100,22 @@ def _run_viewer(engine, run_id: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``lunarexp-view``; exit status 0 closed, 2 no display, 4 run missing."""
+    """Entry point of ``lunarexp-view``; exit status 0 closed, 2 no display or a database
+    that is missing or cannot be opened, 4 run missing."""
     p = argparse.ArgumentParser(prog="lunarexp-view", description=__doc__.split("\n")[0])
     p.add_argument("--db", required=True, help="database URL, e.g. sqlite:////path/runs.db")
     p.add_argument("--run", type=int, required=True, help="run id")
-    args = p.parse_args(argv)
+    args = p.parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     if not has_display():
         print("lunarexp-view: no display: neither DISPLAY nor WAYLAND_DISPLAY is set, so the "
               "interactive viewer cannot open; use lunarexp-video instead (lunarexp-video "
               f"--db {args.db} --run {args.run})", file=sys.stderr)
         return EXIT_NO_DISPLAY
-    from lunarexp.db import open_db  # after the display check (see _run_viewer)
+    from lunarexp.cli.database import open_record  # after the display check (see _run_viewer)
 
-    engine = open_db(args.db)
+    engine = open_record("lunarexp-view", args.db)
+    if engine is None:
+        return 2
     try:
         return _run_viewer(engine, args.run)
     except (LookupError, FileNotFoundError) as exc:

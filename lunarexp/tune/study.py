@@ -17,7 +17,8 @@ import optuna
 from optuna.trial import FrozenTrial
 from sqlalchemy.engine import make_url
 
-from lunarexp.config import compose, config_hash
+from lunarexp.config import compose, config_hash, quoted_override
+from lunarexp.db.location import results_folder
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import SearchSpace, load_space
 from lunarexp.tune.storage import open_storage
@@ -50,13 +51,18 @@ def check_settings(settings: TuneSettings) -> SearchSpace:
 
 
 def run_overrides(settings: TuneSettings, space: SearchSpace, workers: int = 1) -> list[str]:
-    """Overrides of every run of the study, before the trial's weights."""
+    """Overrides of every run of the study, before the trial's weights. Unless the
+    overrides say otherwise, the runs keep their artifacts beside a SQLite ``--db``
+    (``results_dir`` = the file's folder), not under the working directory."""
     user_keys = {ov.lstrip("+~").split("=", 1)[0] for ov in settings.overrides}
     threads = max(1, (os.cpu_count() or 1) // max(1, workers))
     defaults = {"runtime.torch_threads": threads, "runtime.sim_threads": threads,
                 "runtime.progress": "false"}
-    url = settings.db_url.replace("\\", "\\\\").replace("'", "\\'")
-    return ([f"reward={space.base}", f"contact={settings.soft_contact}", f"db.url='{url}'"]
+    folder = results_folder(settings.db_url)
+    beside_db = ([quoted_override("results_dir", str(folder))]
+                 if folder is not None and "results_dir" not in user_keys else [])
+    return ([f"reward={space.base}", f"contact={settings.soft_contact}",
+             quoted_override("db.url", settings.db_url), *beside_db]
             + [f"{k}={v}" for k, v in defaults.items() if k not in user_keys]
             + list(settings.overrides))
 

@@ -120,7 +120,8 @@ def test_an_evaluation_failing_half_way_leaves_nothing_that_looks_finished(train
 def _refused(trained, *args) -> str:
     proc = _eval(trained, *args, check=False)
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    database, *lines = proc.stderr.strip().splitlines()  # the first line names the database
+    assert database == f"lunarexp-eval: database {trained[1]}", proc.stderr
     assert len(lines) == 1 and lines[0].startswith("lunarexp-eval: "), proc.stderr
     return lines[0]
 

@@ -100,7 +100,8 @@ def test_broken_mesh_soft_run_fails_in_seconds_with_one_line_and_no_run(tmp_path
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env)
     elapsed_s = time.monotonic() - t0
     assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    database, *lines = proc.stderr.strip().splitlines()  # the first line names the database
+    assert database.startswith(f"lunarexp: database sqlite:///{tmp_path}/runs.db")
     assert len(lines) == 1 and "contact.foot_mesh" in lines[0] and "broken_foot.obj" in lines[0]
     assert "Traceback" not in proc.stderr
     assert elapsed_s < 60, "nothing trains before the check"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from lunarexp.cli.tune import main
+from lunarexp.db import open_db
 
 
 def _fails(capsys, argv) -> str:
@@ -33,6 +34,7 @@ def test_a_study_name_that_cannot_name_a_preset_is_refused(capsys, db_url):
 
 
 def test_export_of_a_missing_study_is_refused(capsys, db_url):
+    open_db(db_url).dispose()  # a database without that study
     err = _fails(capsys, ["--db", db_url, "--study", "nothing", "--export"])
     assert "no study 'nothing'" in err
 

@@ -10,6 +10,7 @@ import pytest
 from optuna.trial import TrialState
 
 from lunarexp.cli.tune import main as tune_main
+from lunarexp.db import open_db
 from lunarexp.tune.settings import TuneError, TuneSettings
 from lunarexp.tune.space import load_space
 from lunarexp.tune.storage import open_storage
@@ -66,6 +67,7 @@ def test_the_trials_table_shows_the_queued_base_trial(db_url, tmp_path, capsys):
 
 
 def test_the_table_of_a_missing_study_is_refused(db_url, capsys):
+    open_db(db_url).dispose()  # a database without that study
     with pytest.raises(SystemExit) as exc:
         tune_main(["--db", db_url, "--study", "nobody", "--table"])
     assert exc.value.code == 2 and "no study 'nobody'" in capsys.readouterr().err

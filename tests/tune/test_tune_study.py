@@ -5,7 +5,6 @@ Times on 2 shared cores: a trial (rigid + soft run) takes 10-25 s.
 
 from __future__ import annotations
 
-import shutil
 from datetime import UTC, datetime
 
 import optuna
@@ -86,27 +85,24 @@ def test_both_runs_of_a_trial_are_linked_to_study_and_trial(resumed_study):
             assert r.parent_run_id == by_trial[r.trial_number]["run_id_rigid"]
 
 
-def test_export_writes_a_reward_preset_that_composes(resumed_study, tmp_path, monkeypatch, capsys):
-    url, _ = resumed_study
-    real_conf = lunarexp.config.CONF_DIR
-    conf = tmp_path / "conf"
-    shutil.copytree(real_conf, conf)
-    monkeypatch.setattr(lunarexp.config, "CONF_DIR", conf)
+def test_export_writes_a_reward_preset_that_composes(resumed_study, capsys):
+    url, root = resumed_study
 
     tune_main(["--db", url, "--study", "smoke", "--export"])
 
+    conf = root / "results" / "presets"  # under the study's results_dir (tiny_overrides)
     assert (conf / "reward" / "tuned_smoke.yaml").is_file()
-    assert "use reward=tuned_smoke" in capsys.readouterr().out
+    assert f"use: lunarexp --config-dir {conf} reward=tuned_smoke" in capsys.readouterr().out
     study = optuna.load_study(study_name="smoke", storage=open_storage(url, None))
     best = study.best_trial
-    cfg = lunarexp.config.compose(["reward=tuned_smoke"])
+    cfg = lunarexp.config.compose([f"hydra.searchpath=[file://{conf}]", "reward=tuned_smoke"])
     report = lunarexp.config.compose([]).reward
     assert cfg.reward.name == "tuned_smoke"
     for term, w in report.weights.items():
         assert cfg.reward.weights[term] == best.user_attrs["weights"].get(term, w)
     assert list(cfg.reward.smoothing) == list(report.smoothing)
     assert cfg.reward.params == report.params
-    assert not (real_conf / "reward" / "tuned_smoke.yaml").exists()
+    assert not (lunarexp.config.CONF_DIR / "reward" / "tuned_smoke.yaml").exists()
 
 
 class AlwaysPrune(optuna.pruners.BasePruner):
@@ -194,10 +190,10 @@ def test_a_trial_whose_worker_died_is_failed_and_requeued(db_url, tmp_path, monk
 
 def test_an_interrupted_trial_is_queued_again_with_its_weights(db_url, tmp_path, monkeypatch):
     import lunarexp.pipeline
-    from lunarexp.train.signals import RunInterrupted
+    from lunarexp.signals import RunInterrupted
 
     def sigterm(cfg, **kw):
-        raise RunInterrupted("received signal SIGTERM")
+        raise RunInterrupted("SIGTERM")
 
     monkeypatch.setattr(lunarexp.pipeline, "run_experiment", sigterm)
     settings = _settings(db_url, tmp_path, "sigterm")
@@ -206,7 +202,7 @@ def test_an_interrupted_trial_is_queued_again_with_its_weights(db_url, tmp_path,
 
     interrupted, queued = _trials(db_url, "sigterm")
     assert interrupted.state == TrialState.FAIL
-    assert interrupted.user_attrs["error"] == "interrupted: received signal SIGTERM"
+    assert interrupted.user_attrs["error"] == "interrupted by SIGTERM"
     assert queued.state == TrialState.WAITING
     assert queued.user_attrs["retry_of"] == 0
     assert queued.system_attrs["fixed_params"] == interrupted.params
