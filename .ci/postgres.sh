@@ -3,7 +3,7 @@
 #
 # Prints one line on stdout, meant for eval:
 #   eval "$(bash .ci/postgres.sh)"
-#   -> export LUNAREXP_TEST_PG_URL=postgresql+psycopg://lunarexp:lunarexp@127.0.0.1:5433/lunarexp_test
+#   -> export LUNAREXP_TEST_PG_URL=postgresql+psycopg://lunarexp:<password>@127.0.0.1:5433/lunarexp_test
 # Everything else goes to stderr. Idempotent: a second call finds the running server and
 # only prints the line again. Knobs: LUNAREXP_PG_PORT (5433), LUNAREXP_PG_DIR
 # (/tmp/lunarexp-pg). Listens on 127.0.0.1 only; the role may create databases because
@@ -13,7 +13,8 @@ set -euo pipefail
 PORT="${LUNAREXP_PG_PORT:-5433}"
 DIR="${LUNAREXP_PG_DIR:-/tmp/lunarexp-pg}"
 ROLE=lunarexp
-PASSWORD=lunarexp
+# A password no path or name contains, so a test can search a run's artifacts for it.
+PASSWORD=lx-secret-5e1b9c
 DB=lunarexp_test
 log() { echo "postgres.sh: $*" >&2; }
 
@@ -53,6 +54,8 @@ fi
 psql_admin() { as_pg "$BINDIR/psql" -h 127.0.0.1 -p "$PORT" -U postgres -v ON_ERROR_STOP=1 -qtA "$@"; }
 if [ -z "$(psql_admin -c "SELECT 1 FROM pg_roles WHERE rolname = '$ROLE'")" ]; then
     psql_admin -c "CREATE ROLE $ROLE LOGIN CREATEDB PASSWORD '$PASSWORD'" >&2
+else
+    psql_admin -c "ALTER ROLE $ROLE PASSWORD '$PASSWORD'" >&2
 fi
 if [ -z "$(psql_admin -c "SELECT 1 FROM pg_database WHERE datname = '$DB'")" ]; then
     psql_admin -c "CREATE DATABASE $DB OWNER $ROLE" >&2

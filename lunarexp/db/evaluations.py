@@ -27,6 +27,7 @@ from typing import Any, Literal
 from sqlalchemy import Connection, Engine, insert, or_, select, update
 from sqlalchemy.exc import IntegrityError
 
+from lunarexp.db.credentials import without_url_password
 from lunarexp.db.engine import begin_write, with_retry
 from lunarexp.db.models import Evaluation, Rollout
 from lunarexp.db.provenance import code_version, code_version_label
@@ -108,7 +109,8 @@ class EvaluationRegistry:
         ``home`` marks a run's post-training evaluation (see :class:`Evaluation`).
         """
         commit, dirty = code_version()
-        claim = {"eval_config": eval_config, "contact": contact, "overrides": list(overrides),
+        claim = {"eval_config": without_url_password(eval_config), "contact": contact,
+                 "overrides": list(overrides),
                  "code_commit": commit, "code_dirty": dirty,
                  "code_version": code_version_label(commit, dirty)}
         key = (int(policy_run_id), eval_config_hash)
@@ -158,7 +160,8 @@ class EvaluationRegistry:
         (inserted if absent), its earlier rollouts deleted: the process that owns a run
         owns its home evaluation."""
         commit, dirty = code_version()
-        values = {"eval_config": eval_config, "eval_config_hash": eval_config_hash,
+        values = {"eval_config": without_url_password(eval_config),
+                  "eval_config_hash": eval_config_hash,
                   "contact": contact, "overrides": [], "home": True, "code_commit": commit,
                   "code_dirty": dirty, "code_version": code_version_label(commit, dirty),
                   **self._owner(), "status": "running", "error": None, "finished_at": None}

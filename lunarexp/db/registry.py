@@ -30,6 +30,7 @@ from typing import Any, Literal
 from sqlalchemy import Connection, Engine, insert, select, update
 from sqlalchemy.exc import IntegrityError
 
+from lunarexp.db.credentials import without_url_password
 from lunarexp.db.engine import begin_write, with_retry
 from lunarexp.db.models import Run
 from lunarexp.db.provenance import code_version, code_version_label, machine, package_versions
@@ -161,7 +162,7 @@ class RunRegistry:
         """
         commit, dirty = code_version()
         claim = {
-            "config": config,
+            "config": without_url_password(config),
             "contact": contact,
             "seed": seed,
             "parent_run_id": parent_run_id,
