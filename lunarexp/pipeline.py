@@ -10,6 +10,7 @@ when completed, waited for when running elsewhere, else trained).
 
 from __future__ import annotations
 
+import shlex
 import shutil
 import traceback
 from pathlib import Path
@@ -19,17 +20,19 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
 from lunarexp.config import compose, config_hash, to_container
-from lunarexp.contact.model import is_granular
-from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write
+from lunarexp.contact.model import trains_soil_phase
+from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write, location
 from lunarexp.db.evaluations import EvaluationRegistry
+from lunarexp.db.location import display_url
 from lunarexp.db.models import Run
 from lunarexp.db.registry import RunRecord
+from lunarexp.db.summary import home_headline
 from lunarexp.db.writes import delete_rollouts
 from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.preflight import InputError, preflight
+from lunarexp.signals import StopTraining, as_interrupted, during, stop_signals_raise
 from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
 from lunarexp.train.curriculum import schedule_from_config
-from lunarexp.train.signals import RunInterrupted, StopTraining, sigterm_raises
 from lunarexp.train.trainer import Trainer
 
 #: Keys only a granular run reads (a rigid run's training ignores them; the twin reads the
@@ -49,7 +52,9 @@ def twin_config(cfg: DictConfig) -> DictConfig:
     transfer) so share one twin, the run ``lunarexp contact=rigid`` with their other
     overrides trains. The one exception: a transfer iteration at which that canonical twin
     keeps no checkpoint (not a multiple of ``ppo.save_interval``, not its own transfer
-    iteration, not its last) stays in the twin, which then keeps one there."""
+    iteration, not its last) stays in the twin, which then keeps one there. A soil phase
+    on rigid ground (``curriculum.soil_phase_on_rigid``) has the same twin as the soft run
+    of its config: the key is false there."""
     twin = OmegaConf.merge(cfg, {})
     try:
         default = compose(["contact=rigid", f"scale={cfg.scale.name}"], validate_config=False)
@@ -60,6 +65,7 @@ def twin_config(cfg: DictConfig) -> DictConfig:
     soil_speed = _SOIL_SPEED_KEYS if cfg.env.get("cmd_speed_soil_only") else ()
     for key in (*_GRANULAR_ONLY_KEYS, *soil_speed):
         OmegaConf.update(twin, key, OmegaConf.select(default, key), merge=False)
+    twin.curriculum.soil_phase_on_rigid = False
     canonical = schedule_from_config(twin)
     kept = {canonical.transfer_iteration, canonical.total_iterations}
     if needed not in kept and needed % int(twin.ppo.save_interval) != 0:
@@ -68,14 +74,17 @@ def twin_config(cfg: DictConfig) -> DictConfig:
 
 
 def _needs_twin(cfg) -> bool:
-    """A soft run that trains starts from its rigid twin's checkpoint."""
+    """A soil phase that trains (a soft run, or a rigid one with
+    ``curriculum.soil_phase_on_rigid``) starts from its rigid twin's checkpoint."""
     schedule = schedule_from_config(cfg)
-    return is_granular(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0
+    return (trains_soil_phase(cfg) and schedule.total_iterations > 0
+            and schedule.transfer_iteration > 0)
 
 
 def artifact_root(cfg) -> Path:
-    """The folder of the runs' artifact folders: ``<results_dir>/runs``."""
-    return Path(str(cfg.results_dir)) / "runs"
+    """The folder of the run folders of ``cfg``'s database, under its ``results_dir``
+    (:func:`lunarexp.db.location.artifact_root`)."""
+    return location.artifact_root(cfg.results_dir, str(cfg.db.url))
 
 
 def run_experiment(cfg: DictConfig, *, engine=None, study_name: str | None = None,
@@ -125,25 +134,26 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
     _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
          f"-> {run.artifact_dir}")
     try:
-        with sigterm_raises(), Heartbeat(registry, run.id):
+        with stop_signals_raise(), Heartbeat(registry, run.id):
             _require_shared_checkpoint(run, cfg)
             _train_and_evaluate(cfg, engine, registry, run, on_iteration)
     except StopTraining as exc:
         registry.fail(run.id, f"stopped: {exc}")
         _say(f"run {run.id} stopped: {exc}")
         raise
-    except RunInterrupted as exc:
-        # The signal's message (which signal, which SLURM job) and the trainer's (how far).
-        reason = f"{exc.__cause__}: {exc}" if exc.__cause__ else str(exc)
-        registry.interrupt(run.id, reason)
-        _say(f"run {run.id} interrupted: {reason}; launch the same command again to resume")
+    except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: at any stage, never a failure
+        stop = as_interrupted(exc)
+        registry.interrupt(run.id, str(stop))
+        _say(f"run {run.id}: {stop}; launch the same command again to resume")
         raise
     except BaseException as exc:
         registry.fail(run.id, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=20)}")
         _say(f"run {run.id} failed: {type(exc).__name__}: {exc}")
         raise
     registry.complete(run.id)
-    _say(f"run {run.id} completed")
+    headline = home_headline(engine, run.id)
+    _say(f"run {run.id} completed" + (f": {headline}" if headline else "")
+         + f"; tables: lunarexp-report --db {shlex.quote(display_url(str(cfg.db.url)))}")
     return registry.get(run.id)
 
 
@@ -184,24 +194,33 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
             _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
                  f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})")
 
-    trainer = Trainer(cfg, run.artifact_dir, sinks=[DatabaseSink(engine, run.id)],
-                      on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
-                      on_iteration=on_iteration)
-    result = trainer.train(init_ckpt, init_it)
+    with during(f"training of run {run.id}"):
+        trainer = Trainer(cfg, run.artifact_dir, sinks=[DatabaseSink(engine, run.id)],
+                          on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
+                          on_iteration=on_iteration)
+        result = trainer.train(init_ckpt, init_it)
     if result.wall_s > 0:
-        _say(f"run {run.id}: trained {result.iterations} iterations in {result.wall_s:.0f} s "
+        done = result.iterations - result.start_iteration
+        span = (f", iterations {result.start_iteration}-{result.iterations}"
+                if result.start_iteration else "")
+        _say(f"run {run.id}: trained {done} iterations{span} in {result.wall_s:.0f} s "
              f"({result.steps_per_s:.0f} env steps/s)")
 
     # The run's home evaluation (its own ground, no overrides). An evaluation cut short
     # leaves only whole rollouts; a resume evaluates afresh.
-    with begin_write(engine) as conn:
-        delete_rollouts(conn, run.id)
-    evaluations = EvaluationRegistry(engine)
-    home = evaluations.claim_home(run.id, run.config_hash, run.config, run.contact)
-    try:
-        evaluate_run(cfg, result.policy, engine, run.id, result.mass_kg,
-                     progress=bool(cfg.runtime.progress), evaluation_id=home.id)
-    except BaseException as exc:
-        evaluations.fail(home.id, f"{type(exc).__name__}: {exc}")
-        raise
-    evaluations.complete(home.id)
+    with during(f"evaluation of run {run.id}"):
+        with begin_write(engine) as conn:
+            delete_rollouts(conn, run.id)
+        evaluations = EvaluationRegistry(engine)
+        home = evaluations.claim_home(run.id, run.config_hash, run.config, run.contact)
+        try:
+            _say(f"run {run.id}: evaluating (home evaluation {home.id})")
+            evaluate_run(cfg, result.policy, engine, run.id, result.mass_kg,
+                         progress=bool(cfg.runtime.progress), evaluation_id=home.id)
+        except KeyboardInterrupt as exc:
+            evaluations.interrupt(home.id, str(as_interrupted(exc)))
+            raise
+        except BaseException as exc:
+            evaluations.fail(home.id, f"{type(exc).__name__}: {exc}")
+            raise
+        evaluations.complete(home.id)

@@ -37,7 +37,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
 from lunarexp.analysis.gait import StanceRule, stance_from_force
 from lunarexp.analysis.metrics import (
@@ -57,6 +56,7 @@ from lunarexp.analysis.power import (
 from lunarexp.config import option_value
 from lunarexp.db import store_rollouts
 from lunarexp.evaluate.driver import drive, setup_scenario
+from lunarexp.progress import progress_bar
 from lunarexp.robot.model import FOOT_NAMES, JOINT_KINDS, JOINT_NAMES, LEGS
 
 
@@ -231,8 +231,8 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float,
     if progress:
         total = sum(int(round(float(sc.duration_s) * float(cfg.scale.eval_duration_scale)
                               * float(cfg.env.control_hz))) for sc in cfg.eval.scenarios)
-        bar = tqdm(total=total, desc=f"evaluate {cfg.contact.name} ({n} traversals/scenario)",
-                   unit="step", dynamic_ncols=True)
+        bar = progress_bar(total, f"evaluate {cfg.contact.name} ({n} traversals/scenario)",
+                           unit="step")
     try:
         for k, scenario in enumerate(cfg.eval.scenarios):
             tr = run_scenario(cfg, policy, scenario, n, seed + 7919 * k, progress=bar)

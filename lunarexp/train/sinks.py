@@ -19,7 +19,8 @@ from typing import Any, Protocol
 
 import numpy as np
 import torch
-from tqdm import tqdm
+
+from lunarexp.progress import progress_bar
 
 
 @dataclass(frozen=True)
@@ -116,8 +117,8 @@ class ProgressSink:
         self.bar = None
 
     def start(self, start_iteration: int, total_iterations: int) -> None:
-        self.bar = tqdm(total=total_iterations, initial=start_iteration, desc=self.label,
-                        unit="it", dynamic_ncols=True)
+        self.bar = progress_bar(total_iterations, self.label, initial=start_iteration,
+                                unit="it")
 
     def record(self, rec: IterationRecord) -> None:
         self.bar.set_postfix(reward=f"{rec.mean_reward:.2f}", steps_s=f"{rec.steps_per_s:.0f}",

@@ -28,6 +28,7 @@ import torch
 from rsl_rl.runners import OnPolicyRunner
 
 from lunarexp.envs import make_env
+from lunarexp.signals import StopTraining, as_interrupted
 from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
 from lunarexp.train.curriculum import (
     Schedule,
@@ -36,7 +37,6 @@ from lunarexp.train.curriculum import (
     terrain_difficulty,
 )
 from lunarexp.train.ppo_config import rsl_rl_train_cfg
-from lunarexp.train.signals import RunInterrupted, StopTraining
 from lunarexp.train.sinks import EpisodeStats, IterationRecord, ProgressSink, Sink, TensorBoardSink
 
 __all__ = ["NonFiniteError", "StopTraining", "TrainResult", "Trainer", "make_runner",
@@ -57,6 +57,8 @@ class TrainResult:
     """Deterministic actor (rsl-rl MLPModel in eval mode), observation normaliser included."""
     mass_kg: float = 0.0
     """Total robot mass of the trained model (for cost of transport)."""
+    start_iteration: int = 0
+    """The iteration this process started training from (``iterations`` is where it ended)."""
 
 
 def set_threads(cfg) -> None:
@@ -125,7 +127,7 @@ class Trainer:
             last = latest_checkpoint(self.dir)
             path = last[1] if last else self._save(runner, start, infos)
             return TrainResult(start, path, 0.0, 0.0, runner.get_inference_policy(),
-                               env.total_mass_kg)
+                               env.total_mass_kg, start)
         t_start = time.time()
         it = start
         try:
@@ -145,9 +147,13 @@ class Trainer:
                     self._save(runner, it, infos)
                 if self.on_iteration is not None:
                     self.on_iteration(it, rec.row())
-        except (KeyboardInterrupt, RunInterrupted) as exc:
+        except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: lunarexp.signals
             self._save(runner, it, infos)
-            raise RunInterrupted(f"interrupted after {it} iterations; checkpoint saved") from exc
+            stop = as_interrupted(exc)
+            stop.progress = f"after {it} iterations; checkpoint saved"
+            if stop is exc:
+                raise
+            raise stop from exc
         finally:
             for sink in self.sinks:
                 sink.close()
@@ -155,7 +161,7 @@ class Trainer:
         steps_done = (s.total_iterations - start) * int(cfg.ppo.num_steps_per_env) * env.num_envs
         path = self._save(runner, s.total_iterations, infos)
         return TrainResult(s.total_iterations, path, wall, steps_done / max(wall, 1e-9),
-                           runner.get_inference_policy(), env.total_mass_kg)
+                           runner.get_inference_policy(), env.total_mass_kg, start)
 
     def iteration(self, env, alg, obs, stats: EpisodeStats, it: int):
         """Collect one rollout and update the policy as iteration ``it`` of the schedule

@@ -3,6 +3,7 @@ names, before Hydra composes anything (lunarexp.config.overrides)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -62,3 +63,19 @@ def test_the_cli_refuses_a_misspelt_group_with_one_line_and_exit_2(tmp_path):
     assert lines == ["lunarexp: contact=sfot: no preset 'sfot' in group contact (choices: "
                      "rft3d, rigid, soft, soft_agarwal, soft_report) (did you mean soft?)"]
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_bad_value_is_refused_before_torch_or_mujoco_is_imported(tmp_path):
+    # Stand-ins for the heavy packages that fail on import: the refusal must come first.
+    for name in ("torch", "mujoco", "numba"):
+        (tmp_path / "fake" / name).mkdir(parents=True)
+        (tmp_path / "fake" / name / "__init__.py").write_text(
+            f"raise ImportError('{name} imported before validation')\n")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "fake")}
+    proc = subprocess.run([sys.executable, "-m", "lunarexp.cli.main", "seed=-1",
+                           f"results_dir={tmp_path}/r", f"db.url=sqlite:///{tmp_path}/r/x.db",
+                           "db.create_dirs=true"], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == (
+        "lunarexp: invalid lunarexp config: seed = -1: must be an integer >= 0")

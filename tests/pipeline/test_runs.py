@@ -1,8 +1,10 @@
 """The lunarexp CLI end to end, as real processes: smoke run, cache, failure, kill and
-resume, SIGTERM, transfer from a rigid twin, and two soft jobs sharing one twin."""
+resume, SIGTERM and SIGINT while training, transfer from a rigid twin, and two soft jobs
+sharing one twin."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import signal
 import subprocess
@@ -139,7 +141,8 @@ def test_sigkilled_run_resumes_from_its_checkpoint_and_continues_the_count(tmp_p
     assert t_ckpt is not None
 
 
-def test_sigterm_saves_a_checkpoint_and_marks_the_run_interrupted(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=lambda s: s.name)
+def test_sigterm_or_sigint_saves_a_checkpoint_and_marks_the_run_interrupted(tmp_path, signum):
     proc = subprocess.Popen(_args(tmp_path, "scale.iterations=200", "ppo.save_interval=1000"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
@@ -153,16 +156,18 @@ def test_sigterm_saves_a_checkpoint_and_marks_the_run_interrupted(tmp_path):
             if n >= 2:
                 break
         time.sleep(0.2)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
     status, ckpt, error = _q(tmp_path, "select status, last_checkpoint_iteration, error "
                                        "from runs")[0]
     assert status == "interrupted" and ckpt >= 2
-    assert error.startswith("received signal SIGTERM") and "checkpoint saved" in error
-    ckpts = list((tmp_path / "results" / "runs").glob("run_*/checkpoints/model_*.pt"))
-    assert ckpts and not list((tmp_path / "results" / "runs").glob("run_*/checkpoints/*.tmp"))
+    said = f"interrupted by {signum.name} during training of run 1"
+    assert error == f"{said} after {ckpt} iterations; checkpoint saved"
+    assert err.splitlines()[-1] == (f"lunarexp: {error}; rerun the same command to resume")
+    ckpts = list((tmp_path / "results" / "runs").glob("*/run_*/checkpoints/model_*.pt"))
+    assert ckpts and not list((tmp_path / "results" / "runs").glob("*/run_*/checkpoints/*.tmp"))
 
 
 def test_a_resume_on_a_host_without_the_checkpoint_says_what_must_be_shared(tmp_path):
@@ -171,7 +176,7 @@ def test_a_resume_on_a_host_without_the_checkpoint_says_what_must_be_shared(tmp_
         conn.execute(text("update runs set status = 'interrupted', "
                           "last_checkpoint_iteration = 1"))
     # The host that resumes it does not see the folder the first host wrote.
-    for run_dir in (tmp_path / "results" / "runs").glob("run_*"):
+    for run_dir in (tmp_path / "results" / "runs").glob("*/run_*"):
         shutil.rmtree(run_dir)
     proc = _run(tmp_path, "scale.iterations=2", "ppo.save_interval=1", check=False)
     assert proc.returncode == 2, proc.stdout + proc.stderr
@@ -182,7 +187,7 @@ def test_a_resume_on_a_host_without_the_checkpoint_says_what_must_be_shared(tmp_
 
 
 def test_soft_run_trains_its_rigid_twin_and_transfers_from_it(tmp_path):
-    _run(tmp_path, "contact=soft", "scale.iterations=4")
+    out = _run(tmp_path, "contact=soft", "scale.iterations=4").stdout
     rows = _q(tmp_path, "select id, contact, status, parent_run_id from runs order by id")
     by_contact = {r[1]: r for r in rows}
     assert set(by_contact) == {"soft", "rigid"}
@@ -193,6 +198,14 @@ def test_soft_run_trains_its_rigid_twin_and_transfers_from_it(tmp_path):
     soft_its = [r[0] for r in _q(tmp_path, "select iteration from train_iterations "
                                            "where run_id = :r order by iteration", r=soft[0])]
     assert soft_its == [3, 4]
+    # The lines say what this process trained and end on the home evaluation's headline.
+    assert f"run {soft[0]}: trained 2 iterations, iterations 2-4 in" in out
+    assert f"run {rigid[0]}: trained 4 iterations in" in out
+    last = [line for line in out.splitlines() if line.startswith("[lunarexp]")][-1]
+    assert re.fullmatch(
+        rf"\[lunarexp\] run {soft[0]} completed: slow: \d+/\d+ fell, net tracking error "
+        r"[\d.]+, MCOT [\d.]+; fast: \d+/\d+ fell, net tracking error [\d.]+, MCOT [\d.]+; "
+        r"tables: lunarexp-report --db sqlite:///\S+", last), last
     # A rigid run of the same config is now served from the database.
     assert "cached" in _run(tmp_path, "contact=rigid", "scale.iterations=4").stdout
 
