@@ -46,13 +46,16 @@ def announce_run_database(prog: str, cfg) -> None:
 
 
 def missing_record(db: str) -> str | None:
-    """Why ``db`` names no record to read (a bad URL, no such SQLite file), or None."""
+    """Why ``db`` names no record to read (a bad URL, no such SQLite file, an empty file
+    that opening would turn into an empty database), or None."""
     try:
         path = sqlite_file(db)
     except ValueError as exc:
         return str(exc)
     if path is not None and not path.is_file():
         return f"no database file {str(path)!r} (from --db {display_url(db)})"
+    if path is not None and path.stat().st_size == 0:
+        return f"database file {str(path)!r} is empty: no lunarexp record to read"
     return None
 
 

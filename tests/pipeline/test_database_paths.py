@@ -189,3 +189,12 @@ def test_a_second_database_beside_the_first_keeps_the_first_ones_run_1(tmp_path)
                                     f"{tmp_path}/results/runs/lunarexp-")
     checkpoints = sorted((tmp_path / "results" / "runs").glob("*/run_00001_*/checkpoints/*.pt"))
     assert len({c.parents[2] for c in checkpoints}) == 2, checkpoints
+
+
+def test_a_reader_leaves_an_empty_file_as_it_found_it(tmp_path, capsys):
+    empty = tmp_path / "empty.db"
+    empty.touch()
+    assert runs_cli.main(["--db", f"sqlite:///{empty}"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"lunarexp-runs: database file '{empty}' is empty: no lunarexp record to read")
+    assert empty.stat().st_size == 0

@@ -143,3 +143,11 @@ def test_refusals_are_one_line_with_exit_status_2(trained):
     finally:
         shutil.move(f"{artifacts}/moved", f"{artifacts}/checkpoints")
     assert _q(trained, "SELECT COUNT(*) FROM evaluations") == before, "nothing registered"
+
+
+def test_eval_help_describes_the_evaluation_not_training():
+    proc = subprocess.run([sys.executable, "-m", "lunarexp.cli.eval", "--help"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0
+    assert proc.stdout.startswith("usage: lunarexp-eval --db URL --run ID")
+    assert "train (rsl-rl PPO)" not in proc.stdout  # the training app's own help
