@@ -28,13 +28,14 @@ from omegaconf import DictConfig
 from lunarexp.cli.database import announce, missing_record
 from lunarexp.cli.main import exit_status
 from lunarexp.config import CONF_DIR, ConfigError, finalize, quoted_override
+from lunarexp.config.schema import DEFAULT_DB_URL
 from lunarexp.db.credentials import move_passwords_to_env
 from lunarexp.db.location import results_folder
 
 # Every job of a sweep reads the database and run from here: launchers that start jobs in
 # other processes (joblib, submitit) pass the environment on.
 _ENV_DB, _ENV_RUN = "LUNAREXP_EVAL_DB", "LUNAREXP_EVAL_RUN"
-_USAGE = ("usage: lunarexp-eval --db URL --run ID[,ID...] [overrides] "
+_USAGE = ("usage: lunarexp-eval [--db URL] --run ID[,ID...] [overrides] "
           "(Hydra's -m, --cfg, --help apply)")
 
 
@@ -97,9 +98,10 @@ def main() -> None:
               "evaluation's config).")
         sys.exit(0)
     if not asks_hydra:
-        if known.db is None or known.run is None:
-            print(f"lunarexp-eval: --db and --run are required\n{_USAGE}", file=sys.stderr)
+        if known.run is None:
+            print(f"lunarexp-eval: --run is required\n{_USAGE}", file=sys.stderr)
             sys.exit(2)
+        known.db = known.db or DEFAULT_DB_URL
         problem = missing_record(known.db)
         if problem is not None:
             print(f"lunarexp-eval: {problem}", file=sys.stderr)

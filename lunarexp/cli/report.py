@@ -21,10 +21,10 @@ import os
 import sys
 from pathlib import Path
 
+from lunarexp.config.schema import DEFAULT_DB_URL
 from lunarexp.db.credentials import move_passwords_to_env
 
 EXIT_OK, EXIT_EMPTY, EXIT_BAD_INPUT = 0, 1, 2
-DEFAULT_DB = "sqlite:///results/lunarexp.db"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -34,7 +34,8 @@ def _parser() -> argparse.ArgumentParser:
                     "PNG figures from a lunarexp database; --html adds one page with all of "
                     "it, run provenance and training curves included.",
     )
-    parser.add_argument("--db", default=DEFAULT_DB, help=f"database URL (default {DEFAULT_DB})")
+    parser.add_argument("--db", default=DEFAULT_DB_URL,
+                        help=f"database URL (default {DEFAULT_DB_URL})")
     parser.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown",
                         help="table format on stdout and in the files (default markdown)")
     parser.add_argument("--out", type=Path, default=None,

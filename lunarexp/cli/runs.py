@@ -24,6 +24,7 @@ import pandas as pd
 from tabulate import tabulate
 
 from lunarexp.cli.report import EXIT_BAD_INPUT, EXIT_OK, print_stdout
+from lunarexp.config.schema import DEFAULT_DB_URL
 from lunarexp.db.credentials import move_passwords_to_env
 
 
@@ -31,7 +32,8 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lunarexp-runs", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog=__doc__.split("\n", 2)[2])
-    parser.add_argument("--db", required=True, help="database URL, e.g. sqlite:///results/lunarexp.db")
+    parser.add_argument("--db", default=DEFAULT_DB_URL,
+                        help=f"database URL (default {DEFAULT_DB_URL})")
     parser.add_argument("--where", default=None,
                         help="filter on runs/rollouts columns, "
                              "e.g. \"status = 'failed' OR seed > 2\"")

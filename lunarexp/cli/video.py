@@ -14,13 +14,15 @@ import argparse
 import sys
 from pathlib import Path
 
+from lunarexp.config.schema import DEFAULT_DB_URL
 from lunarexp.db.credentials import move_passwords_to_env
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lunarexp-video", description=__doc__.split("\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--db", required=True, help="database URL, e.g. sqlite:////path/runs.db")
+    p.add_argument("--db", default=DEFAULT_DB_URL,
+                   help=f"database URL (default {DEFAULT_DB_URL})")
     which = p.add_mutually_exclusive_group(required=True)
     which.add_argument("--run", type=int, help="run id")
     which.add_argument("--compare", type=int, nargs="+", metavar="RUN",

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from lunarexp.config.schema import DEFAULT_DB_URL
 from lunarexp.db.credentials import move_passwords_to_env
 
 EXIT_NO_DISPLAY = 2
@@ -103,7 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lunarexp-view``; exit status 0 closed, 2 no display or a database
     that is missing or cannot be opened, 4 run missing."""
     p = argparse.ArgumentParser(prog="lunarexp-view", description=__doc__.split("\n")[0])
-    p.add_argument("--db", required=True, help="database URL, e.g. sqlite:////path/runs.db")
+    p.add_argument("--db", default=DEFAULT_DB_URL,
+                   help=f"database URL (default {DEFAULT_DB_URL})")
     p.add_argument("--run", type=int, required=True, help="run id")
     args = p.parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     if not has_display():

@@ -50,12 +50,17 @@ DEFAULT_RESULTS_DIR = "results"
 directory lunarexp starts in."""
 
 
+DEFAULT_DB_URL = "sqlite:///results/lunarexp.db"
+"""The default database of every command (``db.url`` of ``lunarexp``, ``--db`` of the
+others)."""
+
+
 @dataclass
 class DBConfig:
     """Results database. Run-irrelevant: not part of the config hash."""
 
     name: str = "sqlite"
-    url: str = "sqlite:///results/lunarexp.db"
+    url: str = DEFAULT_DB_URL
     """SQLAlchemy URL. A relative SQLite path is taken from the directory lunarexp starts in."""
     create_dirs: bool = False
     """Create the missing folder of a SQLite ``url``. Off, such a URL is refused (a mistyped

@@ -198,3 +198,13 @@ def test_a_reader_leaves_an_empty_file_as_it_found_it(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == (
         f"lunarexp-runs: database file '{empty}' is empty: no lunarexp record to read")
     assert empty.stat().st_size == 0
+
+
+def test_every_reader_defaults_to_the_database_lunarexp_writes(tmp_path, monkeypatch):
+    # One default across the tools: a reader given no --db reads the default db.url.
+    from lunarexp.config import compose
+
+    monkeypatch.chdir(tmp_path)
+    assert compose([]).db.url == "sqlite:///results/lunarexp.db"
+    assert runs_cli.main([]) == 2  # nothing there yet: refused, not created
+    assert not (tmp_path / "results").exists()
