@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
 from lunarexp.config import compose, config_hash, to_container
+from lunarexp.config.schema_world import training_physics_hz
 from lunarexp.contact.model import trains_soil_phase
 from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write, location
 from lunarexp.db.evaluations import EvaluationRegistry
@@ -113,7 +114,8 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
     while True:
         res = registry.resolve(h, to_container(cfg), contact=str(cfg.contact.name),
                                seed=int(cfg.seed), force=force, artifact_root=artifact_root(cfg),
-                               study_name=study_name, trial_number=trial_number)
+                               study_name=study_name, trial_number=trial_number,
+                               train_physics_hz=training_physics_hz(cfg))
         run = res.run
         if res.action == "cached":
             _say(f"cached: run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "

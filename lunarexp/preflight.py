@@ -22,8 +22,8 @@ from lunarexp.config import ConfigError, config_hash, validate
 from lunarexp.config.schema import DEFAULT_RESULTS_DIR
 from lunarexp.contact.model import is_granular
 from lunarexp.db import RunRegistry, open_db
-from lunarexp.db.engine import SchemaError
 from lunarexp.db.location import display_url, sqlite_file
+from lunarexp.db.migrations import SchemaError
 from lunarexp.train.curriculum import schedule_from_config
 
 

@@ -206,6 +206,18 @@ class PhysicsConfig:
     """Friction cone of the contacts (see FrictionCone)."""
     collide: CollisionSet = CollisionSet.all
     """Robot geoms that collide with the ground (see CollisionSet)."""
+    train_rate_fraction: float = 1.0
+    """Training's physics rate as a fraction of ``contact.physics_hz``, the same for both
+    contact models; evaluation always runs at ``contact.physics_hz`` (docs/speed.md,
+    "Training physics rate"). In (0, 1], and the training rate a whole multiple of
+    ``env.control_hz``."""
+
+
+def training_physics_hz(cfg) -> float:
+    """The physics rate a run trains at, Hz: ``physics.train_rate_fraction`` x
+    ``contact.physics_hz`` (the rate every evaluation runs at)."""
+    fraction = float(cfg.physics.get("train_rate_fraction", 1.0))
+    return fraction * float(cfg.contact.physics_hz)
 
 
 @dataclass

@@ -121,6 +121,16 @@ def _check_contact(c: _Checker) -> None:
             c.problems.append(
                 f"contact.physics_hz = {physics_hz}: must be a whole multiple of "
                 f"env.control_hz = {control_hz}")
+        fraction = c.get("physics.train_rate_fraction")
+        if not (_finite(fraction) and 0 < fraction <= 1):
+            c.problems.append(f"physics.train_rate_fraction = {fraction}: must be in (0, 1]")
+        else:
+            train_ratio = fraction * physics_hz / control_hz
+            if abs(train_ratio - round(train_ratio)) > 1e-9 or round(train_ratio) < 1:
+                c.problems.append(
+                    f"physics.train_rate_fraction = {fraction}: trains at "
+                    f"{fraction * physics_hz:g} Hz, not a whole multiple of env.control_hz = "
+                    f"{control_hz} (contact.physics_hz = {physics_hz})")
 
 
 def _check_physics(c: _Checker) -> None:

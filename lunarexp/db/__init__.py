@@ -4,17 +4,8 @@
 runs; ``write_iteration`` / ``store_rollout(s)`` record training and evaluation results.
 """
 
-from lunarexp.db.engine import (
-    MIGRATIONS,
-    SCHEMA_VERSION,
-    SchemaError,
-    begin_write,
-    init_db,
-    make_engine,
-    open_db,
-    retrying,
-    with_retry,
-)
+from lunarexp.db.engine import begin_write, make_engine, retrying, with_retry
+from lunarexp.db.migrations import MIGRATIONS, SCHEMA_VERSION, SchemaError, init_db, open_db
 from lunarexp.db.models import (
     Base,
     Evaluation,

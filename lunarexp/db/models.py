@@ -88,7 +88,7 @@ class Base(DeclarativeBase):
 
 
 class SchemaInfo(Base):
-    """One row: the schema version of this database (see ``engine.SCHEMA_VERSION``)."""
+    """One row: the schema version of this database (see ``migrations.SCHEMA_VERSION``)."""
 
     __tablename__ = "schema_info"
 
@@ -140,6 +140,9 @@ class Run(Base):
     last_checkpoint_iteration: Mapped[int | None] = mapped_column(Integer)
     study_name: Mapped[str | None] = mapped_column(String(255))
     trial_number: Mapped[int | None] = mapped_column(Integer)
+    train_physics_hz: Mapped[float | None] = mapped_column(Float)
+    """The physics rate the run trained at, Hz (``physics.train_rate_fraction`` x
+    ``contact.physics_hz``; its evaluations run at ``contact.physics_hz``)."""
 
 
 class Evaluation(Base):

@@ -148,6 +148,7 @@ class RunRegistry:
         parent_run_id: int | None = None,
         study_name: str | None = None,
         trial_number: int | None = None,
+        train_physics_hz: float | None = None,
     ) -> Resolution:
         """Decide what this process does with ``config_hash``; claim the run if it is ours.
 
@@ -168,6 +169,7 @@ class RunRegistry:
             "parent_run_id": parent_run_id,
             "study_name": study_name,
             "trial_number": trial_number,
+            "train_physics_hz": train_physics_hz,
             "code_commit": commit,
             "code_dirty": dirty,
             "code_version": code_version_label(commit, dirty),

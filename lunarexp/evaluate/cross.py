@@ -55,9 +55,11 @@ TRAINING_ONLY: dict[str, str] = {
     "reward": "reward settings: an evaluation records no rewards, and the gait clock they "
               "switch on (gait_phase) is part of what the policy observes",
     "curriculum": "curricula: an evaluation runs at the end of every curriculum",
+    "physics.train_rate_fraction": "the training physics rate: an evaluation runs at "
+                                   "contact.physics_hz",
 }
-"""Config sections that only training reads: an override there would change the
-evaluation's hash and nothing else."""
+"""Config sections (or single keys) that only training reads: an override there would
+change the evaluation's hash and nothing else."""
 
 
 def override_keys(overrides: list[str]) -> list[str]:
@@ -92,6 +94,8 @@ def evaluation_config(run_cfg: DictConfig, overrides: list[str],
         OmegaConf.update(ecfg, key, OmegaConf.select(composed, key), merge=False)
     # How this process runs (threads, progress bars) is this invocation's, not the run's.
     ecfg.runtime = composed.runtime
+    # A physics group override keeps the rate the policy was trained at.
+    ecfg.physics.train_rate_fraction = run_cfg.physics.get("train_rate_fraction", 1.0)
     OmegaConf.set_struct(ecfg, True)
     validate(ecfg)
     for key, what in POLICY_INTERFACE.items():
@@ -103,9 +107,9 @@ def evaluation_config(run_cfg: DictConfig, overrides: list[str],
 
 
 def _refuse_training_only(key: str) -> None:
-    section = key.split(".", 1)[0]
-    if section in TRAINING_ONLY:
-        raise InputError(f"{key}: {TRAINING_ONLY[section]}; an evaluation keeps the run's")
+    for owned, what in TRAINING_ONLY.items():
+        if key == owned or key.startswith(owned + "."):
+            raise InputError(f"{key}: {what}; an evaluation keeps the run's")
 
 
 def _plain(node):

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from rsl_rl.runners import OnPolicyRunner
 
-from lunarexp.envs import make_env
+from lunarexp.envs import make_training_env
 from lunarexp.signals import StopTraining, as_interrupted
 from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
 from lunarexp.train.curriculum import (
@@ -115,7 +115,8 @@ class Trainer:
         elif init_checkpoint is not None:
             start, source = int(init_iteration), Path(init_checkpoint)
 
-        env = make_env(cfg, terrain_difficulty=terrain_difficulty(s, start, cfg.terrain.difficulty))
+        difficulty = terrain_difficulty(s, start, cfg.terrain.difficulty)
+        env = make_training_env(cfg, terrain_difficulty=difficulty)
         runner = make_runner(env, cfg)
         if source is not None:
             load_checkpoint(runner, source)

@@ -29,7 +29,8 @@ import optuna
 from sqlalchemy import text
 from sqlalchemy.engine import make_url
 
-from lunarexp.db.engine import SQLITE_CONNECT_ARGS, configure_sqlite, open_db
+from lunarexp.db.engine import SQLITE_CONNECT_ARGS, configure_sqlite
+from lunarexp.db.migrations import open_db
 
 
 def open_storage(db_url: str, heartbeat_s: int | None = 60) -> optuna.storages.RDBStorage:

@@ -65,6 +65,7 @@ def _create_v4_schema(conn: Connection, *, version: int = 4, without: tuple[str,
             table.create(conn)
     if "runs" not in without:
         conn.execute(text("ALTER TABLE runs DROP COLUMN machine"))  # added in version 6
+        conn.execute(text("ALTER TABLE runs DROP COLUMN train_physics_hz"))  # version 7
     conn.execute(SchemaInfo.__table__.insert().values(version=version))
 
 

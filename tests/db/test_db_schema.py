@@ -19,7 +19,7 @@ from lunarexp.db import (
     make_engine,
     open_db,
 )
-from lunarexp.db.engine import _V4_COLUMNS
+from lunarexp.db.migrations import _V4_COLUMNS
 from lunarexp.db.models import LUNAREXP_TABLES, Base
 from lunarexp.db.moments import MOMENT_COLUMNS, sample_moments
 from lunarexp.db.writes import JOINT_SAMPLE_COLUMNS, bulk_insert, sample_matrix
@@ -151,7 +151,7 @@ def _version_1_database(db_url, create_v4_schema):
                 conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {name}"))
         run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
             "config_hash": "v1".ljust(64, "0"), "contact": "rigid", "seed": 0,
-            "status": "completed", "config": {}}]).scalar_one()
+            "status": "completed", "config": {"contact": {"physics_hz": 400.0}}}]).scalar_one()
         ids = [conn.execute(text("INSERT INTO rollouts (run_id, scenario, \"index\", created_at) "
                                  "VALUES (:r, 'slow', :i, CURRENT_TIMESTAMP) RETURNING id"),
                             {"r": run_id, "i": i}).scalar_one()
@@ -186,12 +186,12 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url, cr
     engine.dispose()
 
 
-def test_version_1_database_migrates_through_6_leaving_unrecorded_columns_null(
+def test_version_1_database_migrates_through_7_leaving_unrecorded_columns_null(
         db_url, create_v4_schema):
     engine, ids, _ = _version_1_database(db_url, create_v4_schema)
     assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
     assert "start_x_m" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
-    assert init_db(engine) == SCHEMA_VERSION == 6
+    assert init_db(engine) == SCHEMA_VERSION == 7
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
         rows = conn.execute(select(rollouts.diverged, rollouts.start_x_m, rollouts.friction,
@@ -201,6 +201,8 @@ def test_version_1_database_migrates_through_6_leaving_unrecorded_columns_null(
         assert tuple(samples.one()) == (480, 0)
         # version 6: the machine of a run recorded before it is not known
         assert conn.execute(select(Run.__table__.c.machine)).scalars().all() == [None]
+        # version 7: a run recorded before trained at its contact's physics rate
+        assert conn.execute(select(Run.__table__.c.train_physics_hz)).scalars().all() == [400.0]
     for table in ("runs", "rollouts", "joint_samples", "foot_samples"):
         reflected = {c["name"] for c in inspect(engine).get_columns(table)}
         assert reflected == {c.name for c in Base.metadata.tables[table].columns}, table
@@ -236,7 +238,7 @@ def _version_4_database(db_url, create_v4_schema):
 def test_version_4_database_migrates_to_5_with_a_home_evaluation_per_run_with_rollouts(
         db_url, create_v4_schema):
     engine, (done, failed, empty), (r0, r1, r2) = _version_4_database(db_url, create_v4_schema)
-    assert init_db(engine) == SCHEMA_VERSION == 6
+    assert init_db(engine) == SCHEMA_VERSION == 7
     evaluations = Evaluation.__table__.c
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:

@@ -59,7 +59,8 @@ def test_the_same_robot_preset_is_not_a_change(run_cfg):
 
 @pytest.mark.parametrize("override", ["ppo.learning_rate=1e-3", "reward.weights.lin_vel_z=-2",
                                       "reward.weights.gait_phase=0",
-                                      "curriculum.soft_count=from_zero"])
+                                      "curriculum.soft_count=from_zero",
+                                      "physics.train_rate_fraction=0.5"])
 def test_a_training_only_override_is_refused(run_cfg, override):
     with pytest.raises(InputError, match="an evaluation keeps the run's"):
         evaluation_config(run_cfg, [override])
@@ -80,3 +81,10 @@ def test_an_invalid_value_is_refused_as_for_a_run(run_cfg):
 
     with pytest.raises(ConfigError, match="contact.zeta"):
         evaluation_config(run_cfg, ["contact.zeta=-5"])
+
+
+def test_a_physics_group_override_keeps_the_rate_the_policy_trained_at():
+    trained = compose(["contact=rigid", "physics.train_rate_fraction=0.5"])
+    ecfg = evaluation_config(trained, ["physics=report"])
+    assert ecfg.physics.name == "report"
+    assert ecfg.physics.train_rate_fraction == 0.5
