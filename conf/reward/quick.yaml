@@ -2,7 +2,7 @@
 # measured reason is listed there): the report's table plus a progress term, a gait clock,
 # a charge for swing feet left in the soil and small anti-hopping penalties, with a
 # narrower tracking kernel. It is also the centre of the `lunarexp-tune --space quick`
-# study (conf/tune/quick.yaml).
+# study (tune/quick.yaml).
 name: quick
 weights:
   track_lin_vel: 1.0

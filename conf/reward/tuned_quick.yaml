@@ -1,7 +1,7 @@
 # Reward weights tuned by lunarexp-tune: study 'quick', trial 0
 # (score_rigid 0.9577, score_soft 0.8294; runs 7 and 10 of the study's database, not kept in
 # the repository: its trials are docs/results/tune-quick/trials.csv, the study docs/tuning.md),
-# searched over conf/tune/quick.yaml around reward=quick; written 2026-12-15 22:42.
+# searched over tune/quick.yaml around reward=quick; written 2026-12-15 22:42.
 # Use: lunarexp reward=tuned_quick (scale=quick composes it). The best trial is the study's
 # base, quick's own weights (conf/reward/quick.yaml): no sample beat them.
 name: tuned_quick

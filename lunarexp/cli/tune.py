@@ -58,7 +58,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=1, metavar="K",
                    help="worker processes sharing the storage (SQLite: a few, one machine)")
     p.add_argument("--space", default=d.space,
-                   help="search space: conf/tune/<space>.yaml, or a path to a yaml file")
+                   help="search space: tune/<space>.yaml, or a path to a yaml file")
     p.add_argument("--soft-contact", default=d.soft_contact, metavar="PRESET",
                    help="contact preset of the soft run (conf/contact/<preset>.yaml)")
     p.add_argument("--objective", choices=("training", "evaluation"), default=d.objective,

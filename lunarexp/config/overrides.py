@@ -22,12 +22,6 @@ from omegaconf import DictConfig, OmegaConf
 from lunarexp.config.schema import Config
 from lunarexp.config.validate import ConfigError
 
-RUN_GROUPS_NOTE = {
-    "tune": "tune is not a run config group: its files are search spaces for "
-            "`lunarexp-tune --space NAME`",
-}
-"""Folders under conf/ that are not groups of a run, with what to say when one is named."""
-
 _OTHER_PRIMARY = {"--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp"}
 
 
@@ -105,17 +99,13 @@ def check_overrides(overrides: Sequence[str], conf_dir: Path) -> None:
     except HydraException:
         return  # a syntax error: Hydra's message points at the character
     schema = OmegaConf.structured(Config)
-    groups = sorted(p.name for p in conf_dir.iterdir()
-                    if p.is_dir() and p.name not in RUN_GROUPS_NOTE)
+    groups = sorted(p.name for p in conf_dir.iterdir() if p.is_dir())
     open_keys: list[str] = []
     choices: list[str] = []
     for override in parsed:
         key = override.key_or_group
         if key.startswith("hydra") or override.type == OverrideType.DEL:
             continue
-        top = key.split("/")[0].split(".")[0]
-        if top in RUN_GROUPS_NOTE and key == top:
-            raise OverrideError(f"{override.input_line}: {RUN_GROUPS_NOTE[top]}")
         if key in groups:
             if override.is_sweep_override():
                 try:

@@ -2,7 +2,7 @@
 
 ``lunarexp-tune`` runs a study; its parts, one job each:
 
-- :mod:`lunarexp.tune.space`: the search space (``conf/tune/<space>.yaml``);
+- :mod:`lunarexp.tune.space`: the search space (``tune/<space>.yaml``);
 - :mod:`lunarexp.tune.settings`: what a study runs (:class:`TuneSettings`);
 - :mod:`lunarexp.tune.score`: a run's convergence score from its training curve;
 - :mod:`lunarexp.tune.storage`: the study's Optuna storage, in the results database;

@@ -47,7 +47,7 @@ def export_best(db_url: str, study_name: str) -> Path:
         f"# (score_rigid {a.get('score_rigid', float('nan')):.4f}, "
         f"score_soft {a.get('score_soft', float('nan')):.4f}; "
         f"runs {a.get('run_id_rigid')} and {a.get('run_id_soft')} in {display_url(db_url)}),\n"
-        f"# searched over conf/tune/{space.name}.yaml around reward={space.base}; "
+        f"# searched over tune/{space.name}.yaml around reward={space.base}; "
         f"written {time.strftime('%Y-%m-%d %H:%M')}.\n"
         f"# Use: lunarexp --config-dir {export_dir(cfg)} reward=tuned_{study_name}\n")
     path = export_dir(cfg) / "reward" / f"tuned_{study_name}.yaml"

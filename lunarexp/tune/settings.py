@@ -20,7 +20,7 @@ class TuneSettings:
     overrides: tuple[str, ...] = ()
     """Hydra overrides applied to every run (scale, terrain, seed, results_dir, ...)."""
     space: str = "report"
-    """Search space name (``conf/tune/<space>.yaml``) or path."""
+    """Search space name (``tune/<space>.yaml``) or path."""
     soft_contact: str = "soft"
     """Contact preset of the soft run; the rigid run is its twin (``contact=rigid``)."""
     objective: str = "training"

@@ -1,6 +1,6 @@
 """The search space of a reward-weight study: one log-uniform range per reward term.
 
-A space file (``conf/tune/<name>.yaml``) names a ``base`` reward preset and, per term, the
+A space file (``tune/<name>.yaml``) names a ``base`` reward preset and, per term, the
 range of the weight's *magnitude* and the term's sign::
 
     base: report
@@ -75,19 +75,23 @@ def weight_overrides(weights: dict[str, float]) -> list[str]:
     return [f"reward.weights.{term}={float(w)!r}" for term, w in weights.items()]
 
 
-def space_path(name_or_path: str, conf_dir: Path | None = None) -> Path:
-    """``conf/tune/<name>.yaml`` for a bare name, else the path as given."""
+SPACE_DIR = config.CONF_DIR.parent / "tune"
+"""The repository's search spaces, ``tune/<name>.yaml`` (not a run config group)."""
+
+
+def space_path(name_or_path: str) -> Path:
+    """``tune/<name>.yaml`` for a bare name, else the path as given."""
     if name_or_path.endswith((".yaml", ".yml")) or "/" in name_or_path:
         return Path(name_or_path)
-    return Path(conf_dir or config.CONF_DIR) / "tune" / f"{name_or_path}.yaml"
+    return SPACE_DIR / f"{name_or_path}.yaml"
 
 
 def load_space(name_or_path: str = "report", conf_dir: Path | None = None) -> SearchSpace:
     """Read and check a space file; raises :class:`SpaceError` naming the file and key."""
     conf_dir = Path(conf_dir or config.CONF_DIR)
-    path = space_path(name_or_path, conf_dir)
+    path = space_path(name_or_path)
     if not path.is_file():
-        known = sorted(p.stem for p in (conf_dir / "tune").glob("*.yaml"))
+        known = sorted(p.stem for p in SPACE_DIR.glob("*.yaml"))
         raise SpaceError(f"search space {name_or_path!r}: no file {path} (known: {known})")
     doc = yaml.safe_load(path.read_text()) or {}
     return parse_space(doc, name=path.stem, where=str(path), conf_dir=conf_dir)

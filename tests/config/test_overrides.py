@@ -20,7 +20,7 @@ from lunarexp.config.overrides import check_overrides, override_args
                      "soft, soft_agarwal, soft_report) (did you mean soft?)"),
     ("contact=rigid,sfot", "contact=sfot: no preset 'sfot'"),
     ("+contact.zta=1", "+ adds keys only inside open mappings such as reward.weights"),
-    ("tune=quick", "tune is not a run config group"),
+    ("tune=quick", "tune: the config has no key 'tune'"),
     ("reward.weights.lin_vel_zz=-1", "reward.weights has no key 'lin_vel_zz' in the chosen "
                                      "presets"),
     ("reward.params.lin_vel_progress.overshoot_slope=3",
