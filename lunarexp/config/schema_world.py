@@ -156,14 +156,14 @@ class ContactConfig:
     """RFT stress density, N/m^3: alpha_z of the medium for a horizontal plate pushed
     straight down, i.e. vertical stress (Pa) per metre of depth. For rft3d it is the 3D-RFT
     media scale xi_n (vertical stress 0.876 xi_n per metre under a plate pushed straight
-    down; lunarexp.contact.rft3d). See conf/contact/*.yaml for the derivation of each preset.
+    down; lunarexp.contact.rft3d). docs/rft.md derives each preset's value.
     Must be > 0 and finite (unused for rigid)."""
     zeta_range: list[float] | None = None
     """If set, [lo, hi]: zeta drawn log-uniformly per environment at each reset."""
     soil_depth_m: float = 0.05
     """Depth of the RFT soil layer above the rigid fallback ground (report 0.05 m). Each soft
     preset sets a depth its zeta carries dynamic loads in (derivations in
-    conf/contact/*.yaml: 0.12 m at 2.08e5, 0.05 m at 2.15e7); a foot that reaches the ground
+    docs/rft.md: 0.12 m at 2.08e5, 0.05 m at 2.15e7); a foot that reaches the ground
     under it is flagged ``bottomed`` in evaluation."""
     foot_mesh: str | None = None
     """Path of a foot mesh file (any format trimesh reads), foot frame with its origin at

@@ -26,7 +26,7 @@ def test_soft_preset_is_rft_at_800_hz_with_the_unit_consistent_zeta():
     cfg = compose(["contact=soft"])
     assert cfg.contact.kind.value == "rft"
     assert cfg.contact.physics_hz == 800
-    # 0.488 x 1e6 x (1.62 / 9.81) x 1500 / 580 N/m^3 (conf/contact/soft.yaml)
+    # 0.488 x 1e6 x (1.62 / 9.81) x 1500 / 580 N/m^3 (docs/rft.md, "The soil presets' values")
     assert cfg.contact.zeta == pytest.approx(0.488e6 * (1.62 / 9.81) * 1500 / 580, rel=0.01)
     assert cfg.contact.zeta == pytest.approx(2.08e5, rel=1e-9)
 

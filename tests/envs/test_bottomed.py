@@ -1,9 +1,10 @@
 """A foot that goes through the soil layer onto the rigid ground under it is flagged.
 
-By hand (conf/contact/soft.yaml): at zeta = 2.08e5 N/m^3 a 3 cm hemisphere with its lowest
-point D deep carries F(D) = zeta 2 pi R^2 int (D - R (1 - cos b)) alpha_z(b) sin b db, 1.56 N
-at D = 10 mm, below the 5.47 N a standing foot carries: in a 10 mm layer every standing foot
-rests on the ground beneath. It carries 5.47 N at 20.6 mm, far above a 0.12 m layer's bottom.
+By hand (docs/rft.md, "The soil presets' values"): at zeta = 2.08e5 N/m^3 a 3 cm
+hemisphere with its lowest point D deep carries
+F(D) = zeta 2 pi R^2 int (D - R (1 - cos b)) alpha_z(b) sin b db, 1.56 N at D = 10 mm,
+below the 5.47 N a standing foot carries: in a 10 mm layer every standing foot rests on
+the ground beneath. It carries 5.47 N at 20.6 mm, far above a 0.12 m layer's bottom.
 """
 
 from __future__ import annotations
