@@ -43,12 +43,24 @@ DEFAULT_VARIANTS: dict[str, list[str]] = {
     "report": ["physics=report"],
     "feet": ["physics=report", "physics.collide=feet"],
     "pgs10": ["physics=report", "physics.solver=pgs", "physics.iterations=10"],
-    "cg10": ["physics=report", "physics.solver=cg", "physics.iterations=10",
-             "physics.ls_iterations=10"],
-    "feet_pgs10": ["physics=report", "physics.collide=feet", "physics.solver=pgs",
-                   "physics.iterations=10"],
-    "feet_newton5": ["physics=report", "physics.collide=feet", "physics.iterations=5",
-                     "physics.ls_iterations=10"],
+    "cg10": [
+        "physics=report",
+        "physics.solver=cg",
+        "physics.iterations=10",
+        "physics.ls_iterations=10",
+    ],
+    "feet_pgs10": [
+        "physics=report",
+        "physics.collide=feet",
+        "physics.solver=pgs",
+        "physics.iterations=10",
+    ],
+    "feet_newton5": [
+        "physics=report",
+        "physics.collide=feet",
+        "physics.iterations=5",
+        "physics.ls_iterations=10",
+    ],
     "fast": ["physics=fast"],
 }
 
@@ -62,13 +74,22 @@ def main() -> None:
     ap.add_argument("--difficulty", type=float, default=0.0, help="terrain difficulty, 0..1")
     ap.add_argument("--scale", default="quick", help="scale preset of the actor's networks")
     ap.add_argument("--checkpoint", default=None, help="rsl-rl checkpoint of that actor")
-    ap.add_argument("--variant", action="append", type=parse_variant, default=None,
-                    help="NAME=KEY=VALUE,... (repeatable; default: a built-in set)")
+    ap.add_argument(
+        "--variant",
+        action="append",
+        type=parse_variant,
+        default=None,
+        help="NAME=KEY=VALUE,... (repeatable; default: a built-in set)",
+    )
     args = ap.parse_args()
     variants = dict(args.variant) if args.variant else DEFAULT_VARIANTS
     torch.set_num_threads(1)
-    common = [f"scale={args.scale}", f"runtime.sim_threads={args.threads}", "contact=rigid",
-              "terrain=perlin_gentle"]
+    common = [
+        f"scale={args.scale}",
+        f"runtime.sim_threads={args.threads}",
+        "contact=rigid",
+        "terrain=perlin_gentle",
+    ]
 
     envs, actors, actor_s, cpu_s = {}, {}, {}, {}
     for name, overrides in variants.items():
@@ -100,22 +121,27 @@ def main() -> None:
 
         return run
 
-    t = interleaved({name: case(name) for name in variants}, rounds=args.rounds,
-                    warmup_rounds=1)
+    t = interleaved({name: case(name) for name in variants}, rounds=args.rounds, warmup_rounds=1)
     n = args.num_envs
     ref = next(iter(variants))
-    print(f"N={n} threads={args.threads} difficulty={args.difficulty} rounds={args.rounds} "
-          f"steps={args.steps}; medians over rounds")
-    print(f"{'variant':16s} {'control steps/s':>16s} {'vs ' + ref:>10s} "
-          f"{'cpu steps/s':>12s} {'cpu vs ' + ref:>14s} {'actor ms/step':>14s}")
+    print(
+        f"N={n} threads={args.threads} difficulty={args.difficulty} rounds={args.rounds} "
+        f"steps={args.steps}; medians over rounds"
+    )
+    print(
+        f"{'variant':16s} {'control steps/s':>16s} {'vs ' + ref:>10s} "
+        f"{'cpu steps/s':>12s} {'cpu vs ' + ref:>14s} {'actor ms/step':>14s}"
+    )
     out: dict[str, float] = {}
     cpu = {name: np.asarray(cpu_s[name][1:]) for name in variants}  # warm-up round dropped
     for name in variants:
         rate, ratio = n / t[name], t[ref] / t[name]
         cpu_rate, cpu_ratio = n * args.threads / cpu[name], cpu[ref] / cpu[name]
-        print(f"{name:16s} {np.median(rate):16,.0f} {np.median(ratio):10.3f} "
-              f"{np.median(cpu_rate):12,.0f} {np.median(cpu_ratio):14.3f} "
-              f"{1e3 * np.median(actor_s[name]):14.2f}")
+        print(
+            f"{name:16s} {np.median(rate):16,.0f} {np.median(ratio):10.3f} "
+            f"{np.median(cpu_rate):12,.0f} {np.median(cpu_ratio):14.3f} "
+            f"{1e3 * np.median(actor_s[name]):14.2f}"
+        )
         out.update(summary(f"{name}_steps_per_s", rate, 0))
         out.update(summary(f"{name}_vs_{ref}", ratio, 3))
         out.update(summary(f"{name}_cpu_steps_per_s", cpu_rate, 0))

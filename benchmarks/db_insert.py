@@ -54,9 +54,18 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     with tempfile.TemporaryDirectory(prefix="lunarexp-bench-") as tmp:
         url = args.url or f"sqlite:///{Path(tmp) / 'bench.db'}"
         engine = open_db(url)
-        run = RunRegistry(engine).resolve(
-            uuid.uuid4().hex * 2, {"benchmark": "db_insert"}, "rigid", 0, False, Path(tmp) / "art"
-        ).run
+        run = (
+            RunRegistry(engine)
+            .resolve(
+                uuid.uuid4().hex * 2,
+                {"benchmark": "db_insert"},
+                "rigid",
+                0,
+                False,
+                Path(tmp) / "art",
+            )
+            .run
+        )
         rng = np.random.default_rng(0)
         steps_per_rollout = max(1, args.rows_per_rollout // len(JOINTS))
         batches = []
@@ -78,10 +87,17 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
         engine.dispose()
 
     median, iqr = median_iqr(per_rollout)
-    result = {"rows": rows, "seconds": round(seconds, 3), "rows_per_s": round(rows / seconds),
-              "rollout_rows_per_s": round(median), "rollout_rows_per_s_iqr": round(iqr)}
-    print(f"{engine.url.get_backend_name()}: {rows} joint_samples rows in {seconds:.2f} s "
-          f"= {rows / seconds:,.0f} rows/s ({len(batches)} rollouts)")
+    result = {
+        "rows": rows,
+        "seconds": round(seconds, 3),
+        "rows_per_s": round(rows / seconds),
+        "rollout_rows_per_s": round(median),
+        "rollout_rows_per_s_iqr": round(iqr),
+    }
+    print(
+        f"{engine.url.get_backend_name()}: {rows} joint_samples rows in {seconds:.2f} s "
+        f"= {rows / seconds:,.0f} rows/s ({len(batches)} rollouts)"
+    )
     print(json.dumps(result))
     return result
 

@@ -88,14 +88,28 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=20, help="control steps timed per case and round")
     ap.add_argument("--rounds", type=int, default=9, help="interleaved rounds after a warm-up")
     ap.add_argument("--soft-steps", type=int, default=6, help="soft control steps per round")
-    ap.add_argument("--settle-steps", type=int, default=100,
-                    help="soft control steps run before timing, to come to rest")
-    ap.add_argument("--variant", action="append", type=parse_variant, default=[],
-                    help="NAME=KEY=VALUE,... : also time the rigid heightfield step under "
-                         "these overrides (repeatable)")
-    ap.add_argument("--soft-variant", action="append", type=parse_variant, default=[],
-                    help="NAME=KEY=VALUE,... : also time the soft step under these overrides "
-                         "(repeatable), e.g. rft3d=contact=rft3d")
+    ap.add_argument(
+        "--settle-steps",
+        type=int,
+        default=100,
+        help="soft control steps run before timing, to come to rest",
+    )
+    ap.add_argument(
+        "--variant",
+        action="append",
+        type=parse_variant,
+        default=[],
+        help="NAME=KEY=VALUE,... : also time the rigid heightfield step under "
+        "these overrides (repeatable)",
+    )
+    ap.add_argument(
+        "--soft-variant",
+        action="append",
+        type=parse_variant,
+        default=[],
+        help="NAME=KEY=VALUE,... : also time the soft step under these overrides "
+        "(repeatable), e.g. rft3d=contact=rft3d",
+    )
     args = ap.parse_args()
     variants = dict(args.variant)
     soft_variants = dict(args.soft_variant)
@@ -106,12 +120,21 @@ def main() -> None:
     common = [f"runtime.sim_threads={threads}"]
 
     rigid = make_env(compose(common + ["contact=rigid", "terrain=flat"]), num_envs=n, seed=0)
-    rigid_hf = make_env(compose(common + ["contact=rigid", "terrain=perlin_gentle"]), num_envs=n,
-                        seed=0, terrain_difficulty=0.5)
+    rigid_hf = make_env(
+        compose(common + ["contact=rigid", "terrain=perlin_gentle"]),
+        num_envs=n,
+        seed=0,
+        terrain_difficulty=0.5,
+    )
     variant_envs = {
-        name: make_env(compose(common + ["contact=rigid", "terrain=perlin_gentle"] + overrides),
-                       num_envs=n, seed=0, terrain_difficulty=0.5)
-        for name, overrides in variants.items()}
+        name: make_env(
+            compose(common + ["contact=rigid", "terrain=perlin_gentle"] + overrides),
+            num_envs=n,
+            seed=0,
+            terrain_difficulty=0.5,
+        )
+        for name, overrides in variants.items()
+    }
     for e in (rigid, rigid_hf, *variant_envs.values()):  # settle onto the ground
         env_s_per_step(e, 10, warmup=0)
     soft = make_env(compose(common + ["contact=soft", "terrain=flat"]), num_envs=n, seed=0)
@@ -119,10 +142,15 @@ def main() -> None:
     # takes ~1.5 s to come back to the standing depth, which sets how many faces are wet.
     env_s_per_step(soft, args.settle_steps, warmup=0)
     soft_variant_envs = {
-        name: make_env(compose(common + _unless_overridden(["contact=soft", "terrain=flat"],
-                                                           overrides) + overrides),
-                       num_envs=n, seed=0)
-        for name, overrides in soft_variants.items()}
+        name: make_env(
+            compose(
+                common + _unless_overridden(["contact=soft", "terrain=flat"], overrides) + overrides
+            ),
+            num_envs=n,
+            seed=0,
+        )
+        for name, overrides in soft_variants.items()
+    }
     for e in soft_variant_envs.values():
         env_s_per_step(e, args.settle_steps, warmup=0)
     depth_mm = 1e3 * float(soft.foot_sinkage_m.mean())
@@ -145,52 +173,93 @@ def main() -> None:
         return step_s
 
     # Bare, rigid and soft in turn, every round: a ratio is taken within one round.
-    t = interleaved({
-        "bare_flat": lambda: bare_batch_s_per_substep(rigid, threads, args.steps),
-        "bare_hf": lambda: bare_batch_s_per_substep(rigid_hf, threads, args.steps),
-        "rigid_step": lambda: env_s_per_step(rigid, args.steps, warmup=0),
-        "soft_step": soft_case,
-        **({"rigid_hf_step": lambda: env_s_per_step(rigid_hf, args.steps, warmup=0)}
-           if variants else {}),
-        **{f"variant_{name}": (lambda e=e: env_s_per_step(e, args.steps, warmup=0))
-           for name, e in variant_envs.items()},
-        **{f"soft_variant_{name}": (lambda e=e: env_s_per_step(e, args.soft_steps, warmup=0))
-           for name, e in soft_variant_envs.items()},
-    }, rounds=args.rounds, warmup_rounds=1)
+    t = interleaved(
+        {
+            "bare_flat": lambda: bare_batch_s_per_substep(rigid, threads, args.steps),
+            "bare_hf": lambda: bare_batch_s_per_substep(rigid_hf, threads, args.steps),
+            "rigid_step": lambda: env_s_per_step(rigid, args.steps, warmup=0),
+            "soft_step": soft_case,
+            **(
+                {"rigid_hf_step": lambda: env_s_per_step(rigid_hf, args.steps, warmup=0)}
+                if variants
+                else {}
+            ),
+            **{
+                f"variant_{name}": (lambda e=e: env_s_per_step(e, args.steps, warmup=0))
+                for name, e in variant_envs.items()
+            },
+            **{
+                f"soft_variant_{name}": (lambda e=e: env_s_per_step(e, args.soft_steps, warmup=0))
+                for name, e in soft_variant_envs.items()
+            },
+        },
+        rounds=args.rounds,
+        warmup_rounds=1,
+    )
     rft_sub = np.asarray(kernel_per_round[1:])  # the warm-up round dropped, as interleaved does
     rigid_sub = t["rigid_step"] / rigid.substeps
     soft_sub = t["soft_step"] / soft.substeps
     med = {k: float(np.median(v)) for k, v in t.items()}
 
     rows = [
-        ("bare Batch, plane", f"{n / med['bare_flat']:,.0f} env-substeps/s",
-         f"{med['bare_flat'] * 1e3:.3f} ms"),
-        ("bare Batch, heightfield", f"{n / med['bare_hf']:,.0f} env-substeps/s",
-         f"{med['bare_hf'] * 1e3:.3f} ms"),
-        (f"rigid env step ({rigid.substeps} substeps)", f"{1 / med['rigid_step']:,.1f} steps/s",
-         f"{np.median(rigid_sub) * 1e3:.3f} ms"),
-        (f"soft env step ({soft.substeps} substeps)", f"{1 / med['soft_step']:,.1f} steps/s",
-         f"{np.median(soft_sub) * 1e3:.3f} ms"),
-        (f"RFT kernel call ({4 * n} feet)", f"{1 / np.median(rft_sub):,.0f} calls/s",
-         f"{np.median(rft_sub) * 1e3:.3f} ms"),
+        (
+            "bare Batch, plane",
+            f"{n / med['bare_flat']:,.0f} env-substeps/s",
+            f"{med['bare_flat'] * 1e3:.3f} ms",
+        ),
+        (
+            "bare Batch, heightfield",
+            f"{n / med['bare_hf']:,.0f} env-substeps/s",
+            f"{med['bare_hf'] * 1e3:.3f} ms",
+        ),
+        (
+            f"rigid env step ({rigid.substeps} substeps)",
+            f"{1 / med['rigid_step']:,.1f} steps/s",
+            f"{np.median(rigid_sub) * 1e3:.3f} ms",
+        ),
+        (
+            f"soft env step ({soft.substeps} substeps)",
+            f"{1 / med['soft_step']:,.1f} steps/s",
+            f"{np.median(soft_sub) * 1e3:.3f} ms",
+        ),
+        (
+            f"RFT kernel call ({4 * n} feet)",
+            f"{1 / np.median(rft_sub):,.0f} calls/s",
+            f"{np.median(rft_sub) * 1e3:.3f} ms",
+        ),
     ]
     if variants:
-        rows.append(("rigid env step, heightfield", f"{1 / med['rigid_hf_step']:,.1f} steps/s",
-                     f"{med['rigid_hf_step'] / rigid_hf.substeps * 1e3:.3f} ms"))
+        rows.append(
+            (
+                "rigid env step, heightfield",
+                f"{1 / med['rigid_hf_step']:,.1f} steps/s",
+                f"{med['rigid_hf_step'] / rigid_hf.substeps * 1e3:.3f} ms",
+            )
+        )
     for name, e in variant_envs.items():
         speedup = float(np.median(t["rigid_hf_step"] / t[f"variant_{name}"]))
-        rows.append((f"  variant {name} (x{speedup:.2f})",
-                     f"{1 / med[f'variant_{name}']:,.1f} steps/s",
-                     f"{med[f'variant_{name}'] / e.substeps * 1e3:.3f} ms"))
+        rows.append(
+            (
+                f"  variant {name} (x{speedup:.2f})",
+                f"{1 / med[f'variant_{name}']:,.1f} steps/s",
+                f"{med[f'variant_{name}'] / e.substeps * 1e3:.3f} ms",
+            )
+        )
     for name, e in soft_variant_envs.items():
         ratio = float(np.median(t[f"soft_variant_{name}"] / t["soft_step"]))
         sink_mm = 1e3 * float(e.foot_sinkage_m.mean())
-        rows.append((f"  soft variant {name} (x{ratio:.2f}, {sink_mm:.1f} mm)",
-                     f"{1 / med[f'soft_variant_{name}']:,.1f} steps/s",
-                     f"{med[f'soft_variant_{name}'] / e.substeps * 1e3:.3f} ms"))
-    print(f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
-          f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')} "
-          f"rounds={args.rounds} load average: start {load_start}, end {loadavg()}")
+        rows.append(
+            (
+                f"  soft variant {name} (x{ratio:.2f}, {sink_mm:.1f} mm)",
+                f"{1 / med[f'soft_variant_{name}']:,.1f} steps/s",
+                f"{med[f'soft_variant_{name}'] / e.substeps * 1e3:.3f} ms",
+            )
+        )
+    print(
+        f"N={n} threads={threads} OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')} "
+        f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')} "
+        f"rounds={args.rounds} load average: start {load_start}, end {loadavg()}"
+    )
     print(f"soft feet at rest, mean sinkage {depth_mm:.1f} mm; medians over rounds")
     print(f"{'case':38s} {'rate':>22s} {'time per substep':>18s}")
     for name, rate, per in rows:
@@ -204,11 +273,14 @@ def main() -> None:
     out.update(summary("soft_substep_over_rigid", soft_sub / rigid_sub))
     out.update(summary("rft_share", rft_sub / soft_sub))
     for name in variant_envs:
-        out.update(summary(f"variant_{name}_speedup",
-                           t["rigid_hf_step"] / t[f"variant_{name}"], 3))
+        out.update(summary(f"variant_{name}_speedup", t["rigid_hf_step"] / t[f"variant_{name}"], 3))
     for name, e in soft_variant_envs.items():
-        out.update(summary(f"soft_variant_{name}_over_soft",
-                           (t[f"soft_variant_{name}"] / e.substeps) / soft_sub))
+        out.update(
+            summary(
+                f"soft_variant_{name}_over_soft",
+                (t[f"soft_variant_{name}"] / e.substeps) / soft_sub,
+            )
+        )
     print(json.dumps(out))
 
 

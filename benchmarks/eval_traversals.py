@@ -63,8 +63,14 @@ from lunarexp.train.trainer import make_runner, set_threads
 
 from timing import interleaved, summary  # benchmarks/timing.py, beside this
 
-QUICK = {"traversals": 4, "duration_scale": 0.004, "collect_envs": 4, "collect_steps": 2,
-         "settle_steps": 2, "rounds": 1}
+QUICK = {
+    "traversals": 4,
+    "duration_scale": 0.004,
+    "collect_envs": 4,
+    "collect_steps": 2,
+    "settle_steps": 2,
+    "rounds": 1,
+}
 """``--quick``: a few traversals of a few steps, one round (a test runs it)."""
 
 PHASES = ("setup", "simulate", "rows", "store")
@@ -113,33 +119,54 @@ class EvalCase:
     def __call__(self) -> float:
         self.env_substeps, self.phase_s = 0, dict.fromkeys(PHASES, 0.0)
         with self.engine.begin() as conn:
-            run_id = conn.execute(insert(Run).returning(Run.id), [{
-                "config_hash": f"benchmark-{self.contact}-{len(self.rounds)}",
-                "contact": self.contact, "seed": 0, "status": "running",
-                "config": {}}]).scalar_one()
+            run_id = conn.execute(
+                insert(Run).returning(Run.id),
+                [
+                    {
+                        "config_hash": f"benchmark-{self.contact}-{len(self.rounds)}",
+                        "contact": self.contact,
+                        "seed": 0,
+                        "status": "running",
+                        "config": {},
+                    }
+                ],
+            ).scalar_one()
         saved = {name: getattr(tv, attr) for name, attr in self._stages()}
         try:
             for name, attr in self._stages():
-                setattr(tv, attr, self._timed(name, saved[name],
-                                              self._count if name == "simulate" else None))
+                setattr(
+                    tv,
+                    attr,
+                    self._timed(name, saved[name], self._count if name == "simulate" else None),
+                )
             t0, c0 = time.perf_counter(), time.process_time()
-            tv.evaluate_run(self.cfg, self.policy, self.engine, run_id, self.mass_kg,
-                            progress=False)
+            tv.evaluate_run(
+                self.cfg, self.policy, self.engine, run_id, self.mass_kg, progress=False
+            )
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         finally:
             for name, attr in self._stages():
                 setattr(tv, attr, saved[name])
         self.phase_s["simulate"] -= self.phase_s["setup"]  # set-up runs inside run_scenario
-        self.rounds.append({"wall_s": wall, **{f"{k}_s": v for k, v in self.phase_s.items()},
-                            "env_substeps": self.env_substeps})
+        self.rounds.append(
+            {
+                "wall_s": wall,
+                **{f"{k}_s": v for k, v in self.phase_s.items()},
+                "env_substeps": self.env_substeps,
+            }
+        )
         self.cpu_s.append(cpu / self.env_substeps)
         return wall / self.env_substeps
 
     @staticmethod
     def _stages():
         """(phase, attribute of lunarexp.evaluate.traversals that evaluate_run calls)."""
-        return [("setup", "setup_scenario"), ("simulate", "run_scenario"),
-                ("rows", "_rollout_rows"), ("store", "store_rollouts")]
+        return [
+            ("setup", "setup_scenario"),
+            ("simulate", "run_scenario"),
+            ("rows", "_rollout_rows"),
+            ("store", "store_rollouts"),
+        ]
 
 
 class CollectCase:
@@ -170,19 +197,36 @@ class CollectCase:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--traversals", type=int, default=100, help="traversals per scenario")
-    ap.add_argument("--duration-scale", type=float, default=0.04,
-                    help="fraction of each scenario's duration (0.04: 2 s slow, 1 s fast)")
+    ap.add_argument(
+        "--duration-scale",
+        type=float,
+        default=0.04,
+        help="fraction of each scenario's duration (0.04: 2 s slow, 1 s fast)",
+    )
     ap.add_argument("--collect-envs", type=int, default=256)
     ap.add_argument("--collect-steps", type=int, default=24, help="control steps per round")
-    ap.add_argument("--settle-steps", type=int, default=50,
-                    help="collection steps run before timing (mid-episode, as in training)")
-    ap.add_argument("--difficulty", type=float, default=None,
-                    help="collection terrain difficulty (default: eval.terrain_difficulty)")
+    ap.add_argument(
+        "--settle-steps",
+        type=int,
+        default=50,
+        help="collection steps run before timing (mid-episode, as in training)",
+    )
+    ap.add_argument(
+        "--difficulty",
+        type=float,
+        default=None,
+        help="collection terrain difficulty (default: eval.terrain_difficulty)",
+    )
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds after a warm-up")
     ap.add_argument("--contacts", default="rigid,soft")
     ap.add_argument("--scale", default="quick", help="scale preset of the actor's networks")
-    ap.add_argument("--checkpoint", action="append", default=[], metavar="CONTACT=PATH",
-                    help="rsl-rl checkpoint of that contact model's actor (repeatable)")
+    ap.add_argument(
+        "--checkpoint",
+        action="append",
+        default=[],
+        metavar="CONTACT=PATH",
+        help="rsl-rl checkpoint of that contact model's actor (repeatable)",
+    )
     ap.add_argument("--quick", action="store_true", help="seconds-long run: " + str(QUICK))
     args = ap.parse_args()
     if args.quick:
@@ -195,13 +239,19 @@ def main() -> None:
 
     cases, evals, cfgs = {}, {}, {}
     for contact in contacts:
-        cfg = compose([f"scale={args.scale}", f"contact={contact}",
-                       f"scale.eval_traversals={args.traversals}",
-                       f"scale.eval_duration_scale={args.duration_scale}",
-                       "runtime.progress=false"])
+        cfg = compose(
+            [
+                f"scale={args.scale}",
+                f"contact={contact}",
+                f"scale.eval_traversals={args.traversals}",
+                f"scale.eval_duration_scale={args.duration_scale}",
+                "runtime.progress=false",
+            ]
+        )
         set_threads(cfg)
-        difficulty = (float(cfg.eval.terrain_difficulty) if args.difficulty is None
-                      else args.difficulty)
+        difficulty = (
+            float(cfg.eval.terrain_difficulty) if args.difficulty is None else args.difficulty
+        )
         env = make_env(cfg, num_envs=args.collect_envs, seed=0, terrain_difficulty=difficulty)
         torch.manual_seed(0)  # the same initial actor weights for every contact model
         runner = make_runner(env, cfg)
@@ -209,8 +259,9 @@ def main() -> None:
             load_checkpoint(runner, checkpoints[contact])
         collect = CollectCase(env, runner.alg.actor, args.collect_steps)
         collect.run(args.settle_steps)
-        evals[contact] = EvalCase(cfg, runner.get_inference_policy(), env.total_mass_kg,
-                                  engine, contact)
+        evals[contact] = EvalCase(
+            cfg, runner.get_inference_policy(), env.total_mass_kg, engine, contact
+        )
         cases[f"eval_{contact}"] = evals[contact]
         cases[f"collect_{contact}"] = collect
         cfgs[contact] = cfg
@@ -218,23 +269,28 @@ def main() -> None:
     t = interleaved(cases, rounds=args.rounds, warmup_rounds=1)
     # CPU seconds per env-substep by round, the warm-up round dropped as interleaved does.
     cpu = {name: np.asarray(case.cpu_s[1:]) for name, case in cases.items()}
-    print(f"{args.traversals} traversals x {args.duration_scale} of each scenario; collection "
-          f"{args.collect_envs} envs x {args.collect_steps} steps; rounds={args.rounds}; "
-          f"load average: start {load_start}, end {loadavg()}; medians over rounds")
-    print(f"{'us per env-substep':18s} {'eval':>8s} {'collect':>8s} {'ratio':>6s} "
-          f"{'eval cpu':>9s} {'collect cpu':>12s} {'ratio':>6s}   eval wall split: "
-          + " / ".join(PHASES))
+    print(
+        f"{args.traversals} traversals x {args.duration_scale} of each scenario; collection "
+        f"{args.collect_envs} envs x {args.collect_steps} steps; rounds={args.rounds}; "
+        f"load average: start {load_start}, end {loadavg()}; medians over rounds"
+    )
+    print(
+        f"{'us per env-substep':18s} {'eval':>8s} {'collect':>8s} {'ratio':>6s} "
+        f"{'eval cpu':>9s} {'collect cpu':>12s} {'ratio':>6s}   eval wall split: "
+        + " / ".join(PHASES)
+    )
     out: dict[str, float] = {}
     for contact in contacts:
         ev, co = t[f"eval_{contact}"], t[f"collect_{contact}"]
         ev_cpu, co_cpu = cpu[f"eval_{contact}"], cpu[f"collect_{contact}"]
         kept = evals[contact].rounds[1:]
-        shares = {p: float(np.median([r[f"{p}_s"] / r["wall_s"] for r in kept]))
-                  for p in PHASES}
-        print(f"{contact:18s} {1e6 * np.median(ev):8.2f} {1e6 * np.median(co):8.2f} "
-              f"{np.median(ev / co):6.2f} {1e6 * np.median(ev_cpu):9.2f} "
-              f"{1e6 * np.median(co_cpu):12.2f} {np.median(ev_cpu / co_cpu):6.2f}   "
-              + " / ".join(f"{100 * shares[p]:.0f} %" for p in PHASES))
+        shares = {p: float(np.median([r[f"{p}_s"] / r["wall_s"] for r in kept])) for p in PHASES}
+        print(
+            f"{contact:18s} {1e6 * np.median(ev):8.2f} {1e6 * np.median(co):8.2f} "
+            f"{np.median(ev / co):6.2f} {1e6 * np.median(ev_cpu):9.2f} "
+            f"{1e6 * np.median(co_cpu):12.2f} {np.median(ev_cpu / co_cpu):6.2f}   "
+            + " / ".join(f"{100 * shares[p]:.0f} %" for p in PHASES)
+        )
         out.update(summary(f"{contact}_eval_us_per_env_substep", 1e6 * ev, 2))
         out.update(summary(f"{contact}_collect_us_per_env_substep", 1e6 * co, 2))
         out.update(summary(f"{contact}_eval_over_collect", ev / co, 3))
@@ -245,16 +301,19 @@ def main() -> None:
     if "soft" in contacts:
         cfg = cfgs["soft"]
         at_full = OmegaConf.merge(cfg, {"scale": {"eval_duration_scale": 1.0}})
-        full = 100 * sum(scenario_steps(at_full, sc) for sc in cfg.eval.scenarios) \
-            * substeps_of(cfg)
+        full = (
+            100 * sum(scenario_steps(at_full, sc) for sc in cfg.eval.scenarios) * substeps_of(cfg)
+        )
         seconds = float(np.median(t["eval_soft"])) * full
         cores = os.cpu_count() or 1
         ideal = float(np.median(cpu["eval_soft"])) * full / cores
-        print(f"projected wall time of 100 + 100 soft traversals (every scenario, full "
-              f"duration, {full:,} env-substeps) on this machine: {seconds:.0f} s "
-              f"({seconds / 60:.1f} min) at this run's wall rate (with the load it had); "
-              f"{ideal:.0f} s ({ideal / 60:.1f} min) as its CPU time / {cores} cores (the "
-              "cores to itself, scaling perfectly)")
+        print(
+            f"projected wall time of 100 + 100 soft traversals (every scenario, full "
+            f"duration, {full:,} env-substeps) on this machine: {seconds:.0f} s "
+            f"({seconds / 60:.1f} min) at this run's wall rate (with the load it had); "
+            f"{ideal:.0f} s ({ideal / 60:.1f} min) as its CPU time / {cores} cores (the "
+            "cores to itself, scaling perfectly)"
+        )
         out["soft_100_per_scenario_extrapolated_s"] = round(seconds, 1)
         out["soft_100_per_scenario_cpu_over_cores_s"] = round(ideal, 1)
     out["loadavg_start"], out["loadavg_end"] = load_start, loadavg()

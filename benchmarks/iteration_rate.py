@@ -50,8 +50,17 @@ KINDS = (
     ("matrix multiply", ("aten::mm", "aten::addmm", "aten::bmm", "aten::linear")),
     ("activation", ("aten::elu",)),
     ("mini-batch gather", ("aten::index",)),
-    ("optimizer", ("Optimizer.", "aten::_foreach", "aten::lerp", "aten::addcmul",
-                   "aten::addcdiv", "aten::sqrt")),
+    (
+        "optimizer",
+        (
+            "Optimizer.",
+            "aten::_foreach",
+            "aten::lerp",
+            "aten::addcmul",
+            "aten::addcdiv",
+            "aten::sqrt",
+        ),
+    ),
     ("gradient clip", ("aten::linalg_vector_norm",)),
 )
 
@@ -60,25 +69,46 @@ def _kind(name: str) -> str:
     return next((kind for kind, prefixes in KINDS if name.startswith(prefixes)), "other")
 
 
-def _variant(scale: str, contact: str, threads: int, report_iteration: int, workdir: str,
-             overrides: Sequence[str] = ()):
-    cfg = compose([f"scale={scale}", f"contact={contact}", f"runtime.sim_threads={threads}",
-                   f"runtime.torch_threads={threads}", "runtime.progress=false", *overrides])
+def _variant(
+    scale: str,
+    contact: str,
+    threads: int,
+    report_iteration: int,
+    workdir: str,
+    overrides: Sequence[str] = (),
+):
+    cfg = compose(
+        [
+            f"scale={scale}",
+            f"contact={contact}",
+            f"runtime.sim_threads={threads}",
+            f"runtime.torch_threads={threads}",
+            "runtime.progress=false",
+            *overrides,
+        ]
+    )
     iteration = int(report_iteration * int(cfg.scale.iterations) / 2000)
     trainer = Trainer(cfg, workdir, progress=False)
     env = make_training_env(cfg)
     runner = make_runner(env, cfg)
     runner.alg.train_mode()
-    state = {"obs": env.get_observations(), "stats": EpisodeStats(env.num_envs), "parts": [],
-             "runner": runner}
+    state = {
+        "obs": env.get_observations(),
+        "stats": EpisodeStats(env.num_envs),
+        "parts": [],
+        "runner": runner,
+    }
 
     def one() -> None:
-        set_threads(cfg)   # process-wide: each variant runs under its own count
+        set_threads(cfg)  # process-wide: each variant runs under its own count
         t_cpu = time.process_time()
-        state["obs"], rec = trainer.iteration(env, runner.alg, state["obs"], state["stats"],
-                                              iteration)
-        state["parts"].append((rec.extra["collect_s"], rec.extra["learn_s"],
-                               time.process_time() - t_cpu))
+        state["obs"], rec = trainer.iteration(
+            env, runner.alg, state["obs"], state["stats"], iteration
+        )
+        state["parts"].append(
+            (rec.extra["collect_s"], rec.extra["learn_s"], time.process_time() - t_cpu)
+        )
+
     return cfg, one, state
 
 
@@ -94,6 +124,7 @@ def update_breakdown(one, alg) -> dict[str, float]:
             kind = _kind(event.key)
             totals[kind] = totals.get(kind, 0.0) + event.self_cpu_time_total
         return out
+
     alg.update = profiled
     try:
         one()
@@ -106,8 +137,14 @@ def update_breakdown(one, alg) -> dict[str, float]:
 def bare_iteration(scale: str, threads: int):
     """One iteration's bare physics: the rigid model of ``scale`` at ``contact.physics_hz``,
     num_envs worlds, num_steps_per_env control steps of physics_hz / control_hz substeps."""
-    cfg = compose([f"scale={scale}", "contact=rigid", f"runtime.sim_threads={threads}",
-                   "runtime.progress=false"])
+    cfg = compose(
+        [
+            f"scale={scale}",
+            "contact=rigid",
+            f"runtime.sim_threads={threads}",
+            "runtime.progress=false",
+        ]
+    )
     env = make_env(cfg)
     steps = int(cfg.ppo.num_steps_per_env)
     return lambda: bare_batch_s_per_substep(env, threads, steps) * steps * env.substeps
@@ -117,16 +154,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--iteration", type=int, default=1500,
-                    help="schedule position at the report's 2000-iteration scale")
+    ap.add_argument(
+        "--iteration",
+        type=int,
+        default=1500,
+        help="schedule position at the report's 2000-iteration scale",
+    )
     ap.add_argument("--variants", default="quick:rigid,quick:soft")
-    ap.add_argument("--baseline", default="physics.train_rate_fraction=1.0",
-                    help="KEY=VALUE[,KEY=VALUE]: today's settings, an @base twin of each "
-                         "variant ('' for none)")
-    ap.add_argument("--variant", type=parse_variant, action="append", default=[],
-                    help="NAME=KEY=VALUE[,KEY=VALUE]: the first of --variants under overrides")
-    ap.add_argument("--breakdown", action="store_true",
-                    help="profile one PPO update per variant: CPU time by kind of operation")
+    ap.add_argument(
+        "--baseline",
+        default="physics.train_rate_fraction=1.0",
+        help="KEY=VALUE[,KEY=VALUE]: today's settings, an @base twin of each variant ('' for none)",
+    )
+    ap.add_argument(
+        "--variant",
+        type=parse_variant,
+        action="append",
+        default=[],
+        help="NAME=KEY=VALUE[,KEY=VALUE]: the first of --variants under overrides",
+    )
+    ap.add_argument(
+        "--breakdown",
+        action="store_true",
+        help="profile one PPO update per variant: CPU time by kind of operation",
+    )
     args = ap.parse_args()
     base = [o for o in args.baseline.split(",") if o]
     specs = [(spec, spec, []) for spec in args.variants.split(",")]
@@ -138,48 +189,67 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as workdir:
         for name, spec, overrides in specs:
             scale, contact = spec.split(":")
-            cfg, fn, state = _variant(scale, contact, args.threads, args.iteration,
-                                      f"{workdir}/{name.replace('@', '_')}", overrides)
+            cfg, fn, state = _variant(
+                scale,
+                contact,
+                args.threads,
+                args.iteration,
+                f"{workdir}/{name.replace('@', '_')}",
+                overrides,
+            )
             cases[name], states[name] = fn, state
             sizes[name] = (int(cfg.scale.num_envs), int(cfg.scale.iterations))
         bare = {f"bare:{scale}": bare_iteration(scale, args.threads) for scale in scales}
         times = interleaved({**cases, **bare}, args.rounds)
         # the timed rounds' parts, before a profiled breakdown iteration appends its own
-        parts_of = {name: np.array(states[name]["parts"][-args.rounds:]) for name in cases}
+        parts_of = {name: np.array(states[name]["parts"][-args.rounds :]) for name in cases}
         if args.breakdown:
-            breakdowns = {name: update_breakdown(cases[name], states[name]["runner"].alg)
-                          for name in cases}
+            breakdowns = {
+                name: update_breakdown(cases[name], states[name]["runner"].alg) for name in cases
+            }
     out = {}
-    print(f"{'variant':<20} {'envs':>5} {'s/it':>7} {'collect':>8} {'update':>7} "
-          f"{'share':>6} {'cpu s/it':>8} {'vs @base':>13}")
+    print(
+        f"{'variant':<20} {'envs':>5} {'s/it':>7} {'collect':>8} {'update':>7} "
+        f"{'share':>6} {'cpu s/it':>8} {'vs @base':>13}"
+    )
     for name in cases:
         t, parts = times[name], parts_of[name]
         twin = f"{name}@base" if f"{name}@base" in times else None
         ratio = summary("ratio", t / times[twin]) if twin else {"ratio": 1.0, "ratio_iqr": 0.0}
-        row = {"num_envs": sizes[name][0], "iterations": sizes[name][1],
-               "s_per_iteration": float(np.median(t)),
-               "collect_s": float(np.median(parts[:, 0])),
-               "update_s": float(np.median(parts[:, 1])),
-               "update_share": float(np.median(parts[:, 1] / (parts[:, 0] + parts[:, 1]))),
-               "cpu_s_per_iteration": float(np.median(parts[:, 2])),
-               "over_base": ratio["ratio"], "over_base_iqr": ratio["ratio_iqr"]}
+        row = {
+            "num_envs": sizes[name][0],
+            "iterations": sizes[name][1],
+            "s_per_iteration": float(np.median(t)),
+            "collect_s": float(np.median(parts[:, 0])),
+            "update_s": float(np.median(parts[:, 1])),
+            "update_share": float(np.median(parts[:, 1] / (parts[:, 0] + parts[:, 1]))),
+            "cpu_s_per_iteration": float(np.median(parts[:, 2])),
+            "over_base": ratio["ratio"],
+            "over_base_iqr": ratio["ratio_iqr"],
+        }
         out[name] = row
         vs = f"{ratio['ratio']:>6.2f} +-{ratio['ratio_iqr']:.2f}" if twin else ""
-        print(f"{name:<20} {row['num_envs']:>5} {row['s_per_iteration']:>7.2f} "
-              f"{row['collect_s']:>8.2f} {row['update_s']:>7.2f} {row['update_share']:>6.0%} "
-              f"{row['cpu_s_per_iteration']:>8.2f} {vs:>13}")
+        print(
+            f"{name:<20} {row['num_envs']:>5} {row['s_per_iteration']:>7.2f} "
+            f"{row['collect_s']:>8.2f} {row['update_s']:>7.2f} {row['update_share']:>6.0%} "
+            f"{row['cpu_s_per_iteration']:>8.2f} {vs:>13}"
+        )
     for scale in scales:
         bare_s = times[f"bare:{scale}"]
         out[f"bare:{scale}"] = {"s_per_iteration": float(np.median(bare_s))}
-        print(f"bare physics of one {scale} iteration (rigid, contact.physics_hz): "
-              f"{np.median(bare_s):.3f} s")
+        print(
+            f"bare physics of one {scale} iteration (rigid, contact.physics_hz): "
+            f"{np.median(bare_s):.3f} s"
+        )
         for suffix, label in (("", "now"), ("@base", "baseline")):
             rigid, soft = f"{scale}:rigid{suffix}", f"{scale}:soft{suffix}"
             if rigid in times and soft in times:
                 pair = summary("pair", (times[rigid] + times[soft]) / bare_s)
                 out[f"pair:{scale}{suffix}"] = pair
-                print(f"{scale} pair ({label}): (rigid + soft s/it) / bare = "
-                      f"{pair['pair']:.2f} +-{pair['pair_iqr']:.2f}")
+                print(
+                    f"{scale} pair ({label}): (rigid + soft s/it) / bare = "
+                    f"{pair['pair']:.2f} +-{pair['pair_iqr']:.2f}"
+                )
     for name, shares in breakdowns.items():
         print(f"update of {name}: " + ", ".join(f"{k} {v:.0%}" for k, v in shares.items()))
         out[name]["update_breakdown"] = shares

@@ -59,22 +59,41 @@ def build(path: Path, rows: int) -> tuple[int, float]:
     rows_per_pair = sum(SCENARIO_STEPS.values()) * len(JOINT_NAMES)
     per_run = max(1, round(rows / (len(RUNS) * rows_per_pair)))
     rng = np.random.default_rng(0)
-    templates = {s: [joint_arrays(steps, rng) for _ in range(4)]
-                 for s, steps in SCENARIO_STEPS.items()}
+    templates = {
+        s: [joint_arrays(steps, rng) for _ in range(4)] for s, steps in SCENARIO_STEPS.items()
+    }
     start = time.perf_counter()
     for contact, seed in RUNS:
         with engine.begin() as conn:
-            run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
-                "config_hash": f"bench-{contact}-{seed}", "contact": contact, "seed": seed,
-                "status": "completed", "config": {"benchmark": "report_query"}}]).scalar_one()
+            run_id = conn.execute(
+                insert(Run.__table__).returning(Run.__table__.c.id),
+                [
+                    {
+                        "config_hash": f"bench-{contact}-{seed}",
+                        "contact": contact,
+                        "seed": seed,
+                        "status": "completed",
+                        "config": {"benchmark": "report_query"},
+                    }
+                ],
+            ).scalar_one()
         for scenario, steps in SCENARIO_STEPS.items():
             for index in range(per_run):
-                row = {"run_id": run_id, "scenario": scenario, "index": index, "eval_seed": seed,
-                       "dt_s": 0.02, "duration_s": steps * 0.02, "distance_m": rng.normal(10, 0.3),
-                       "total_energy_j": rng.normal(400 if scenario == "slow" else 270, 13),
-                       "mech_energy_j": 110.0, "mcot": rng.normal(0.48, 0.02),
-                       "tracking_error": rng.uniform(0, 0.1), "net_tracking_error": 0.05,
-                       "fell": False}
+                row = {
+                    "run_id": run_id,
+                    "scenario": scenario,
+                    "index": index,
+                    "eval_seed": seed,
+                    "dt_s": 0.02,
+                    "duration_s": steps * 0.02,
+                    "distance_m": rng.normal(10, 0.3),
+                    "total_energy_j": rng.normal(400 if scenario == "slow" else 270, 13),
+                    "mech_energy_j": 110.0,
+                    "mcot": rng.normal(0.48, 0.02),
+                    "tracking_error": rng.uniform(0, 0.1),
+                    "net_tracking_error": 0.05,
+                    "fell": False,
+                }
                 # A few templates reused: the data's values do not change the query's cost.
                 store_rollout(engine, row, templates[scenario][index % 4])
     seconds = time.perf_counter() - start
@@ -102,15 +121,19 @@ def time_queries(engine, where: str | None) -> dict[str, float]:
         _, t_rollouts = timed(lambda: select_rollouts(conn, flt))
         _, t_traversal = timed(lambda: traversal_partials(conn, flt))
         _, t_power = timed(lambda: rollout_power_partials(conn, flt))
-    return {"rollouts_s": t_rollouts, "traversal_partials_s": t_traversal,
-            "power_partials_s": t_power}
+    return {
+        "rollouts_s": t_rollouts,
+        "traversal_partials_s": t_traversal,
+        "power_partials_s": t_power,
+    }
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=10_000_000, help="joint_samples rows, about")
-    parser.add_argument("--path", type=Path,
-                        help="SQLite file (default /tmp/lunarexp-report-bench-<rows>.db)")
+    parser.add_argument(
+        "--path", type=Path, help="SQLite file (default /tmp/lunarexp-report-bench-<rows>.db)"
+    )
     parser.add_argument("--rebuild", action="store_true", help="rebuild even if the file exists")
     args = parser.parse_args(argv)
     path = args.path or Path(f"/tmp/lunarexp-report-bench-{args.rows}.db")
@@ -131,14 +154,25 @@ def main(argv: list[str] | None = None) -> dict:
         queries_s = sum(timings.values())
         _, tables_s = timed(lambda: build_report(engine, gait=False))
         filtered = time_queries(engine, "scenario = 'slow' AND seed = 0")
-        result = {"attempt": attempt, **timings, "queries_s": queries_s,
-                  "report_s": tables_s, "filtered_queries_s": sum(filtered.values())}
+        result = {
+            "attempt": attempt,
+            **timings,
+            "queries_s": queries_s,
+            "report_s": tables_s,
+            "filtered_queries_s": sum(filtered.values()),
+        }
         runs.append(result)
-        print(f"attempt {attempt}: "
-              + ", ".join(f"{k} {v:.2f}" for k, v in result.items() if k != "attempt"))
+        print(
+            f"attempt {attempt}: "
+            + ", ".join(f"{k} {v:.2f}" for k, v in result.items() if k != "attempt")
+        )
     engine.dispose()
-    summary = {"rows": rows, "build_s": build_s,
-               "build_rows_per_s": rows / build_s if build_s else None, "runs": runs}
+    summary = {
+        "rows": rows,
+        "build_s": build_s,
+        "build_rows_per_s": rows / build_s if build_s else None,
+        "runs": runs,
+    }
     print(json.dumps(summary))
     return summary
 

@@ -38,14 +38,16 @@ def standing_state(n_feet: int, centroid_b, rng):
     depth_m = heights[int(SUBMERGED_SHARE * len(heights))] - heights[0]
     tilt = np.deg2rad(rng.uniform(0, 20, n_feet))
     azimuth = rng.uniform(0, 2 * np.pi, n_feet)
-    normal = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth),
-                              np.cos(tilt)])
+    normal = np.column_stack(
+        [np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)]
+    )
     point = np.zeros((n_feet, 3))
     # Foot origin on the soil normal through the soil point, lowest face centroid depth_m down.
     pos = normal * (-heights[0] - depth_m)
     yaw = rng.uniform(0, 2 * np.pi, n_feet)
     rot = rotmat_from_quat_wxyz(
-        np.column_stack([np.cos(yaw / 2), np.zeros((n_feet, 2)), np.sin(yaw / 2)]))
+        np.column_stack([np.cos(yaw / 2), np.zeros((n_feet, 2)), np.sin(yaw / 2)])
+    )
     linvel = rng.normal(size=(n_feet, 3)) * 0.05
     angvel = rng.normal(size=(n_feet, 3)) * 0.5
     zeta = np.full(n_feet, 2.15e7)
@@ -55,8 +57,12 @@ def standing_state(n_feet: int, centroid_b, rng):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", type=int, nargs="+", default=[64, 256])
-    parser.add_argument("--rounds", type=int, default=9,
-                        help="interleaved rounds (kernel, numpy reference) after a warm-up")
+    parser.add_argument(
+        "--rounds",
+        type=int,
+        default=9,
+        help="interleaved rounds (kernel, numpy reference) after a warm-up",
+    )
     args = parser.parse_args()
     faces = mesh_faces(hemisphere_foot(RADIUS_M))
     rng = np.random.default_rng(0)
@@ -70,8 +76,9 @@ def main() -> None:
         def kernel(state=state, outs=outs):
             t0 = time.perf_counter()
             for _ in range(kernel_calls):
-                rft_foot_wrenches(*faces, *state, force_out=outs[0], torque_out=outs[1],
-                                  depth_out=outs[2])
+                rft_foot_wrenches(
+                    *faces, *state, force_out=outs[0], torque_out=outs[1], depth_out=outs[2]
+                )
             return (time.perf_counter() - t0) / kernel_calls
 
         def reference(state=state) -> None:
@@ -98,15 +105,21 @@ def main() -> None:
                 "max_abs_diff": err,
             }
         )
-    print(f"numba threads: {numba.get_num_threads()}  "
-          f"(medians of {args.rounds} interleaved rounds)")
-    print(f"{'envs':>5} {'feet':>5} {'depth mm':>8} {'kernel ms':>10} {'numpy ms':>9} "
-          f"{'speedup':>8} {'max |diff|':>11}")
+    print(
+        f"numba threads: {numba.get_num_threads()}  (medians of {args.rounds} interleaved rounds)"
+    )
+    print(
+        f"{'envs':>5} {'feet':>5} {'depth mm':>8} {'kernel ms':>10} {'numpy ms':>9} "
+        f"{'speedup':>8} {'max |diff|':>11}"
+    )
     for r in rows:
-        print(f"{r['envs']:>5} {r['feet']:>5} {r['depth_mm']:>8} {r['kernel_ms']:>10} "
-              f"{r['numpy_ms']:>9} {r['speedup']:>8} {r['max_abs_diff']:>11.2e}")
-    print(json.dumps({"benchmark": "rft_kernel", "threads": numba.get_num_threads(),
-                      "results": rows}))
+        print(
+            f"{r['envs']:>5} {r['feet']:>5} {r['depth_mm']:>8} {r['kernel_ms']:>10} "
+            f"{r['numpy_ms']:>9} {r['speedup']:>8} {r['max_abs_diff']:>11.2e}"
+        )
+    print(
+        json.dumps({"benchmark": "rft_kernel", "threads": numba.get_num_threads(), "results": rows})
+    )
 
 
 if __name__ == "__main__":

@@ -49,11 +49,20 @@ def main() -> None:
         x = rng.uniform(-12.0, 12.0, n)
         y = rng.uniform(-12.0, 12.0, n)
         # time_call calls the lambda now, inside this iteration: no late binding
-        seconds, iqr_s = time_call(lambda: terrain.height_and_normal(x, y, 0.5),  # noqa: B023
-                                   args.repeats, args.rounds)
+        seconds, iqr_s = time_call(
+            lambda: terrain.height_and_normal(x, y, 0.5),  # noqa: B023
+            args.repeats,
+            args.rounds,
+        )
         per_call_us = seconds * 1e6
-        results.append({"points": n, "us_per_call": per_call_us, "us_per_call_iqr": iqr_s * 1e6,
-                        "us_per_1000": per_call_us * 1000 / n})
+        results.append(
+            {
+                "points": n,
+                "us_per_call": per_call_us,
+                "us_per_call_iqr": iqr_s * 1e6,
+                "us_per_1000": per_call_us * 1000 / n,
+            }
+        )
         print(f"{n:>8} {per_call_us:>10.1f} {per_call_us * 1000 / n:>12.1f}")
     print(json.dumps({"benchmark": "terrain_query", "results": results}))
 

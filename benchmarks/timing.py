@@ -16,8 +16,9 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 
-def interleaved(cases: Mapping[str, Callable[[], float | None]], rounds: int,
-                warmup_rounds: int = 1) -> dict[str, np.ndarray]:
+def interleaved(
+    cases: Mapping[str, Callable[[], float | None]], rounds: int, warmup_rounds: int = 1
+) -> dict[str, np.ndarray]:
     """Seconds of each case per round, (rounds,) arrays keyed like ``cases``.
 
     A case returns None to be timed by the wall clock around the call, or its own
@@ -29,8 +30,9 @@ def interleaved(cases: Mapping[str, Callable[[], float | None]], rounds: int,
             t0 = time.perf_counter()
             measured = fn()
             if measured is not None and not isinstance(measured, (int, float)):
-                raise TypeError(f"case {name!r} returned {type(measured).__name__}, "
-                                "expected None or seconds")
+                raise TypeError(
+                    f"case {name!r} returned {type(measured).__name__}, expected None or seconds"
+                )
             seconds = time.perf_counter() - t0 if measured is None else float(measured)
             if r >= warmup_rounds:
                 out[name].append(seconds)

@@ -42,8 +42,14 @@ def export_actor(actor, path: str | Path, fmt: str) -> Path:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(
-            module, (torch.zeros(1, _input_width(module)),), str(path), dynamo=False,
-            export_params=True, opset_version=18, input_names=["obs"], output_names=["actions"],
+            module,
+            (torch.zeros(1, _input_width(module)),),
+            str(path),
+            dynamo=False,
+            export_params=True,
+            opset_version=18,
+            input_names=["obs"],
+            output_names=["actions"],
             dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}},
         )
     return path

@@ -38,9 +38,13 @@ from lunarexp.train.trainer import Trainer
 
 #: Keys only a granular run reads (a rigid run's training ignores them; the twin reads the
 #: transfer iteration only to know which checkpoint to keep).
-_GRANULAR_ONLY_KEYS = ("curriculum.terrain_start_soft", "curriculum.soft_count",
-                       "curriculum.transfer_iteration", "scale.transfer_iteration",
-                       "scale.soft_iterations")
+_GRANULAR_ONLY_KEYS = (
+    "curriculum.terrain_start_soft",
+    "curriculum.soft_count",
+    "curriculum.transfer_iteration",
+    "scale.transfer_iteration",
+    "scale.soft_iterations",
+)
 #: With ``env.cmd_speed_soil_only`` the speed draw is granular-only too.
 _SOIL_SPEED_KEYS = ("env.cmd_speed_max_m_s", "env.cmd_speed_share", "env.cmd_speed_soil_only")
 
@@ -78,8 +82,9 @@ def _needs_twin(cfg) -> bool:
     """A soil phase that trains (a soft run, or a rigid one with
     ``curriculum.soil_phase_on_rigid``) starts from its rigid twin's checkpoint."""
     schedule = schedule_from_config(cfg)
-    return (trains_soil_phase(cfg) and schedule.total_iterations > 0
-            and schedule.transfer_iteration > 0)
+    return (
+        trains_soil_phase(cfg) and schedule.total_iterations > 0 and schedule.transfer_iteration > 0
+    )
 
 
 def artifact_root(cfg) -> Path:
@@ -88,8 +93,14 @@ def artifact_root(cfg) -> Path:
     return location.artifact_root(cfg.results_dir, str(cfg.db.url))
 
 
-def run_experiment(cfg: DictConfig, *, engine=None, study_name: str | None = None,
-                   trial_number: int | None = None, on_iteration=None) -> RunRecord:
+def run_experiment(
+    cfg: DictConfig,
+    *,
+    engine=None,
+    study_name: str | None = None,
+    trial_number: int | None = None,
+    on_iteration=None,
+) -> RunRecord:
     """Run (or serve from the database) the experiment ``cfg``; returns its runs row.
 
     ``on_iteration(iteration, row)`` is called after each training iteration of this run
@@ -107,24 +118,36 @@ def _say(msg: str) -> None:
     print(f"[lunarexp] {msg}", flush=True)
 
 
-def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
-         on_iteration=None) -> RunRecord:
+def _run(
+    cfg, engine, registry: RunRegistry, study_name=None, trial_number=None, on_iteration=None
+) -> RunRecord:
     h = config_hash(cfg)
     force = bool(cfg.force)
     while True:
-        res = registry.resolve(h, to_container(cfg), contact=str(cfg.contact.name),
-                               seed=int(cfg.seed), force=force, artifact_root=artifact_root(cfg),
-                               study_name=study_name, trial_number=trial_number,
-                               train_physics_hz=training_physics_hz(cfg))
+        res = registry.resolve(
+            h,
+            to_container(cfg),
+            contact=str(cfg.contact.name),
+            seed=int(cfg.seed),
+            force=force,
+            artifact_root=artifact_root(cfg),
+            study_name=study_name,
+            trial_number=trial_number,
+            train_physics_hz=training_physics_hz(cfg),
+        )
         run = res.run
         if res.action == "cached":
-            _say(f"cached: run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
-                 f"completed {run.finished_at:%Y-%m-%d %H:%M}; nothing recomputed")
+            _say(
+                f"cached: run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
+                f"completed {run.finished_at:%Y-%m-%d %H:%M}; nothing recomputed"
+            )
             return run
         if res.action != "wait":
             break
-        _say(f"waiting for run {run.id} ({cfg.contact.name}, seed {cfg.seed}): running in "
-             f"process {run.pid} on {run.host}")
+        _say(
+            f"waiting for run {run.id} ({cfg.contact.name}, seed {cfg.seed}): running in "
+            f"process {run.pid} on {run.host}"
+        )
         registry.wait_for(run.id)
         force = False  # what we waited for is the fresh result
 
@@ -133,8 +156,10 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
         for sub in ("checkpoints", "tensorboard"):
             shutil.rmtree(Path(run.artifact_dir) / sub, ignore_errors=True)
     verb = "resuming" if res.action == "resume" else "starting"
-    _say(f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
-         f"-> {run.artifact_dir}")
+    _say(
+        f"{verb} run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
+        f"-> {run.artifact_dir}"
+    )
     try:
         with stop_signals_raise(), Heartbeat(registry, run.id):
             _require_shared_checkpoint(run, cfg)
@@ -154,8 +179,11 @@ def _run(cfg, engine, registry: RunRegistry, study_name=None, trial_number=None,
         raise
     registry.complete(run.id)
     headline = home_headline(engine, run.id)
-    _say(f"run {run.id} completed" + (f": {headline}" if headline else "")
-         + f"; tables: lunarexp-report --db {shlex.quote(display_url(str(cfg.db.url)))}")
+    _say(
+        f"run {run.id} completed"
+        + (f": {headline}" if headline else "")
+        + f"; tables: lunarexp-report --db {shlex.quote(display_url(str(cfg.db.url)))}"
+    )
     return registry.get(run.id)
 
 
@@ -170,11 +198,13 @@ def _require_shared_checkpoint(run: RunRecord, cfg) -> None:
         f"{checkpoint_path(run.artifact_dir, it)} is missing on host {run.host}: results_dir "
         f"({cfg.results_dir}) must be one shared folder, at the same path, on every host that "
         "runs or resumes jobs (checkpoints and TensorBoard logs live there; the database "
-        "only points to them)")
+        "only points to them)"
+    )
 
 
-def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
-                        on_iteration=None) -> None:
+def _train_and_evaluate(
+    cfg, engine, registry: RunRegistry, run: RunRecord, on_iteration=None
+) -> None:
     schedule = schedule_from_config(cfg)
     init_ckpt, init_it = None, 0
     if _needs_twin(cfg):
@@ -184,29 +214,43 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
         if not init_ckpt.is_file():
             raise FileNotFoundError(
                 f"rigid twin run {twin.id} has no checkpoint at iteration {transfer_it} "
-                f"({init_ckpt})")
+                f"({init_ckpt})"
+            )
         init_it = schedule.start_iteration
         with begin_write(engine) as conn:
             conn.execute(update(Run).where(Run.id == run.id).values(parent_run_id=twin.id))
         own = latest_checkpoint(run.artifact_dir)
         if own is None:
-            _say(f"run {run.id}: transfer from rigid twin run {twin.id} at iteration "
-                 f"{transfer_it}, counting on from iteration {init_it}")
+            _say(
+                f"run {run.id}: transfer from rigid twin run {twin.id} at iteration "
+                f"{transfer_it}, counting on from iteration {init_it}"
+            )
         else:
-            _say(f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
-                 f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})")
+            _say(
+                f"run {run.id}: continues from its own checkpoint at iteration {own[0]} "
+                f"(transferred from rigid twin run {twin.id} at iteration {transfer_it})"
+            )
 
     with during(f"training of run {run.id}"):
-        trainer = Trainer(cfg, run.artifact_dir, sinks=[DatabaseSink(engine, run.id)],
-                          on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
-                          on_iteration=on_iteration)
+        trainer = Trainer(
+            cfg,
+            run.artifact_dir,
+            sinks=[DatabaseSink(engine, run.id)],
+            on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
+            on_iteration=on_iteration,
+        )
         result = trainer.train(init_ckpt, init_it)
     if result.wall_s > 0:
         done = result.iterations - result.start_iteration
-        span = (f", iterations {result.start_iteration}-{result.iterations}"
-                if result.start_iteration else "")
-        _say(f"run {run.id}: trained {done} iterations{span} in {result.wall_s:.0f} s "
-             f"({result.steps_per_s:.0f} env steps/s)")
+        span = (
+            f", iterations {result.start_iteration}-{result.iterations}"
+            if result.start_iteration
+            else ""
+        )
+        _say(
+            f"run {run.id}: trained {done} iterations{span} in {result.wall_s:.0f} s "
+            f"({result.steps_per_s:.0f} env steps/s)"
+        )
 
     # The run's home evaluation (its own ground, no overrides). An evaluation cut short
     # leaves only whole rollouts; a resume evaluates afresh.
@@ -217,8 +261,15 @@ def _train_and_evaluate(cfg, engine, registry: RunRegistry, run: RunRecord,
         home = evaluations.claim_home(run.id, run.config_hash, run.config, run.contact)
         try:
             _say(f"run {run.id}: evaluating (home evaluation {home.id})")
-            evaluate_run(cfg, result.policy, engine, run.id, result.mass_kg,
-                         progress=bool(cfg.runtime.progress), evaluation_id=home.id)
+            evaluate_run(
+                cfg,
+                result.policy,
+                engine,
+                run.id,
+                result.mass_kg,
+                progress=bool(cfg.runtime.progress),
+                evaluation_id=home.id,
+            )
         except KeyboardInterrupt as exc:
             evaluations.interrupt(home.id, str(as_interrupted(exc)))
             raise

@@ -57,12 +57,14 @@ def check_database_folder(db) -> None:
     if not (db.create_dirs or path.parent == Path(DEFAULT_RESULTS_DIR)):
         raise InputError(
             f"db.url={display_url(url)}: folder {path.parent} does not exist (a mistyped "
-            "path would start a new, empty database); create it, or set db.create_dirs=true")
+            "path would start a new, empty database); create it, or set db.create_dirs=true"
+        )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"db.url={display_url(url)}: cannot create folder {path.parent} "
-                         f"({exc.strerror or exc})") from exc
+        raise InputError(
+            f"db.url={display_url(url)}: cannot create folder {path.parent} ({exc.strerror or exc})"
+        ) from exc
 
 
 def check_results_dir(results_dir: str | Path) -> None:
@@ -114,7 +116,8 @@ def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
         raise InputError(
             f"rigid twin run {twin.id} is completed but its checkpoint at iteration "
             f"{schedule.transfer_iteration} is missing ({path}); restore {twin.artifact_dir} "
-            "or retrain the twin (the same overrides with contact=rigid force=true)")
+            "or retrain the twin (the same overrides with contact=rigid force=true)"
+        )
 
 
 def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:

@@ -34,8 +34,18 @@ def progress_bar(total: int, desc: str, *, enabled: bool = True, **kwargs: Any) 
     ...), live on a terminal, as timed lines in a log, none when not ``enabled``."""
     stream = sys.stderr
     if stream.isatty():
-        return tqdm(total=total, desc=desc, disable=not enabled, file=stream,
-                    dynamic_ncols=True, **kwargs)
-    return tqdm(total=total, desc=desc, disable=not enabled, file=_Lines(stream),
-                mininterval=LOG_INTERVAL_S, maxinterval=LOG_INTERVAL_S, ascii=True,
-                dynamic_ncols=False, ncols=100, **kwargs)
+        return tqdm(
+            total=total, desc=desc, disable=not enabled, file=stream, dynamic_ncols=True, **kwargs
+        )
+    return tqdm(
+        total=total,
+        desc=desc,
+        disable=not enabled,
+        file=_Lines(stream),
+        mininterval=LOG_INTERVAL_S,
+        maxinterval=LOG_INTERVAL_S,
+        ascii=True,
+        dynamic_ncols=False,
+        ncols=100,
+        **kwargs,
+    )

@@ -106,8 +106,11 @@ def stop_signals_raise() -> Iterator[None]:
 
     signums = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGUSR2] if job else [])
     try:
-        previous = {s: signal.signal(s, handler) for s in signums
-                    if signal.getsignal(s) is not signal.SIG_IGN}
+        previous = {
+            s: signal.signal(s, handler)
+            for s in signums
+            if signal.getsignal(s) is not signal.SIG_IGN
+        }
     except ValueError:  # not the main thread: leave signals alone
         yield
         return

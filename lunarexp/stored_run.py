@@ -65,9 +65,14 @@ def load_run(engine, run_id: int) -> StoredRun:
         row = conn.execute(select(Run).where(Run.id == int(run_id))).first()
     if row is None:
         raise LookupError(f"no run {run_id} in the database")
-    return StoredRun(id=row.id, contact=row.contact, status=row.status,
-                     cfg=run_config(row.config), artifact_dir=Path(row.artifact_dir or ""),
-                     code_version=row.code_version)
+    return StoredRun(
+        id=row.id,
+        contact=row.contact,
+        status=row.status,
+        cfg=run_config(row.config),
+        artifact_dir=Path(row.artifact_dir or ""),
+        code_version=row.code_version,
+    )
 
 
 def load_actor(run: StoredRun):
@@ -80,7 +85,8 @@ def load_actor(run: StoredRun):
     found = latest_checkpoint(run.artifact_dir)
     if found is None:
         raise FileNotFoundError(
-            f"run {run.id} has no checkpoint under {run.artifact_dir / 'checkpoints'}")
+            f"run {run.id} has no checkpoint under {run.artifact_dir / 'checkpoints'}"
+        )
     _, path = found
     runner = make_runner(make_env(run.cfg, num_envs=1), run.cfg)
     load_checkpoint(runner, path)

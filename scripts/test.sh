@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Sets up (scripts/setup.sh), starts a local PostgreSQL for the database tests and a
 # one-node SLURM cluster for the scale-out tests (.ci/slurm.sh), installs Chromium for the
-# report's browser test, lints with ruff (pyproject.toml's rules; a finding fails the run)
-# and runs the whole test suite. This is the README's test command and what .ci/run calls.
+# report's browser test, lints with ruff (pyproject.toml's rules; a finding fails the run),
+# checks the formatting (`ruff format --check`) and runs the whole test suite. This is the
+# README's test command and what .ci/run calls.
 # On exit, also on failure or Ctrl-C, it stops the servers it started (.ci/stop.sh); a
 # server that was already running before is left running.
 #   bash scripts/test.sh [--latest] [pytest arguments]
@@ -35,4 +36,5 @@ if ! bash .ci/chromium.sh; then
   echo "test: chromium could not be installed; the report's browser test will be skipped" >&2
 fi
 .venv/bin/ruff check .
+.venv/bin/ruff format --check .
 .venv/bin/python -m pytest "$@"

@@ -30,7 +30,7 @@ def pg_module_url():
 def _fresh_pg_database():
     base = os.environ.get(PG_ENV)
     if not base:
-        pytest.skip(f"{PG_ENV} is unset; run: eval \"$(bash .ci/postgres.sh)\"")
+        pytest.skip(f'{PG_ENV} is unset; run: eval "$(bash .ci/postgres.sh)"')
     name = f"lunarexp_t_{uuid.uuid4().hex[:12]}"
     admin = create_engine(base, isolation_level="AUTOCOMMIT")
     with admin.connect() as conn:

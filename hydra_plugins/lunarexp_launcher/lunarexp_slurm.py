@@ -30,26 +30,34 @@ class TwinOrderedSlurmConf(SlurmQueueConf):
     _target_: str = "hydra_plugins.lunarexp_launcher.lunarexp_slurm.TwinOrderedSlurmLauncher"
 
 
-ConfigStore.instance().store(group="hydra/launcher", name="lunarexp_slurm",
-                             node=TwinOrderedSlurmConf(), provider="lunarexp")
+ConfigStore.instance().store(
+    group="hydra/launcher", name="lunarexp_slurm", node=TwinOrderedSlurmConf(), provider="lunarexp"
+)
 
 
 class TwinOrderedSlurmLauncher(SlurmLauncher):
     """SlurmLauncher whose soft jobs depend on their rigid twin's job (module docstring)."""
 
-    def launch(self, job_overrides: Sequence[Sequence[str]],
-               initial_job_idx: int) -> Sequence[JobReturn]:
+    def launch(
+        self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int
+    ) -> Sequence[JobReturn]:
         import submitit
 
         from lunarexp.sweep_twins import twin_dependencies
 
         assert self.config is not None and len(job_overrides) > 0
-        executor = submitit.AutoExecutor(cluster="slurm", folder=self.params["submitit_folder"],
-                                         slurm_max_num_timeout=self.params["max_num_timeout"])
+        executor = submitit.AutoExecutor(
+            cluster="slurm",
+            folder=self.params["submitit_folder"],
+            slurm_max_num_timeout=self.params["max_num_timeout"],
+        )
         base_keys = set(OmegaConf.structured(BaseQueueConf).keys())
         skip = {"submitit_folder", "max_num_timeout"}
-        params = {k if k in base_keys else f"slurm_{k}": v
-                  for k, v in self.params.items() if k not in skip}
+        params = {
+            k if k in base_keys else f"slurm_{k}": v
+            for k, v in self.params.items()
+            if k not in skip
+        }
         executor.update_parameters(**params)
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
         sweep_dir.mkdir(parents=True, exist_ok=True)
@@ -58,8 +66,15 @@ class TwinOrderedSlurmLauncher(SlurmLauncher):
         job_params: list[tuple[Any, ...]] = []
         for idx, overrides in enumerate(job_overrides, start=initial_job_idx):
             log.info(f"\t#{idx} : {' '.join(filter_overrides(overrides))}")
-            job_params.append((list(overrides), "hydra.sweep.dir", idx, f"job_id_for_{idx}",
-                               Singleton.get_state()))
+            job_params.append(
+                (
+                    list(overrides),
+                    "hydra.sweep.dir",
+                    idx,
+                    f"job_id_for_{idx}",
+                    Singleton.get_state(),
+                )
+            )
         deps = twin_dependencies([self._twin_key(o) for o in job_overrides])
 
         jobs: dict[int, Any] = {}
@@ -69,11 +84,17 @@ class TwinOrderedSlurmLauncher(SlurmLauncher):
             jobs.update(zip(free, array, strict=True))
         extra = dict(params.get("slurm_additional_parameters") or {})
         for i, owner in sorted(deps.items()):
-            executor.update_parameters(slurm_additional_parameters={
-                **extra, "dependency": f"afterany:{jobs[owner].job_id}"})
+            executor.update_parameters(
+                slurm_additional_parameters={
+                    **extra,
+                    "dependency": f"afterany:{jobs[owner].job_id}",
+                }
+            )
             jobs[i] = executor.submit(self, *job_params[i])
-            log.info(f"\t#{initial_job_idx + i} waits in the queue for job "
-                     f"{jobs[owner].job_id} (#{initial_job_idx + owner}, its rigid twin)")
+            log.info(
+                f"\t#{initial_job_idx + i} waits in the queue for job "
+                f"{jobs[owner].job_id} (#{initial_job_idx + owner}, its rigid twin)"
+            )
         # Every job has ended before any failure is raised: the sweep returns once, whole.
         for job in jobs.values():
             job.wait()
@@ -87,8 +108,7 @@ class TwinOrderedSlurmLauncher(SlurmLauncher):
 
         assert self.hydra_context is not None and self.config is not None
         try:
-            cfg = self.hydra_context.config_loader.load_sweep_config(self.config,
-                                                                     list(overrides))
+            cfg = self.hydra_context.config_loader.load_sweep_config(self.config, list(overrides))
             with open_dict(cfg):  # Hydra's node is resolved only in the job itself
                 del cfg["hydra"]
             return twin_key(finalize(cfg))

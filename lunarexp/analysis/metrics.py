@@ -56,8 +56,9 @@ def path_length_m(base_xy: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(xy, axis=-2), axis=-1).sum(axis=-1)
 
 
-def low_passed_path(base_xy: np.ndarray, dt_s: float,
-                    window_s: float = DISTANCE_WINDOW_S) -> np.ndarray:
+def low_passed_path(
+    base_xy: np.ndarray, dt_s: float, window_s: float = DISTANCE_WINDOW_S
+) -> np.ndarray:
     """Centred moving average of the base path over ``window_s``, with its end points kept.
 
     The window spans the odd number of samples nearest ``window_s / dt_s`` (at least 1).
@@ -242,8 +243,11 @@ def traversal_metrics(
         leading shape (0-d for one rollout).
     """
     arrays = {
-        "base_xy": base_xy, "power_mech_w": power_mech_w, "power_total_w": power_total_w,
-        "cmd_vxy_base": cmd_vxy_base, "v_xy_base": v_xy_base,
+        "base_xy": base_xy,
+        "power_mech_w": power_mech_w,
+        "power_total_w": power_total_w,
+        "cmd_vxy_base": cmd_vxy_base,
+        "v_xy_base": v_xy_base,
     }
     lengths = {_as_float(a, name, min_ndim=2).shape[-2] for name, a in arrays.items()}
     if len(lengths) != 1:

@@ -195,8 +195,13 @@ def robot_power(terms: dict[str, np.ndarray], joint_axis: int = -1) -> dict[str,
     return {name: np.sum(value, axis=joint_axis) for name, value in terms.items()}
 
 
-JOINT_MEAN_COLUMNS = ("power_mech_w", "power_net_w", "torque_abs_mean_nm",
-                      "torque_sq_mean_nm2", "torque_abs_max_nm")
+JOINT_MEAN_COLUMNS = (
+    "power_mech_w",
+    "power_net_w",
+    "torque_abs_mean_nm",
+    "torque_sq_mean_nm2",
+    "torque_abs_max_nm",
+)
 """Keys of :meth:`JointIntervalMeans.means`, named as the ``joint_samples`` columns."""
 
 
@@ -255,6 +260,10 @@ class JointIntervalMeans:
         if self._count == 0:
             raise ValueError("no reading added since the last reset")
         k = float(self._count)
-        return {"power_mech_w": self._mech / k, "power_net_w": self._net / k,
-                "torque_abs_mean_nm": self._abs / k, "torque_sq_mean_nm2": self._sq / k,
-                "torque_abs_max_nm": self._max.copy()}
+        return {
+            "power_mech_w": self._mech / k,
+            "power_net_w": self._net / k,
+            "torque_abs_mean_nm": self._abs / k,
+            "torque_sq_mean_nm2": self._sq / k,
+            "torque_abs_max_nm": self._max.copy(),
+        }

@@ -80,7 +80,8 @@ def steady_window(
         raise ValueError("steady_window needs at least one trace")
     if not (dt_s > 0 and window_s > 0 and skip_s >= 0):
         raise ValueError(
-            f"need dt_s > 0, window_s > 0, skip_s >= 0; got {dt_s}, {window_s}, {skip_s}")
+            f"need dt_s > 0, window_s > 0, skip_s >= 0; got {dt_s}, {window_s}, {skip_s}"
+        )
     n_steps = min(len(c) for c in contacts)
     width = max(int(round(window_s / dt_s)), 1)
     if n_steps <= width:
@@ -106,6 +107,7 @@ def steady_window(
     return Window(
         start_step=int(starts[best]),
         stop_step=int(starts[best] + width),
-        stride_period_sd_s=tuple(float(np.sqrt(v[best])) if np.isfinite(v[best]) else float("nan")
-                                 for v in sds),
+        stride_period_sd_s=tuple(
+            float(np.sqrt(v[best])) if np.isfinite(v[best]) else float("nan") for v in sds
+        ),
     )

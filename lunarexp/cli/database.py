@@ -28,8 +28,7 @@ _DATABASE_KEYS = ("db", "db.url", "results_dir")
 
 def announce(prog: str, url: str, *notes: str) -> None:
     """Print ``prog: database URL[; note]...`` to stderr, the URL's password masked."""
-    print("; ".join((f"{prog}: database {display_url(url)}", *notes)), file=sys.stderr,
-          flush=True)
+    print("; ".join((f"{prog}: database {display_url(url)}", *notes)), file=sys.stderr, flush=True)
 
 
 def announce_run_database(prog: str, cfg) -> None:

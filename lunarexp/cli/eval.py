@@ -35,8 +35,9 @@ from lunarexp.db.location import results_folder
 # Every job of a sweep reads the database and run from here: launchers that start jobs in
 # other processes (joblib, submitit) pass the environment on.
 _ENV_DB, _ENV_RUN = "LUNAREXP_EVAL_DB", "LUNAREXP_EVAL_RUN"
-_USAGE = ("usage: lunarexp-eval [--db URL] --run ID[,ID...] [overrides] "
-          "(Hydra's -m, --cfg, --help apply)")
+_USAGE = (
+    "usage: lunarexp-eval [--db URL] --run ID[,ID...] [overrides] (Hydra's -m, --cfg, --help apply)"
+)
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
@@ -55,9 +56,14 @@ def _app(cfg: DictConfig) -> None:
             composed = finalize(cfg)
             engine = open_database(os.environ[_ENV_DB])
             for run_id in _run_ids(os.environ[_ENV_RUN]):
-                evaluate_stored_policy(engine, run_id, overrides, composed=composed,
-                                       force=bool(composed.force),
-                                       progress=bool(composed.runtime.progress))
+                evaluate_stored_policy(
+                    engine,
+                    run_id,
+                    overrides,
+                    composed=composed,
+                    force=bool(composed.force),
+                    progress=bool(composed.runtime.progress),
+                )
     finally:
         if engine is not None:
             engine.dispose()
@@ -75,8 +81,7 @@ def _beside_the_database(db: str, overrides: list[str]) -> list[str]:
     jobs write outside the database (Hydra's folder: their config and log) goes where
     ``--db`` is, not under the working directory's results/."""
     folder = results_folder(db)
-    if folder is None or any(o.lstrip("+~").split("=", 1)[0] == "results_dir"
-                             for o in overrides):
+    if folder is None or any(o.lstrip("+~").split("=", 1)[0] == "results_dir" for o in overrides):
         return []
     return [quoted_override("results_dir", str(folder))]
 
@@ -88,14 +93,18 @@ def main() -> None:
     parser.add_argument("--db")
     parser.add_argument("--run")
     known, rest = parser.parse_known_args(move_passwords_to_env(sys.argv[1:]))
-    asks_hydra = any(a in ("--help", "-h", "--hydra-help", "--info", "--cfg", "-c")
-                     or a.startswith("--cfg") for a in rest)
+    asks_hydra = any(
+        a in ("--help", "-h", "--hydra-help", "--info", "--cfg", "-c") or a.startswith("--cfg")
+        for a in rest
+    )
     if "--help" in rest or "-h" in rest:
         # Hydra's --help would describe training (conf/config.yaml's help): this tool's own.
-        print(f"{_USAGE}\n\n{__doc__.split(chr(10), 2)[2].strip()}\n\nOverrides are config "
-              "keys and groups as for lunarexp (`lunarexp --help` lists the groups; "
-              "`lunarexp-eval --db URL --run ID --cfg job [overrides]` prints the "
-              "evaluation's config).")
+        print(
+            f"{_USAGE}\n\n{__doc__.split(chr(10), 2)[2].strip()}\n\nOverrides are config "
+            "keys and groups as for lunarexp (`lunarexp --help` lists the groups; "
+            "`lunarexp-eval --db URL --run ID --cfg job [overrides]` prints the "
+            "evaluation's config)."
+        )
         sys.exit(0)
     if not asks_hydra:
         if known.run is None:

@@ -18,12 +18,14 @@ from lunarexp.db.credentials import move_passwords_to_env
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lunarexp-export", description=__doc__.split("\n")[0])
-    p.add_argument("--db", default=DEFAULT_DB_URL,
-                   help=f"database URL (default {DEFAULT_DB_URL})")
+    p.add_argument("--db", default=DEFAULT_DB_URL, help=f"database URL (default {DEFAULT_DB_URL})")
     p.add_argument("--run", type=int, required=True, help="run id")
     p.add_argument("--format", choices=("onnx", "jit"), required=True)
-    p.add_argument("--out", type=Path, help="output file (default: <artifact_dir>/export/"
-                   "policy_run<ID>.onnx or .pt)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help="output file (default: <artifact_dir>/export/policy_run<ID>.onnx or .pt)",
+    )
     return p
 
 

@@ -69,8 +69,9 @@ def exit_status(prog: str, rerun: str = "rerun the same command to resume") -> I
 
 
 def _want_traceback() -> bool:
-    return any(os.environ.get(k, "") not in ("", "0") for k in ("HYDRA_FULL_ERROR",
-                                                                  "LUNAREXP_TRACEBACK"))
+    return any(
+        os.environ.get(k, "") not in ("", "0") for k in ("HYDRA_FULL_ERROR", "LUNAREXP_TRACEBACK")
+    )
 
 
 def main() -> None:

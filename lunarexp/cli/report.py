@@ -31,55 +31,96 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lunarexp-report",
         description="Tables (traversal per scenario, gait, across seeds, outliers) and "
-                    "PNG figures from a lunarexp database; --html adds one page with all of "
-                    "it, run provenance and training curves included.",
+        "PNG figures from a lunarexp database; --html adds one page with all of "
+        "it, run provenance and training curves included.",
     )
-    parser.add_argument("--db", default=DEFAULT_DB_URL,
-                        help=f"database URL (default {DEFAULT_DB_URL})")
-    parser.add_argument("--format", choices=("markdown", "latex", "csv"), default="markdown",
-                        help="table format on stdout and in the files (default markdown)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="folder for the table files and PNGs (default: report/ beside a "
-                             "SQLite --db, e.g. results/report; results/report for a server)")
-    parser.add_argument("--where", default=None,
-                        help="filter on runs/rollouts columns, "
-                             "e.g. \"seed < 3 AND scenario = 'slow'\" or "
-                             "\"study_name = 'tune' AND trial_number = 3\"")
-    parser.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
-                        help="keep the runs whose stored config has this value at this dotted "
-                             "key (KEY!=VALUE: has not), e.g. scale.name=quick, "
-                             "terrain.name=flat, contact.zeta=2.15e7 (repeatable; all must "
-                             "hold)")
+    parser.add_argument(
+        "--db", default=DEFAULT_DB_URL, help=f"database URL (default {DEFAULT_DB_URL})"
+    )
+    parser.add_argument(
+        "--format",
+        choices=("markdown", "latex", "csv"),
+        default="markdown",
+        help="table format on stdout and in the files (default markdown)",
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="folder for the table files and PNGs (default: report/ beside a "
+        "SQLite --db, e.g. results/report; results/report for a server)",
+    )
+    parser.add_argument(
+        "--where",
+        default=None,
+        help="filter on runs/rollouts columns, "
+        "e.g. \"seed < 3 AND scenario = 'slow'\" or "
+        "\"study_name = 'tune' AND trial_number = 3\"",
+    )
+    parser.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keep the runs whose stored config has this value at this dotted "
+        "key (KEY!=VALUE: has not), e.g. scale.name=quick, "
+        "terrain.name=flat, contact.zeta=2.15e7 (repeatable; all must "
+        "hold)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="write the tables only")
-    parser.add_argument("--html", action="store_true",
-                        help="also write --out/report.html: one self-contained page (figures "
-                             "embedded, no network needed) with provenance, tables, training "
-                             "curves and figures")
-    parser.add_argument("--window", type=float, default=None, metavar="SECONDS",
-                        help="length of the trace figures' window of steady strides "
-                             "(default 4 s)")
-    parser.add_argument("--videos", action="store_true",
-                        help="also render one clip per contact model and scenario into --out "
-                             "(replayed from checkpoints; needs an offscreen GL backend), "
-                             "with a still of each on the --html page")
-    parser.add_argument("--rollout", type=int, action="append", metavar="ID",
-                        help="trace this rollout's traversal, next to the same scenario, seed and "
-                             "index under the other contact models (repeatable; default: per "
-                             "scenario the first traversal that no contact model fell in)")
-    parser.add_argument("--published", action="store_true",
-                        help="print and write only the comparison with the publication's two "
-                             "traversal tables: per scenario and metric its rigid and soft "
-                             "means, ours with the 95 %% interval of our paired soft - rigid "
-                             "differences, and whether the signs agree (no figures)")
-    parser.add_argument("--matrix", action="store_true",
-                        help="print and write only the transfer matrix: rows = ground trained "
-                             "on, columns = ground evaluated on (lunarexp-eval), falls, net "
-                             "tracking error, total energy and MCOT with 95 %% intervals over "
-                             "seeds and paired differences from home, and its heat maps")
-    parser.add_argument("--zeta", action="store_true",
-                        help="print and write only the soil sensitivity: energy, MCOT, "
-                             "tracking error, falls and mean sinkage against the evaluation "
-                             "zeta, one line per policy, presets marked")
+    parser.add_argument(
+        "--html",
+        action="store_true",
+        help="also write --out/report.html: one self-contained page (figures "
+        "embedded, no network needed) with provenance, tables, training "
+        "curves and figures",
+    )
+    parser.add_argument(
+        "--window",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="length of the trace figures' window of steady strides (default 4 s)",
+    )
+    parser.add_argument(
+        "--videos",
+        action="store_true",
+        help="also render one clip per contact model and scenario into --out "
+        "(replayed from checkpoints; needs an offscreen GL backend), "
+        "with a still of each on the --html page",
+    )
+    parser.add_argument(
+        "--rollout",
+        type=int,
+        action="append",
+        metavar="ID",
+        help="trace this rollout's traversal, next to the same scenario, seed and "
+        "index under the other contact models (repeatable; default: per "
+        "scenario the first traversal that no contact model fell in)",
+    )
+    parser.add_argument(
+        "--published",
+        action="store_true",
+        help="print and write only the comparison with the publication's two "
+        "traversal tables: per scenario and metric its rigid and soft "
+        "means, ours with the 95 %% interval of our paired soft - rigid "
+        "differences, and whether the signs agree (no figures)",
+    )
+    parser.add_argument(
+        "--matrix",
+        action="store_true",
+        help="print and write only the transfer matrix: rows = ground trained "
+        "on, columns = ground evaluated on (lunarexp-eval), falls, net "
+        "tracking error, total energy and MCOT with 95 %% intervals over "
+        "seeds and paired differences from home, and its heat maps",
+    )
+    parser.add_argument(
+        "--zeta",
+        action="store_true",
+        help="print and write only the soil sensitivity: energy, MCOT, "
+        "tracking error, falls and mean sinkage against the evaluation "
+        "zeta, one line per policy, presets marked",
+    )
     return parser
 
 
@@ -106,9 +147,11 @@ def _views(engine, flt, args) -> tuple[list, list]:
                 tables += view_tables
                 figures += view_figures
     if not tables:
-        raise EmptyReport("--published needs rollouts of rigid and of another contact, "
-                          "--matrix rollouts of completed evaluations, --zeta evaluations "
-                          "on granular ground")
+        raise EmptyReport(
+            "--published needs rollouts of rigid and of another contact, "
+            "--matrix rollouts of completed evaluations, --zeta evaluations "
+            "on granular ground"
+        )
     return tables, figures
 
 
@@ -162,9 +205,14 @@ def _figures_and_page(engine, report, flt, args, stills) -> tuple[list, Path | N
     with engine.connect() as conn:
         runs = run_listing(conn, run_ids=report.rollouts["run_id"].unique().tolist())
         runs["contact"] = runs["id"].map(selection.arms)
-        figures = report_figures(conn, report.rollouts, runs, args.rollout,
-                                 args.window or DEFAULT_WINDOW_S,
-                                 selection.published_refusal)
+        figures = report_figures(
+            conn,
+            report.rollouts,
+            runs,
+            args.rollout,
+            args.window or DEFAULT_WINDOW_S,
+            selection.published_refusal,
+        )
     page = None
     if args.html:
         from lunarexp.report.cross import cross_rollouts, transfer_report, zeta_report
@@ -172,13 +220,25 @@ def _figures_and_page(engine, report, flt, args, stills) -> tuple[list, Path | N
 
         # The page alone gets the cross-evaluation views (files: --matrix, --zeta).
         cross = cross_rollouts(engine, selection.filter)
-        (matrix, matrix_figures), (zeta, zeta_figures) = (transfer_report(cross),
-                                                          zeta_report(cross))
+        (matrix, matrix_figures), (zeta, zeta_figures) = (
+            transfer_report(cross),
+            zeta_report(cross),
+        )
         page = args.out / "report.html"
-        page.write_text(build_page(PageInput(
-            report, runs, [*figures, *matrix_figures, *zeta_figures], db_url=args.db,
-            where=flt.description or None, cross_tables=[*matrix, *zeta], stills=stills)),
-            encoding="utf-8")
+        page.write_text(
+            build_page(
+                PageInput(
+                    report,
+                    runs,
+                    [*figures, *matrix_figures, *zeta_figures],
+                    db_url=args.db,
+                    where=flt.description or None,
+                    cross_tables=[*matrix, *zeta],
+                    stills=stills,
+                )
+            ),
+            encoding="utf-8",
+        )
     return figures, page
 
 
@@ -197,8 +257,9 @@ def main(argv: list[str] | None = None) -> int:
     from lunarexp.report.tables import FILE_SUFFIXES
 
     if args.window is not None and not args.window > 0:
-        return _fail(f"--window {args.window}: must be a positive number of seconds",
-                     EXIT_BAD_INPUT)
+        return _fail(
+            f"--window {args.window}: must be a positive number of seconds", EXIT_BAD_INPUT
+        )
     try:
         flt = parse_filter(args.where, args.config)
     except FilterError as exc:
@@ -216,15 +277,17 @@ def main(argv: list[str] | None = None) -> int:
         if args.rollout and report is not None:
             missing = sorted(set(args.rollout) - set(report.rollouts["rollout_id"]))
             if missing:
-                return _fail(f"--rollout {missing}: no such rollout among the selected ones",
-                             EXIT_BAD_INPUT)
+                return _fail(
+                    f"--rollout {missing}: no such rollout among the selected ones", EXIT_BAD_INPUT
+                )
         args.out.mkdir(parents=True, exist_ok=True)
         texts = []
         for table in tables:
             text_ = render(table, args.format)
             (args.out / f"{table.name}{FILE_SUFFIXES[args.format]}").write_text(text_)
-            texts.append(f"# {table.name}: {table.title}\n{text_}" if args.format == "csv"
-                         else text_)
+            texts.append(
+                f"# {table.name}: {table.title}\n{text_}" if args.format == "csv" else text_
+            )
         clips, stills = [], []
         if args.videos:
             # Here only: rendering must pick its GL platform before MuJoCo first loads.
@@ -240,9 +303,12 @@ def main(argv: list[str] | None = None) -> int:
             for figure in figures:
                 figure.save(args.out)
         pngs = 0 if args.no_plots else len(figures)
-        print(f"lunarexp-report: {len(tables)} tables, {pngs} figures and "
-              f"{len(clips)} videos in {args.out}"
-              + (f"; page {page} with {len(figures)} figures" if page else ""), file=sys.stderr)
+        print(
+            f"lunarexp-report: {len(tables)} tables, {pngs} figures and "
+            f"{len(clips)} videos in {args.out}"
+            + (f"; page {page} with {len(figures)} figures" if page else ""),
+            file=sys.stderr,
+        )
         print_stdout("\n".join(texts))
     except EmptyReport as exc:
         return _fail(f"nothing to report: {exc} ({args.db})", EXIT_EMPTY)

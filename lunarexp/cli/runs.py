@@ -29,19 +29,34 @@ from lunarexp.db.credentials import move_passwords_to_env
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lunarexp-runs", description=__doc__.split("\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter,
-                                     epilog=__doc__.split("\n", 2)[2])
-    parser.add_argument("--db", default=DEFAULT_DB_URL,
-                        help=f"database URL (default {DEFAULT_DB_URL})")
-    parser.add_argument("--where", default=None,
-                        help="filter on runs/rollouts columns, "
-                             "e.g. \"status = 'failed' OR seed > 2\"")
-    parser.add_argument("--config", action="append", default=[], metavar="KEY=VALUE",
-                        help="keep the runs whose stored config has this value at this dotted "
-                             "key (KEY!=VALUE: has not), e.g. scale.name=quick (repeatable)")
-    parser.add_argument("--format", choices=("table", "csv", "json"), default="table",
-                        help="terminal table (default), CSV or JSON ({\"runs\": [...]})")
+    parser = argparse.ArgumentParser(
+        prog="lunarexp-runs",
+        description=__doc__.split("\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split("\n", 2)[2],
+    )
+    parser.add_argument(
+        "--db", default=DEFAULT_DB_URL, help=f"database URL (default {DEFAULT_DB_URL})"
+    )
+    parser.add_argument(
+        "--where",
+        default=None,
+        help="filter on runs/rollouts columns, e.g. \"status = 'failed' OR seed > 2\"",
+    )
+    parser.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="keep the runs whose stored config has this value at this dotted "
+        "key (KEY!=VALUE: has not), e.g. scale.name=quick (repeatable)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=("table", "csv", "json"),
+        default="table",
+        help='terminal table (default), CSV or JSON ({"runs": [...]})',
+    )
     return parser
 
 
@@ -65,8 +80,9 @@ def render_listing(runs: pd.DataFrame, fmt: str) -> str:
         return "no runs"
     if not display["error"].astype(bool).any():
         display = display.drop(columns="error")
-    return tabulate(display, headers="keys", tablefmt="simple", showindex=False,
-                    disable_numparse=True)
+    return tabulate(
+        display, headers="keys", tablefmt="simple", showindex=False, disable_numparse=True
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,15 +39,26 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=_PROG, description=__doc__.splitlines()[0])
     p.add_argument("step", choices=STEPS)
     p.add_argument("--db", required=True, help="database URL, e.g. sqlite:///results/study.db")
-    p.add_argument("--study", default=DEFAULT_STUDY,
-                   help=f"study definition in --study-dir (default {DEFAULT_STUDY})")
+    p.add_argument(
+        "--study",
+        default=DEFAULT_STUDY,
+        help=f"study definition in --study-dir (default {DEFAULT_STUDY})",
+    )
     p.add_argument("--study-dir", type=Path, default=STUDY_DIR)
     p.add_argument("--out", type=Path, help="folder of the effects tables")
     p.add_argument("--html", action="store_true", help="also write study.html")
-    p.add_argument("--no-gait", action="store_true",
-                   help="leave out duty factor, stride and slip (no foot-sample pass)")
-    p.add_argument("--run-override", action="append", default=[], metavar="KEY=VALUE",
-                   help="a lunarexp override for every run (repeatable)")
+    p.add_argument(
+        "--no-gait",
+        action="store_true",
+        help="leave out duty factor, stride and slip (no foot-sample pass)",
+    )
+    p.add_argument(
+        "--run-override",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a lunarexp override for every run (repeatable)",
+    )
     p.add_argument("overrides", nargs="*", help="study overrides, e.g. seeds=[10,11]")
     return p
 
@@ -57,8 +68,7 @@ def _location(db: str, run_overrides: list[str]) -> list[str]:
     database: the runs' run-irrelevant overrides."""
     extra = [quoted_override("db.url", db)]
     folder = results_folder(db)
-    if folder is not None and not any(o.split("=", 1)[0] == "results_dir"
-                                      for o in run_overrides):
+    if folder is not None and not any(o.split("=", 1)[0] == "results_dir" for o in run_overrides):
         extra.append(quoted_override("results_dir", str(folder)))
     return extra
 

@@ -43,15 +43,22 @@ class KeyboardCommand:
         self._lock = threading.Lock()
 
     def on_key(self, key: int) -> None:
-        moves = {_KEY_UP: (0, 1), _KEY_DOWN: (0, -1), _KEY_LEFT: (1, 1), _KEY_RIGHT: (1, -1),
-                 _KEY_Q: (2, 1), _KEY_E: (2, -1)}
+        moves = {
+            _KEY_UP: (0, 1),
+            _KEY_DOWN: (0, -1),
+            _KEY_LEFT: (1, 1),
+            _KEY_RIGHT: (1, -1),
+            _KEY_Q: (2, 1),
+            _KEY_E: (2, -1),
+        }
         with self._lock:
             if key == _KEY_SPACE:
                 self._cmd[:] = 0.0
             elif key in moves:
                 axis, sign = moves[key]
-                self._cmd[axis] = np.clip(self._cmd[axis] + sign * self.step[axis],
-                                          -self.limits[axis], self.limits[axis])
+                self._cmd[axis] = np.clip(
+                    self._cmd[axis] + sign * self.step[axis], -self.limits[axis], self.limits[axis]
+                )
 
     def value(self) -> np.ndarray:
         with self._lock:
@@ -61,8 +68,12 @@ class KeyboardCommand:
 def _command_limits(cfg) -> np.ndarray:
     """Largest |vx|, |vy|, |yaw rate| of the training commands (env.cmd_*_range)."""
     env = cfg.env
-    return np.array([max(abs(float(v)) for v in r)
-                     for r in (env.cmd_vx_range, env.cmd_vy_range, env.cmd_yaw_rate_range)])
+    return np.array(
+        [
+            max(abs(float(v)) for v in r)
+            for r in (env.cmd_vx_range, env.cmd_vy_range, env.cmd_yaw_rate_range)
+        ]
+    )
 
 
 def _run_viewer(engine, run_id: int) -> int:
@@ -104,14 +115,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lunarexp-view``; exit status 0 closed, 2 no display or a database
     that is missing or cannot be opened, 4 run missing."""
     p = argparse.ArgumentParser(prog="lunarexp-view", description=__doc__.split("\n")[0])
-    p.add_argument("--db", default=DEFAULT_DB_URL,
-                   help=f"database URL (default {DEFAULT_DB_URL})")
+    p.add_argument("--db", default=DEFAULT_DB_URL, help=f"database URL (default {DEFAULT_DB_URL})")
     p.add_argument("--run", type=int, required=True, help="run id")
     args = p.parse_args(move_passwords_to_env(sys.argv[1:] if argv is None else argv))
     if not has_display():
-        print("lunarexp-view: no display: neither DISPLAY nor WAYLAND_DISPLAY is set, so the "
-              "interactive viewer cannot open; use lunarexp-video instead (lunarexp-video "
-              f"--db {args.db} --run {args.run})", file=sys.stderr)
+        print(
+            "lunarexp-view: no display: neither DISPLAY nor WAYLAND_DISPLAY is set, so the "
+            "interactive viewer cannot open; use lunarexp-video instead (lunarexp-video "
+            f"--db {args.db} --run {args.run})",
+            file=sys.stderr,
+        )
         return EXIT_NO_DISPLAY
     from lunarexp.cli.database import open_record  # after the display check (see _run_viewer)
 

@@ -63,8 +63,9 @@ def _check_key(schema: DictConfig, key: str, adding: bool, groups: list[str]) ->
             where = ".".join(path) or "the config"
             siblings = [".".join([*path, k]) for k in node]
             hint = _nearest(".".join([*path, part]), siblings + (groups if i == 0 else []))
-            plus = (" (+ adds keys only inside open mappings such as reward.weights)"
-                    if adding else "")
+            plus = (
+                " (+ adds keys only inside open mappings such as reward.weights)" if adding else ""
+            )
             raise OverrideError(f"{key}: {where} has no key {part!r}{hint}{plus}")
         node = node[part]
         path.append(part)
@@ -85,7 +86,8 @@ def _check_in_presets(keys: list[str], choices: list[str]) -> None:
             if part not in node:
                 raise OverrideError(
                     f"{key}: {'.'.join(path)} has no key {part!r} in the chosen presets"
-                    f"{_nearest(part, [str(k) for k in node])}; to add it write +{key}=...")
+                    f"{_nearest(part, [str(k) for k in node])}; to add it write +{key}=..."
+                )
             node, path = node[part], [*path, part]
 
 
@@ -120,7 +122,8 @@ def check_overrides(overrides: Sequence[str], conf_dir: Path) -> None:
                 if value not in presets and value != "null":
                     raise OverrideError(
                         f"{key}={value}: no preset {value!r} in group {key} "
-                        f"(choices: {', '.join(presets)}){_nearest(value, presets)}")
+                        f"(choices: {', '.join(presets)}){_nearest(value, presets)}"
+                    )
             continue
         adding = override.type in (OverrideType.ADD, OverrideType.FORCE_ADD)
         if _check_key(schema, key, adding, groups) and not adding:

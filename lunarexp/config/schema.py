@@ -111,8 +111,10 @@ RUN_IRRELEVANT_KEYS: tuple[str, ...] = ("db", "force", "results_dir", "runtime",
 
 #: Keys added after runs were recorded, left out of the config hash while they hold this
 #: default: every run recorded before keeps its hash (and stays served from the database).
-HASH_OMITTED_AT_DEFAULT: dict[str, object] = {"curriculum.soil_phase_on_rigid": False,
-                                               "physics.train_rate_fraction": 1.0}
+HASH_OMITTED_AT_DEFAULT: dict[str, object] = {
+    "curriculum.soil_phase_on_rigid": False,
+    "physics.train_rate_fraction": 1.0,
+}
 
 
 def register_configs() -> None:

@@ -115,8 +115,9 @@ def contact_class(kind) -> type[ContactModel]:
     """The class of ``contact.kind`` (an enum member or its value)."""
     key = option_value(kind)
     if key not in CONTACT_MODELS:
-        raise KeyError(f"contact.kind {key!r}: no such contact model (known: "
-                       f"{', '.join(CONTACT_MODELS)})")
+        raise KeyError(
+            f"contact.kind {key!r}: no such contact model (known: {', '.join(CONTACT_MODELS)})"
+        )
     module, _, name = CONTACT_MODELS[key].partition(":")
     return getattr(importlib.import_module(module), name)
 
@@ -139,5 +140,6 @@ def trains_soil_phase(cfg) -> bool:
 
 def make_contact(cfg, num_envs: int) -> ContactModel:
     """The contact model of a composed config, for ``num_envs`` environments."""
-    return contact_class(cfg.contact.kind)(cfg.contact, cfg.robot, num_envs,
-                                           threads=int(cfg.runtime.sim_threads))
+    return contact_class(cfg.contact.kind)(
+        cfg.contact, cfg.robot, num_envs, threads=int(cfg.runtime.sim_threads)
+    )

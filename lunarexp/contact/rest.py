@@ -76,9 +76,22 @@ from lunarexp.contact.rft_kernel import (
 
 
 @njit(cache=False)
-def _choose_probes(pos_w, linvel_w, angvel_w, soil_normal_w, anchor_w, anchored, v_static_m_s,
-                   stiffness_n_m, damping_n_s_m, probe_linvel_w, probe_angvel_w, trial_force_w,
-                   normal_sign, stuck):
+def _choose_probes(
+    pos_w,
+    linvel_w,
+    angvel_w,
+    soil_normal_w,
+    anchor_w,
+    anchored,
+    v_static_m_s,
+    stiffness_n_m,
+    damping_n_s_m,
+    probe_linvel_w,
+    probe_angvel_w,
+    trial_force_w,
+    normal_sign,
+    stuck,
+):
     """Per foot: stuck or moving, and what RFT is evaluated with. Moving: the actual
     velocities, no normal probe. Stuck: the trial force t, the unit tangential probe u_t
     without spin and the normal probe's sign (+1 into the soil when t_n > 0)."""
@@ -110,9 +123,23 @@ def _choose_probes(pos_w, linvel_w, angvel_w, soil_normal_w, anchor_w, anchored,
 
 
 @njit(cache=False)
-def _resolve(force_w, torque_w, normal_force_w, depth_m, pos_w, linvel_w,
-             soil_normal_w, probe_linvel_w, trial_force_w, normal_sign, stuck, stiffness_n_m,
-             damping_n_s_m, anchor_w, anchored):
+def _resolve(
+    force_w,
+    torque_w,
+    normal_force_w,
+    depth_m,
+    pos_w,
+    linvel_w,
+    soil_normal_w,
+    probe_linvel_w,
+    trial_force_w,
+    normal_sign,
+    stuck,
+    stiffness_n_m,
+    damping_n_s_m,
+    anchor_w,
+    anchored,
+):
     """Per foot, in place: a stuck foot's force (each part sticking or slipping, no torque)
     from the probe forces the kernel wrote; then the anchor that reproduces the applied
     force."""
@@ -142,8 +169,9 @@ def _resolve(force_w, torque_w, normal_force_w, depth_m, pos_w, linvel_w,
                 force_w[b, i] = normal_sign[b] * carried_n * s_i + t_scale * tangential
                 torque_w[b, i] = 0.0
         for i in range(3):
-            anchor_w[b, i] = (pos_w[b, i]
-                              + (force_w[b, i] + damping_n_s_m * linvel_w[b, i]) / stiffness_n_m)
+            anchor_w[b, i] = (
+                pos_w[b, i] + (force_w[b, i] + damping_n_s_m * linvel_w[b, i]) / stiffness_n_m
+            )
         anchored[b] = True
 
 
@@ -172,8 +200,21 @@ class RestState:
         soil starts them from RFT."""
         self.anchored[feet] = False
 
-    def wrenches(self, faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_w, soil_point_w,
-                 soil_normal_w, zeta_n_m3, params: RFTParams, force_out, torque_out, depth_out):
+    def wrenches(
+        self,
+        faces: FacePack,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        zeta_n_m3,
+        params: RFTParams,
+        force_out,
+        torque_out,
+        depth_out,
+    ):
         """Soil wrench on each foot this substep, and the anchors advanced to it.
 
         Arguments as :func:`lunarexp.contact.rft_kernel.rft_foot_wrenches_packed` for B feet;
@@ -183,22 +224,63 @@ class RestState:
         k, c = float(params.stick_stiffness_n_m), float(params.stick_damping_n_s_m)
         pos_w, linvel_w, angvel_w, soil_normal_w = (
             np.ascontiguousarray(a, dtype=np.float64)
-            for a in (pos_w, linvel_w, angvel_w, soil_normal_w))
-        _choose_probes(pos_w, linvel_w, angvel_w, soil_normal_w, self.anchor_w, self.anchored,
-                       float(params.v_static_m_s), k, c, self._probe_linvel_w,
-                       self._probe_angvel_w, self._trial_w, self._normal_sign, self._stuck)
-        self.kernel(faces, pos_w, rotmat_w, self._probe_linvel_w, self._probe_angvel_w,
-                    soil_point_w, soil_normal_w, zeta_n_m3, params,
-                    force_out, torque_out, depth_out, self._normal_sign,
-                    self._normal_force_w)
-        _resolve(force_out, torque_out, self._normal_force_w, depth_out,
-                 pos_w, linvel_w, soil_normal_w, self._probe_linvel_w, self._trial_w,
-                 self._normal_sign, self._stuck, k, c, self.anchor_w, self.anchored)
+            for a in (pos_w, linvel_w, angvel_w, soil_normal_w)
+        )
+        _choose_probes(
+            pos_w,
+            linvel_w,
+            angvel_w,
+            soil_normal_w,
+            self.anchor_w,
+            self.anchored,
+            float(params.v_static_m_s),
+            k,
+            c,
+            self._probe_linvel_w,
+            self._probe_angvel_w,
+            self._trial_w,
+            self._normal_sign,
+            self._stuck,
+        )
+        self.kernel(
+            faces,
+            pos_w,
+            rotmat_w,
+            self._probe_linvel_w,
+            self._probe_angvel_w,
+            soil_point_w,
+            soil_normal_w,
+            zeta_n_m3,
+            params,
+            force_out,
+            torque_out,
+            depth_out,
+            self._normal_sign,
+            self._normal_force_w,
+        )
+        _resolve(
+            force_out,
+            torque_out,
+            self._normal_force_w,
+            depth_out,
+            pos_w,
+            linvel_w,
+            soil_normal_w,
+            self._probe_linvel_w,
+            self._trial_w,
+            self._normal_sign,
+            self._stuck,
+            k,
+            c,
+            self.anchor_w,
+            self.anchored,
+        )
         return force_out, torque_out, depth_out
 
 
-def compile_rest(notify=None, kernel=rft_foot_wrenches_packed,
-                 kernel_compiler=compile_kernel) -> bool:
+def compile_rest(
+    notify=None, kernel=rft_foot_wrenches_packed, kernel_compiler=compile_kernel
+) -> bool:
     """Compile the RFT kernel and this module's per-foot passes now unless this process
     already has (none is cached on disk); ``notify(message)`` is called first when it has
     to. ``kernel`` as for :class:`RestState`, ``kernel_compiler`` its compile function
@@ -210,7 +292,18 @@ def compile_rest(notify=None, kernel=rft_foot_wrenches_packed,
         notify("compiling the RFT kernel and the rest state (once per process; ~10 s on 2 cores)")
     kernel_compiler()
     one, zero = np.ones((1, 3)), np.zeros((1, 3))
-    RestState(1, kernel).wrenches(pack_faces(zero, [[0.0, 0.0, -1.0]], [1.0]), one,
-                                  np.eye(3)[None], one, one, zero, one, np.ones(1), RFTParams(),
-                                  np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1))
+    RestState(1, kernel).wrenches(
+        pack_faces(zero, [[0.0, 0.0, -1.0]], [1.0]),
+        one,
+        np.eye(3)[None],
+        one,
+        one,
+        zero,
+        one,
+        np.ones(1),
+        RFTParams(),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        np.zeros(1),
+    )
     return True

@@ -191,21 +191,52 @@ def _unit_stress_numpy(n, u, s, leading_cos_min):
 
 
 def rft_foot_wrenches_numpy(
-    centroid_b, normal_b, area_m2, pos_w, rotmat_w, linvel_w, angvel_w,
-    soil_point_w, soil_normal_w, zeta_n_m3, params: RFTParams = RFTParams(),
+    centroid_b,
+    normal_b,
+    area_m2,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    zeta_n_m3,
+    params: RFTParams = RFTParams(),
 ):
     """Vectorised numpy implementation of :func:`rft_foot_wrenches` (same arguments and
     returns), written independently with explicit atan2 angles and :func:`generic_alpha`.
     A reference for tests and the benchmark, about a thousand times slower than the kernel
     (benchmarks/rft_kernel.py)."""
-    return foot_wrenches_numpy(_unit_stress_numpy, centroid_b, normal_b, area_m2, pos_w,
-                               rotmat_w, linvel_w, angvel_w, soil_point_w, soil_normal_w,
-                               zeta_n_m3, params)
+    return foot_wrenches_numpy(
+        _unit_stress_numpy,
+        centroid_b,
+        normal_b,
+        area_m2,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        zeta_n_m3,
+        params,
+    )
 
 
-def foot_wrenches_numpy(unit_stress, centroid_b, normal_b, area_m2, pos_w, rotmat_w,
-                        linvel_w, angvel_w, soil_point_w, soil_normal_w, scale_n_m3,
-                        params: RFTParams = RFTParams()):
+def foot_wrenches_numpy(
+    unit_stress,
+    centroid_b,
+    normal_b,
+    area_m2,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    scale_n_m3,
+    params: RFTParams = RFTParams(),
+):
     """The numpy references' sum over faces in the world frame (arguments and returns of
     :func:`rft_foot_wrenches`, with ``scale_n_m3`` the medium's scale) for a model's
     ``unit_stress(n, u, s, leading_cos_min)``: its stress per unit of scale x |s_z| x depth
@@ -231,6 +262,7 @@ def foot_wrenches_numpy(unit_stress, centroid_b, normal_b, area_m2, pos_w, rotma
     force = seg.sum(axis=1)
     torque = np.cross(r, seg).sum(axis=1)
     magnitude = np.linalg.norm(force, axis=-1)
-    scale = np.where(magnitude > params.max_force_n,
-                     params.max_force_n / np.maximum(magnitude, 1e-300), 1.0)
+    scale = np.where(
+        magnitude > params.max_force_n, params.max_force_n / np.maximum(magnitude, 1e-300), 1.0
+    )
     return force * scale[:, None], torque * scale[:, None], np.max(np.maximum(depth, 0.0), axis=1)

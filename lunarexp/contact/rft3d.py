@@ -94,8 +94,7 @@ __all__ = [
 def xi_n_n_m3(density_kg_m3: float, gravity_m_s2: float, friction_angle_deg: float) -> float:
     """The paper's media scale xi_n = rho g (894 mu^3 - 386 mu^2 + 89 mu), N/m^3, with
     mu = tan(friction angle)."""
-    return xi_n_from_mu_n_m3(density_kg_m3, gravity_m_s2,
-                             np.tan(np.deg2rad(friction_angle_deg)))
+    return xi_n_from_mu_n_m3(density_kg_m3, gravity_m_s2, np.tan(np.deg2rad(friction_angle_deg)))
 
 
 def xi_n_from_mu_n_m3(density_kg_m3: float, gravity_m_s2: float, mu_internal: float) -> float:
@@ -123,8 +122,9 @@ def fitted_f(x1, x2, x3):
     """(f1, f2, f3) at the invariants (x1, x2, x3) (see the module docstring); numpy
     broadcasting."""
     x1, x2, x3 = (np.asarray(a, dtype=np.float64) for a in (x1, x2, x3))
-    terms = np.stack(np.broadcast_arrays(*(
-        x1 ** i * x2 ** j * x3 ** k for i, j, k in MONOMIALS)), axis=-1)
+    terms = np.stack(
+        np.broadcast_arrays(*(x1**i * x2**j * x3**k for i, j, k in MONOMIALS)), axis=-1
+    )
     return terms @ C1, terms @ C2, terms @ C3
 
 
@@ -160,9 +160,14 @@ def _unit_stress3d_numpy(n, u, s, leading_cos_min):
     use_t = t_len > 1e-9
     use_q = ~use_t & (q_len > 1e-9)
     r = np.where(
-        use_t[..., None], t / np.where(use_t, t_len, 1.0)[..., None],
-        np.where(use_q[..., None], q / np.where(use_q, q_len, 1.0)[..., None],
-                 te / np.linalg.norm(te, axis=-1, keepdims=True)))
+        use_t[..., None],
+        t / np.where(use_t, t_len, 1.0)[..., None],
+        np.where(
+            use_q[..., None],
+            q / np.where(use_q, q_len, 1.0)[..., None],
+            te / np.linalg.norm(te, axis=-1, keepdims=True),
+        ),
+    )
     theta = np.cross(s, r)
     n_r, n_t, n_z = dot(into, r), dot(into, theta), dot(into, s)
     beta = np.arctan2(np.hypot(n_r, n_t), -n_z)
@@ -174,12 +179,32 @@ def _unit_stress3d_numpy(n, u, s, leading_cos_min):
 
 
 def rft3d_foot_wrenches_numpy(
-    centroid_b, normal_b, area_m2, pos_w, rotmat_w, linvel_w, angvel_w,
-    soil_point_w, soil_normal_w, xi_n_n_m3, params: RFTParams = RFTParams(),
+    centroid_b,
+    normal_b,
+    area_m2,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    xi_n_n_m3,
+    params: RFTParams = RFTParams(),
 ):
     """Vectorised numpy implementation of :func:`rft3d_foot_wrenches` (same arguments and
     returns), written independently with explicit angles and :func:`generic_alpha3d`: a
     reference for tests."""
-    return foot_wrenches_numpy(_unit_stress3d_numpy, centroid_b, normal_b, area_m2, pos_w,
-                               rotmat_w, linvel_w, angvel_w, soil_point_w, soil_normal_w,
-                               xi_n_n_m3, params)
+    return foot_wrenches_numpy(
+        _unit_stress3d_numpy,
+        centroid_b,
+        normal_b,
+        area_m2,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        xi_n_n_m3,
+        params,
+    )

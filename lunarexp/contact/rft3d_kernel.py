@@ -25,23 +25,103 @@ from lunarexp.contact.rft_loop import (
 )
 
 MONOMIALS = (
-    (0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (2, 0, 0), (0, 2, 0), (0, 0, 2), (1, 1, 0),
-    (0, 1, 1), (1, 0, 1), (3, 0, 0), (0, 3, 0), (0, 0, 3), (1, 2, 0), (2, 1, 0), (0, 1, 2),
-    (0, 2, 1), (2, 0, 1), (1, 0, 2), (1, 1, 1),
+    (0, 0, 0),
+    (1, 0, 0),
+    (0, 1, 0),
+    (0, 0, 1),
+    (2, 0, 0),
+    (0, 2, 0),
+    (0, 0, 2),
+    (1, 1, 0),
+    (0, 1, 1),
+    (1, 0, 1),
+    (3, 0, 0),
+    (0, 3, 0),
+    (0, 0, 3),
+    (1, 2, 0),
+    (2, 1, 0),
+    (0, 1, 2),
+    (0, 2, 1),
+    (2, 0, 1),
+    (1, 0, 2),
+    (1, 1, 1),
 )
 """Exponents (i, j, k) of the monomials x1^i x2^j x3^k of the fitted cubics, in the order of
 the coefficient arrays."""
 
 # Fitted coefficients of f1, f2, f3 on MONOMIALS (provenance: lunarexp.contact.rft3d).
-C1 = np.array([0.00212, -0.02320, -0.20890, -0.43083, -0.00259, 0.48872, -0.00415, 0.07204,
-               -0.02750, -0.08772, 0.01992, -0.45961, 0.40799, -0.10107, -0.06576, 0.05664,
-               -0.09269, 0.01892, 0.01033, 0.15120])
-C2 = np.array([-0.06796, -0.10941, 0.04725, -0.06914, -0.05835, -0.65880, -0.11985, -0.25739,
-               -0.26834, 0.02692, -0.00736, 0.63758, 0.08997, 0.21069, 0.04748, 0.20406,
-               0.18519, 0.04934, 0.13527, -0.33207])
-C3 = np.array([-0.02634, -0.03436, 0.45256, 0.00835, 0.02553, -1.31290, -0.05532, 0.06790,
-               -0.16404, 0.02287, 0.02927, 0.95406, -0.00131, -0.11028, 0.01487, -0.02730,
-               0.10911, -0.04097, 0.07881, -0.27519])
+C1 = np.array(
+    [
+        0.00212,
+        -0.02320,
+        -0.20890,
+        -0.43083,
+        -0.00259,
+        0.48872,
+        -0.00415,
+        0.07204,
+        -0.02750,
+        -0.08772,
+        0.01992,
+        -0.45961,
+        0.40799,
+        -0.10107,
+        -0.06576,
+        0.05664,
+        -0.09269,
+        0.01892,
+        0.01033,
+        0.15120,
+    ]
+)
+C2 = np.array(
+    [
+        -0.06796,
+        -0.10941,
+        0.04725,
+        -0.06914,
+        -0.05835,
+        -0.65880,
+        -0.11985,
+        -0.25739,
+        -0.26834,
+        0.02692,
+        -0.00736,
+        0.63758,
+        0.08997,
+        0.21069,
+        0.04748,
+        0.20406,
+        0.18519,
+        0.04934,
+        0.13527,
+        -0.33207,
+    ]
+)
+C3 = np.array(
+    [
+        -0.02634,
+        -0.03436,
+        0.45256,
+        0.00835,
+        0.02553,
+        -1.31290,
+        -0.05532,
+        0.06790,
+        -0.16404,
+        0.02287,
+        0.02927,
+        0.95406,
+        -0.00131,
+        -0.11028,
+        0.01487,
+        -0.02730,
+        0.10911,
+        -0.04097,
+        0.07881,
+        -0.27519,
+    ]
+)
 
 _COEFFS_F32 = np.ascontiguousarray(np.stack([C1, C2, C3]), dtype=np.float32)
 
@@ -78,12 +158,28 @@ def _cubic(row, x1, x2, x3):
     cf = _COEFFS_F32
     x11, x22, x33 = x1 * x1, x2 * x2, x3 * x3
     x12, x23, x13 = x1 * x2, x2 * x3, x1 * x3
-    return (cf[row, 0] + cf[row, 1] * x1 + cf[row, 2] * x2 + cf[row, 3] * x3
-            + cf[row, 4] * x11 + cf[row, 5] * x22 + cf[row, 6] * x33 + cf[row, 7] * x12
-            + cf[row, 8] * x23 + cf[row, 9] * x13 + cf[row, 10] * (x11 * x1)
-            + cf[row, 11] * (x22 * x2) + cf[row, 12] * (x33 * x3) + cf[row, 13] * (x12 * x2)
-            + cf[row, 14] * (x12 * x1) + cf[row, 15] * (x23 * x3) + cf[row, 16] * (x23 * x2)
-            + cf[row, 17] * (x13 * x1) + cf[row, 18] * (x13 * x3) + cf[row, 19] * (x12 * x3))
+    return (
+        cf[row, 0]
+        + cf[row, 1] * x1
+        + cf[row, 2] * x2
+        + cf[row, 3] * x3
+        + cf[row, 4] * x11
+        + cf[row, 5] * x22
+        + cf[row, 6] * x33
+        + cf[row, 7] * x12
+        + cf[row, 8] * x23
+        + cf[row, 9] * x13
+        + cf[row, 10] * (x11 * x1)
+        + cf[row, 11] * (x22 * x2)
+        + cf[row, 12] * (x33 * x3)
+        + cf[row, 13] * (x12 * x2)
+        + cf[row, 14] * (x12 * x1)
+        + cf[row, 15] * (x23 * x3)
+        + cf[row, 16] * (x23 * x2)
+        + cf[row, 17] * (x13 * x1)
+        + cf[row, 18] * (x13 * x3)
+        + cf[row, 19] * (x12 * x3)
+    )
 
 
 @njit(inline="always")
@@ -105,8 +201,12 @@ def _face_stress(lead_min, n0, n1, n2, u0, u1, u2, s0, s1, s2, n_s):
     # Leading, moving faces only.
     speed = speed2 * inv_speed
     leads = (n_u > lead_min * speed) & (speed > _Z)
-    return (on_n * n0 + on_v * u0 - on_s * s0, on_n * n1 + on_v * u1 - on_s * s1,
-            on_n * n2 + on_v * u2 - on_s * s2, leads)
+    return (
+        on_n * n0 + on_v * u0 - on_s * s0,
+        on_n * n1 + on_v * u1 - on_s * s1,
+        on_n * n2 + on_v * u2 - on_s * s2,
+        leads,
+    )
 
 
 @njit(inline="always")
@@ -133,9 +233,22 @@ _foot_wrenches3d = build_foot_kernel(_face_stress, _probe_setup, _probe_force)
 
 
 def rft3d_foot_wrenches(
-    centroid_b, normal_b, area_m2, pos_w, rotmat_w, linvel_w, angvel_w, soil_point_w,
-    soil_normal_w, xi_n_n_m3, params: RFTParams = RFTParams(), force_out=None,
-    torque_out=None, depth_out=None, normal_sign=None, normal_force_out=None,
+    centroid_b,
+    normal_b,
+    area_m2,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    xi_n_n_m3,
+    params: RFTParams = RFTParams(),
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
     """3D-RFT force and torque on B identical mesh feet over locally planar soil.
 
@@ -145,22 +258,59 @@ def rft3d_foot_wrenches(
     with a fixed mesh packs once and calls :func:`rft3d_foot_wrenches_packed`.
     """
     return rft3d_foot_wrenches_packed(
-        pack_faces(centroid_b, normal_b, area_m2), pos_w, rotmat_w, linvel_w, angvel_w,
-        soil_point_w, soil_normal_w, xi_n_n_m3, params, force_out, torque_out, depth_out,
-        normal_sign, normal_force_out,
+        pack_faces(centroid_b, normal_b, area_m2),
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        xi_n_n_m3,
+        params,
+        force_out,
+        torque_out,
+        depth_out,
+        normal_sign,
+        normal_force_out,
     )
 
 
 def rft3d_foot_wrenches_packed(
-    faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_w, soil_point_w, soil_normal_w,
-    xi_n_n_m3, params: RFTParams = RFTParams(), force_out=None, torque_out=None,
-    depth_out=None, normal_sign=None, normal_force_out=None,
+    faces: FacePack,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    xi_n_n_m3,
+    params: RFTParams = RFTParams(),
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
     """:func:`rft3d_foot_wrenches` on faces packed by ``pack_faces`` (deterministic: one
     thread sums each foot in a fixed order)."""
-    return call_foot_kernel(_foot_wrenches3d, faces, pos_w, rotmat_w, linvel_w, angvel_w,
-                            soil_point_w, soil_normal_w, "xi_n_n_m3", xi_n_n_m3, params,
-                            force_out, torque_out, depth_out, normal_sign, normal_force_out)
+    return call_foot_kernel(
+        _foot_wrenches3d,
+        faces,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        "xi_n_n_m3",
+        xi_n_n_m3,
+        params,
+        force_out,
+        torque_out,
+        depth_out,
+        normal_sign,
+        normal_force_out,
+    )
 
 
 def compile_kernel3d(notify=None) -> bool:

@@ -25,8 +25,21 @@ from lunarexp.contact.rft_loop import (
 )
 
 __all__ = [
-    "A00", "A10", "B01", "B11", "BM11", "C01", "C11", "CHUNK_FACES", "CM11", "D10",
-    "FacePack", "RFTParams", "compile_kernel", "pack_faces", "rft_foot_wrenches",
+    "A00",
+    "A10",
+    "B01",
+    "B11",
+    "BM11",
+    "C01",
+    "C11",
+    "CHUNK_FACES",
+    "CM11",
+    "D10",
+    "FacePack",
+    "RFTParams",
+    "compile_kernel",
+    "pack_faces",
+    "rft_foot_wrenches",
     "rft_foot_wrenches_packed",
 ]
 
@@ -117,16 +130,17 @@ def _face_stress(lead_min, n0, n1, n2, u0, u1, u2, s0, s1, s2, n_s):
     rs = -_TWO * n_x * n_s * inv_r  # |n_xz| sin 2 beta
     # Li's series (see generic_alpha), regrouped by r, rc, rs; all times |n_xz|
     # (reference: generic_alpha(beta, gamma) times the in-plane area factor).
-    alpha_z = (r * (_A00 + _B01 * sin_g) + rc * (_A10 + (_B11 + _BM11) * sin_g)
-               + rs * cos_g * (_B11 - _BM11))
-    alpha_x = (cos_g * (_C01 * r + (_C11 + _CM11) * rc)
-               + rs * (_D10 + (_CM11 - _C11) * sin_g))
+    alpha_z = (
+        r * (_A00 + _B01 * sin_g)
+        + rc * (_A10 + (_B11 + _BM11) * sin_g)
+        + rs * cos_g * (_B11 - _BM11)
+    )
+    alpha_x = cos_g * (_C01 * r + (_C11 + _CM11) * rc) + rs * (_D10 + (_CM11 - _C11) * sin_g)
     # Leading, moving faces only (reference: leading_cos_min in _unit_stress_numpy,
     # "moving").
     leads = (n_u > lead_min * speed) & (speed > _Z) & (r2 > _EPS2)
     drag = alpha_x * inv_x
-    return (alpha_z * s0 - drag * x0, alpha_z * s1 - drag * x1, alpha_z * s2 - drag * x2,
-            leads)
+    return (alpha_z * s0 - drag * x0, alpha_z * s1 - drag * x1, alpha_z * s2 - drag * x2, leads)
 
 
 @njit(inline="always")
@@ -136,8 +150,7 @@ def _probe_setup(sign):
     so Li's stress is alpha_z s + 2 n_s (D10 + sign (C-11 - C11)) q with alpha_z = A00 +
     sign B01 + (A10 + sign (B11 + B-11)) cos 2 beta. Returns those three sign-dependent
     coefficients."""
-    return (_A00 + sign * _B01, _A10 + sign * (_B11 + _BM11),
-            _TWO * (_D10 + sign * (_CM11 - _C11)))
+    return (_A00 + sign * _B01, _A10 + sign * (_B11 + _BM11), _TWO * (_D10 + sign * (_CM11 - _C11)))
 
 
 @njit(inline="always")
@@ -146,17 +159,33 @@ def _probe_force(kn, probe, n0, n1, n2, s0, s1, s2, n_s):
     nz0, nz2, nxc = probe
     lift_n = kn * (nz0 + nz2 * (_TWO * n_s * n_s - _ONE))
     side_n = kn * nxc * n_s
-    return (lift_n * s0 + side_n * (n0 - n_s * s0), lift_n * s1 + side_n * (n1 - n_s * s1),
-            lift_n * s2 + side_n * (n2 - n_s * s2))
+    return (
+        lift_n * s0 + side_n * (n0 - n_s * s0),
+        lift_n * s1 + side_n * (n1 - n_s * s1),
+        lift_n * s2 + side_n * (n2 - n_s * s2),
+    )
 
 
 _foot_wrenches = build_foot_kernel(_face_stress, _probe_setup, _probe_force)
 
 
 def rft_foot_wrenches(
-    centroid_b, normal_b, area_m2, pos_w, rotmat_w, linvel_w, angvel_w, soil_point_w,
-    soil_normal_w, zeta_n_m3, params: RFTParams = RFTParams(), force_out=None,
-    torque_out=None, depth_out=None, normal_sign=None, normal_force_out=None,
+    centroid_b,
+    normal_b,
+    area_m2,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    zeta_n_m3,
+    params: RFTParams = RFTParams(),
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
     """RFT force and torque on B identical mesh feet over locally planar soil.
 
@@ -191,16 +220,38 @@ def rft_foot_wrenches(
     :func:`pack_faces` and calls :func:`rft_foot_wrenches_packed`.
     """
     return rft_foot_wrenches_packed(
-        pack_faces(centroid_b, normal_b, area_m2), pos_w, rotmat_w, linvel_w, angvel_w,
-        soil_point_w, soil_normal_w, zeta_n_m3, params, force_out, torque_out, depth_out,
-        normal_sign, normal_force_out,
+        pack_faces(centroid_b, normal_b, area_m2),
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        zeta_n_m3,
+        params,
+        force_out,
+        torque_out,
+        depth_out,
+        normal_sign,
+        normal_force_out,
     )
 
 
 def rft_foot_wrenches_packed(
-    faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_w, soil_point_w, soil_normal_w,
-    zeta_n_m3, params: RFTParams = RFTParams(), force_out=None, torque_out=None,
-    depth_out=None, normal_sign=None, normal_force_out=None,
+    faces: FacePack,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    zeta_n_m3,
+    params: RFTParams = RFTParams(),
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
 ):
     """:func:`rft_foot_wrenches` on faces packed by :func:`pack_faces` (same arguments and
     returns).
@@ -208,9 +259,24 @@ def rft_foot_wrenches_packed(
     Deterministic: each foot is summed by one thread in a fixed order, so the result does
     not depend on the number of numba threads.
     """
-    return call_foot_kernel(_foot_wrenches, faces, pos_w, rotmat_w, linvel_w, angvel_w,
-                            soil_point_w, soil_normal_w, "zeta_n_m3", zeta_n_m3, params,
-                            force_out, torque_out, depth_out, normal_sign, normal_force_out)
+    return call_foot_kernel(
+        _foot_wrenches,
+        faces,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        "zeta_n_m3",
+        zeta_n_m3,
+        params,
+        force_out,
+        torque_out,
+        depth_out,
+        normal_sign,
+        normal_force_out,
+    )
 
 
 def compile_kernel(notify=None) -> bool:

@@ -116,17 +116,23 @@ def _bounding_radius_m(chunk_centre_b, chunk_half_m):
     r_bound = 0.0
     for k in range(chunk_centre_b.shape[0]):
         cc, ch = chunk_centre_b[k], chunk_half_m[k]
-        r_bound = max(r_bound, np.sqrt((abs(cc[0]) + ch[0]) ** 2 + (abs(cc[1]) + ch[1]) ** 2
-                                       + (abs(cc[2]) + ch[2]) ** 2))
+        r_bound = max(
+            r_bound,
+            np.sqrt(
+                (abs(cc[0]) + ch[0]) ** 2 + (abs(cc[1]) + ch[1]) ** 2 + (abs(cc[2]) + ch[2]) ** 2
+            ),
+        )
     return r_bound
 
 
 @njit(inline="always")
 def _into_foot_frame(rot, x_w):
     """x_b = R^T x_w in float32 (rot: body -> world)."""
-    return (_F32(rot[0, 0] * x_w[0] + rot[1, 0] * x_w[1] + rot[2, 0] * x_w[2]),
-            _F32(rot[0, 1] * x_w[0] + rot[1, 1] * x_w[1] + rot[2, 1] * x_w[2]),
-            _F32(rot[0, 2] * x_w[0] + rot[1, 2] * x_w[1] + rot[2, 2] * x_w[2]))
+    return (
+        _F32(rot[0, 0] * x_w[0] + rot[1, 0] * x_w[1] + rot[2, 0] * x_w[2]),
+        _F32(rot[0, 1] * x_w[0] + rot[1, 1] * x_w[1] + rot[2, 1] * x_w[2]),
+        _F32(rot[0, 2] * x_w[0] + rot[1, 2] * x_w[1] + rot[2, 2] * x_w[2]),
+    )
 
 
 @njit(inline="always")
@@ -189,8 +195,24 @@ def _build_face_pass(face_stress, probe_force):
     per-foot values, returning the force, torque and probe sums in float32."""
 
     @njit(inline="always")
-    def face_pass(kx, ky, kz, kn0, kn1, kn2, karea, neg_height, s, v, w, stress_scale,
-                  soil_depth, lead_min, sign, probe):
+    def face_pass(
+        kx,
+        ky,
+        kz,
+        kn0,
+        kn1,
+        kn2,
+        karea,
+        neg_height,
+        s,
+        v,
+        w,
+        stress_scale,
+        soil_depth,
+        lead_min,
+        sign,
+        probe,
+    ):
         s0, s1, s2 = s
         v0, v1, v2 = v
         w0, w1, w2 = w
@@ -241,19 +263,37 @@ def build_foot_kernel(face_stress, probe_setup, probe_force):
     face_pass = _build_face_pass(face_stress, probe_force)
 
     @njit(parallel=True, fastmath=True, error_model="numpy", cache=False)
-    def foot_wrenches(soa, chunk_centre_b, chunk_half_m, pos_w, rotmat_w, linvel_w,
-                      angvel_w, soil_point_w, soil_normal_w, scale_n_m3, soil_depth_m,
-                      max_force_n, leading_cos_min, normal_sign, force_w, torque_w, depth_m,
-                      normal_force_w):
+    def foot_wrenches(
+        soa,
+        chunk_centre_b,
+        chunk_half_m,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        scale_n_m3,
+        soil_depth_m,
+        max_force_n,
+        leading_cos_min,
+        normal_sign,
+        force_w,
+        torque_w,
+        depth_m,
+        normal_force_w,
+    ):
         fcx, fcy, fcz, fnx, fny, fnz = soa[0], soa[1], soa[2], soa[3], soa[4], soa[5]
         farea = soa[6]
         r_bound = _bounding_radius_m(chunk_centre_b, chunk_half_m)
         soil_depth, lead_min = _F32(soil_depth_m), _F32(leading_cos_min)
         for b in prange(pos_w.shape[0]):
             sw, rot = soil_normal_w[b], rotmat_w[b]
-            height = ((pos_w[b, 0] - soil_point_w[b, 0]) * sw[0]
-                      + (pos_w[b, 1] - soil_point_w[b, 1]) * sw[1]
-                      + (pos_w[b, 2] - soil_point_w[b, 2]) * sw[2])
+            height = (
+                (pos_w[b, 0] - soil_point_w[b, 0]) * sw[0]
+                + (pos_w[b, 1] - soil_point_w[b, 1]) * sw[1]
+                + (pos_w[b, 2] - soil_point_w[b, 2]) * sw[2]
+            )
             f0 = f1 = f2 = m0 = m1 = m2 = 0.0
             p0 = p1 = p2 = 0.0  # normal probe
             deepest = 0.0
@@ -268,21 +308,38 @@ def build_foot_kernel(face_stress, probe_setup, probe_force):
                 # a near-upright foot, a run of the lowest bands); faces above the soil in it
                 # contribute exactly 0. Rows first, then the span: a row of the C-contiguous
                 # pack is contiguous and so is its slice (soa[i, lo:hi] types as strided).
-                g = face_pass(fcx[lo:hi], fcy[lo:hi], fcz[lo:hi], fnx[lo:hi], fny[lo:hi],
-                                 fnz[lo:hi], farea[lo:hi], _F32(-height), s,
-                                 _into_foot_frame(rot, linvel_w[b]),
-                                 _into_foot_frame(rot, angvel_w[b]),
-                                 _F32(scale_n_m3[b] * abs(sw[2])),  # the references' |s_z|
-                                 soil_depth, lead_min, sign, probe_setup(sign))
-                deepest = _deepest_m(soa, chunk_centre_b, chunk_half_m, height, s0, s1, s2,
-                                     floor)
+                g = face_pass(
+                    fcx[lo:hi],
+                    fcy[lo:hi],
+                    fcz[lo:hi],
+                    fnx[lo:hi],
+                    fny[lo:hi],
+                    fnz[lo:hi],
+                    farea[lo:hi],
+                    _F32(-height),
+                    s,
+                    _into_foot_frame(rot, linvel_w[b]),
+                    _into_foot_frame(rot, angvel_w[b]),
+                    _F32(scale_n_m3[b] * abs(sw[2])),  # the references' |s_z|
+                    soil_depth,
+                    lead_min,
+                    sign,
+                    probe_setup(sign),
+                )
+                deepest = _deepest_m(soa, chunk_centre_b, chunk_half_m, height, s0, s1, s2, floor)
                 # The whole wrench scaled to the force cap (references: scale), in float64.
                 f0, f1, f2 = _F64(g[0]), _F64(g[1]), _F64(g[2])
                 m0, m1, m2 = _F64(g[3]), _F64(g[4]), _F64(g[5])
                 p0, p1, p2 = _F64(g[6]), _F64(g[7]), _F64(g[8])
                 scale = _cap_scale(f0, f1, f2, max_force_n)
-                f0, f1, f2, m0, m1, m2 = (scale * f0, scale * f1, scale * f2, scale * m0,
-                                          scale * m1, scale * m2)
+                f0, f1, f2, m0, m1, m2 = (
+                    scale * f0,
+                    scale * f1,
+                    scale * f2,
+                    scale * m0,
+                    scale * m1,
+                    scale * m2,
+                )
                 scale = _cap_scale(p0, p1, p2, max_force_n)
                 p0, p1, p2 = scale * p0, scale * p1, scale * p2
             # Back to the world frame: x_w = R x_b.
@@ -304,16 +361,32 @@ def set_kernel_threads(threads: int) -> None:
         numba.set_num_threads(wanted)
 
 
-def call_foot_kernel(kernel, faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_w,
-                     soil_point_w, soil_normal_w, scale_name, scale_n_m3, params,
-                     force_out=None, torque_out=None, depth_out=None, normal_sign=None,
-                     normal_force_out=None):
+def call_foot_kernel(
+    kernel,
+    faces: FacePack,
+    pos_w,
+    rotmat_w,
+    linvel_w,
+    angvel_w,
+    soil_point_w,
+    soil_normal_w,
+    scale_name,
+    scale_n_m3,
+    params,
+    force_out=None,
+    torque_out=None,
+    depth_out=None,
+    normal_sign=None,
+    normal_force_out=None,
+):
     """Run a kernel of :func:`build_foot_kernel` on B feet: arguments checked and made
     float64 (``scale_name`` names the medium's scale in messages), optional outputs
     allocated; returns (force_w, torque_w, depth_m). Arguments, outputs and the normal
     probe as documented at ``rft_kernel.rft_foot_wrenches``."""
-    if (faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m))
-            or faces.soa.dtype != np.float32):
+    if (
+        faces.soa.shape != (7, CHUNK_FACES * len(faces.chunk_half_m))
+        or faces.soa.dtype != np.float32
+    ):
         raise ValueError("faces must come from pack_faces")
     n_feet = np.shape(pos_w)[0]
     pos_w = _as_f64("pos_w", pos_w, (n_feet, 3))
@@ -331,10 +404,26 @@ def call_foot_kernel(kernel, faces: FacePack, pos_w, rotmat_w, linvel_w, angvel_
     elif normal_force_out is None:
         raise ValueError("normal_sign needs normal_force_out")
     normal_sign = _as_f64("normal_sign", normal_sign, (n_feet,))
-    kernel(faces.soa, faces.chunk_centre_b, faces.chunk_half_m, pos_w, rotmat_w, linvel_w,
-           angvel_w, soil_point_w, soil_normal_w, scale_n_m3, float(params.soil_depth_m),
-           float(params.max_force_n), float(params.leading_cos_min), normal_sign, force_w,
-           torque_w, depth_m, normal_force_out)
+    kernel(
+        faces.soa,
+        faces.chunk_centre_b,
+        faces.chunk_half_m,
+        pos_w,
+        rotmat_w,
+        linvel_w,
+        angvel_w,
+        soil_point_w,
+        soil_normal_w,
+        scale_n_m3,
+        float(params.soil_depth_m),
+        float(params.max_force_n),
+        float(params.leading_cos_min),
+        normal_sign,
+        force_w,
+        torque_w,
+        depth_m,
+        normal_force_out,
+    )
     return force_w, torque_w, depth_m
 
 

@@ -59,15 +59,16 @@ class RFTContact(ContactModel):
     """The per-substep wrench function on packed faces (the granular model itself)."""
     kernel_compiler = staticmethod(compile_kernel)
 
-    def __init__(self, contact_cfg, robot_cfg, num_envs: int, threads: int = 0,
-                 num_feet: int = 4):
+    def __init__(self, contact_cfg, robot_cfg, num_envs: int, threads: int = 0, num_feet: int = 4):
         super().__init__(contact_cfg, robot_cfg, num_envs, threads)
         self.mesh = foot_mesh_from_config(contact_cfg, float(robot_cfg.foot_radius_m))
         self.faces = pack_faces(*mesh_faces(self.mesh))
         with during("the RFT kernel compile"):
-            compile_rest(notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr,
-                                                  flush=True),
-                         kernel=self.kernel, kernel_compiler=self.kernel_compiler)
+            compile_rest(
+                notify=lambda msg: print(f"[lunarexp] {msg}", file=sys.stderr, flush=True),
+                kernel=self.kernel,
+                kernel_compiler=self.kernel_compiler,
+            )
         self.params = rft_params(contact_cfg)
         self.soil_depth_m = float(contact_cfg.soil_depth_m)
         b = num_envs * num_feet
@@ -115,8 +116,7 @@ class RFTContact(ContactModel):
         for _ in range(substeps):
             pos, rot, linvel, angvel = view.foot_state()
             ground_z, ground_n = view.ground_under(pos)
-            wrench, depth = self.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
-                                          self.zeta)
+            wrench, depth = self.wrenches(pos, rot, linvel, angvel, ground_z, ground_n, self.zeta)
             view.apply_foot_wrench(wrench)
             view.substep()
             touch = view.foot_touch_n()
@@ -128,8 +128,16 @@ class RFTContact(ContactModel):
         # the fallback ground's normal force (touch sensor) where the foot went through the soil.
         return ContactStep(fz_sum / substeps, sink_max, bottomed)
 
-    def wrenches(self, foot_pos_w, foot_rotmat_w, foot_linvel_w, foot_angvel_w,
-                 ground_z_m, ground_normal_w, zeta_n_m3):
+    def wrenches(
+        self,
+        foot_pos_w,
+        foot_rotmat_w,
+        foot_linvel_w,
+        foot_angvel_w,
+        ground_z_m,
+        ground_normal_w,
+        zeta_n_m3,
+    ):
         """Arrays shaped (N, 4, ...) in; (wrench (N,4,6), sinkage (N,4)) out.
 
         ``ground_z_m`` (N, 4) and ``ground_normal_w`` (N, 4, 3): terrain under each foot.
@@ -148,10 +156,17 @@ class RFTContact(ContactModel):
         self.zeta_feet.reshape(n, k)[:] = zeta_n_m3[:, None]
         self.rest.wrenches(
             self.faces,
-            foot_pos_w.reshape(-1, 3), foot_rotmat_w.reshape(-1, 3, 3),
-            foot_linvel_w.reshape(-1, 3), foot_angvel_w.reshape(-1, 3),
-            soil_point.reshape(-1, 3), ground_normal_w.reshape(-1, 3),
-            self.zeta_feet, self.params, self.force_w, self.torque_w, self.depth_m,
+            foot_pos_w.reshape(-1, 3),
+            foot_rotmat_w.reshape(-1, 3, 3),
+            foot_linvel_w.reshape(-1, 3),
+            foot_angvel_w.reshape(-1, 3),
+            soil_point.reshape(-1, 3),
+            ground_normal_w.reshape(-1, 3),
+            self.zeta_feet,
+            self.params,
+            self.force_w,
+            self.torque_w,
+            self.depth_m,
         )
         self.wrench[..., :3] = self.force_w.reshape(n, k, 3)
         self.wrench[..., 3:] = self.torque_w.reshape(n, k, 3)

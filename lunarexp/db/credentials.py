@@ -54,7 +54,7 @@ def move_passwords_to_env(argv: Sequence[str]) -> list[str]:
     for i, arg in enumerate(out):
         for prefix in _URL_ARGS:
             if arg.startswith(prefix):
-                out[i] = prefix + _take(arg[len(prefix):])
+                out[i] = prefix + _take(arg[len(prefix) :])
         if arg == "--db" and i + 1 < len(out):
             out[i + 1] = _take(out[i + 1])
     return out

@@ -85,19 +85,37 @@ class EvaluationResolution:
 class EvaluationRegistry:
     """Evaluations in the ``evaluations`` table, seen from one process (``host``, ``pid``)."""
 
-    def __init__(self, engine: Engine, *, stale_after_s: float = DEFAULT_STALE_AFTER_S,
-                 host: str | None = None, pid: int | None = None) -> None:
+    def __init__(
+        self,
+        engine: Engine,
+        *,
+        stale_after_s: float = DEFAULT_STALE_AFTER_S,
+        host: str | None = None,
+        pid: int | None = None,
+    ) -> None:
         self.engine = engine
         self.stale_after_s = stale_after_s
         # One liveness rule for runs and evaluations: the run registry's.
-        self._runs = RunRegistry(engine, stale_after_s=stale_after_s,
-                                 host=host or socket.gethostname(), pid=pid or os.getpid())
+        self._runs = RunRegistry(
+            engine,
+            stale_after_s=stale_after_s,
+            host=host or socket.gethostname(),
+            pid=pid or os.getpid(),
+        )
         self.host, self.pid = self._runs.host, self._runs.pid
 
     # ---------------------------------------------------------------- resolve
-    def resolve(self, policy_run_id: int, eval_config_hash: str, eval_config: dict[str, Any],
-                contact: str, overrides: list[str], *, force: bool = False,
-                home: bool = False) -> EvaluationResolution:
+    def resolve(
+        self,
+        policy_run_id: int,
+        eval_config_hash: str,
+        eval_config: dict[str, Any],
+        contact: str,
+        overrides: list[str],
+        *,
+        force: bool = False,
+        home: bool = False,
+    ) -> EvaluationResolution:
         """Decide what this process does with this evaluation; claim it if it is ours.
 
         - completed, not ``force``: "cached", nothing changes;
@@ -109,10 +127,14 @@ class EvaluationRegistry:
         ``home`` marks a run's post-training evaluation (see :class:`Evaluation`).
         """
         commit, dirty = code_version()
-        claim = {"eval_config": without_url_password(eval_config), "contact": contact,
-                 "overrides": list(overrides),
-                 "code_commit": commit, "code_dirty": dirty,
-                 "code_version": code_version_label(commit, dirty)}
+        claim = {
+            "eval_config": without_url_password(eval_config),
+            "contact": contact,
+            "overrides": list(overrides),
+            "code_commit": commit,
+            "code_dirty": dirty,
+            "code_version": code_version_label(commit, dirty),
+        }
         key = (int(policy_run_id), eval_config_hash)
         for _ in range(20):
             try:
@@ -121,92 +143,135 @@ class EvaluationRegistry:
                 continue  # another process inserted the same key first; look again
             if resolution is not None:
                 return resolution
-        raise RuntimeError(f"could not resolve evaluation {eval_config_hash[:10]} of run "
-                           f"{policy_run_id}: state kept changing")
+        raise RuntimeError(
+            f"could not resolve evaluation {eval_config_hash[:10]} of run "
+            f"{policy_run_id}: state kept changing"
+        )
 
-    def _resolve_once(self, key: tuple[int, str], claim: dict[str, Any], force: bool,
-                      home: bool) -> EvaluationResolution | None:
+    def _resolve_once(
+        self, key: tuple[int, str], claim: dict[str, Any], force: bool, home: bool
+    ) -> EvaluationResolution | None:
         """One attempt in one transaction; None means "state changed, try again"."""
         with begin_write(self.engine) as conn:
             row = self._find(conn, *key)
             if row is None:
                 evaluation_id = conn.execute(
                     insert(_evaluations)
-                    .values(**claim, **self._owner(), policy_run_id=key[0],
-                            eval_config_hash=key[1], home=home, status="running",
-                            created_at=server_now())
+                    .values(
+                        **claim,
+                        **self._owner(),
+                        policy_run_id=key[0],
+                        eval_config_hash=key[1],
+                        home=home,
+                        status="running",
+                        created_at=server_now(),
+                    )
                     .returning(_evaluations.c.id)
                 ).scalar_one()
-                return EvaluationResolution("new", self._get(conn, evaluation_id),
-                                            "no evaluation with this config")
+                return EvaluationResolution(
+                    "new", self._get(conn, evaluation_id), "no evaluation with this config"
+                )
             if row.status == "completed":
                 if not force:
                     return EvaluationResolution("cached", row, "completed before")
                 return self._claim(conn, row, claim, "new", "forced rerun")
             if row.status == "running":
-                dead_reason = self._runs._dead_reason(row, read_server_now(conn),
-                                                      self.stale_after_s)
+                dead_reason = self._runs._dead_reason(
+                    row, read_server_now(conn), self.stale_after_s
+                )
                 if dead_reason is None:
                     return EvaluationResolution(
-                        "wait", row, f"running in process {row.pid} on {row.host}")
+                        "wait", row, f"running in process {row.pid} on {row.host}"
+                    )
                 if not self._mark_failed(conn, row, dead_reason):
                     return None
                 return self._claim(conn, self._get(conn, row.id), claim, "resume", dead_reason)
             return self._claim(conn, row, claim, "resume", f"was {row.status}")
 
-    def claim_home(self, run_id: int, eval_config_hash: str, eval_config: dict[str, Any],
-                   contact: str) -> EvaluationRecord:
+    def claim_home(
+        self, run_id: int, eval_config_hash: str, eval_config: dict[str, Any], contact: str
+    ) -> EvaluationRecord:
         """Claim the home evaluation of run ``run_id`` for this process, whatever its state
         (inserted if absent), its earlier rollouts deleted: the process that owns a run
         owns its home evaluation."""
         commit, dirty = code_version()
-        values = {"eval_config": without_url_password(eval_config),
-                  "eval_config_hash": eval_config_hash,
-                  "contact": contact, "overrides": [], "home": True, "code_commit": commit,
-                  "code_dirty": dirty, "code_version": code_version_label(commit, dirty),
-                  **self._owner(), "status": "running", "error": None, "finished_at": None}
+        values = {
+            "eval_config": without_url_password(eval_config),
+            "eval_config_hash": eval_config_hash,
+            "contact": contact,
+            "overrides": [],
+            "home": True,
+            "code_commit": commit,
+            "code_dirty": dirty,
+            "code_version": code_version_label(commit, dirty),
+            **self._owner(),
+            "status": "running",
+            "error": None,
+            "finished_at": None,
+        }
 
         def run() -> EvaluationRecord:
             with begin_write(self.engine) as conn:
-                row = conn.execute(select(_evaluations.c.id).where(
-                    _evaluations.c.policy_run_id == run_id, _evaluations.c.home)).first()
+                row = conn.execute(
+                    select(_evaluations.c.id).where(
+                        _evaluations.c.policy_run_id == run_id, _evaluations.c.home
+                    )
+                ).first()
                 row = row or self._find(conn, int(run_id), eval_config_hash)
                 if row is None:
                     evaluation_id = conn.execute(
                         insert(_evaluations)
                         .values(**values, policy_run_id=run_id, created_at=server_now())
-                        .returning(_evaluations.c.id)).scalar_one()
+                        .returning(_evaluations.c.id)
+                    ).scalar_one()
                 else:
                     evaluation_id = row.id
-                    conn.execute(update(_evaluations).where(_evaluations.c.id == row.id)
-                                 .values(**values))
+                    conn.execute(
+                        update(_evaluations).where(_evaluations.c.id == row.id).values(**values)
+                    )
                     delete_evaluation_rollouts(conn, evaluation_id)
                 return self._get(conn, evaluation_id)
 
         return with_retry(run)
 
-    def _claim(self, conn: Connection, row: EvaluationRecord, values: dict[str, Any],
-               action: Action, reason: str) -> EvaluationResolution | None:
+    def _claim(
+        self,
+        conn: Connection,
+        row: EvaluationRecord,
+        values: dict[str, Any],
+        action: Action,
+        reason: str,
+    ) -> EvaluationResolution | None:
         result = conn.execute(
             update(_evaluations)
             .where(_evaluations.c.id == row.id, _evaluations.c.status == row.status)
-            .values(**values, **self._owner(), status="running", error=None, finished_at=None))
+            .values(**values, **self._owner(), status="running", error=None, finished_at=None)
+        )
         if result.rowcount != 1:
             return None
         delete_evaluation_rollouts(conn, row.id)
         return EvaluationResolution(action, self._get(conn, row.id), reason)
 
     def _owner(self) -> dict[str, Any]:
-        return {"host": self.host, "pid": self.pid,
-                "pid_start_ticks": self._runs._pid_start_ticks,
-                "started_at": server_now(), "heartbeat_at": server_now()}
+        return {
+            "host": self.host,
+            "pid": self.pid,
+            "pid_start_ticks": self._runs._pid_start_ticks,
+            "started_at": server_now(),
+            "heartbeat_at": server_now(),
+        }
 
     def _mark_failed(self, conn: Connection, row: EvaluationRecord, error: str) -> bool:
         result = conn.execute(
             update(_evaluations)
-            .where(_evaluations.c.id == row.id, _evaluations.c.status == "running",
-                   _evaluations.c.host == row.host, _evaluations.c.pid == row.pid)
-            .values(status="failed", error=error, finished_at=server_now()))
+            .where(
+                _evaluations.c.id == row.id,
+                _evaluations.c.status == "running",
+                _evaluations.c.host == row.host,
+                _evaluations.c.pid == row.pid,
+            )
+            .values(status="failed", error=error, finished_at=server_now())
+        )
         if result.rowcount == 1:
             log.warning("evaluation %d marked failed: %s", row.id, error)
         return result.rowcount == 1
@@ -214,8 +279,7 @@ class EvaluationRegistry:
     # ---------------------------------------------------------------- owner updates
     def heartbeat(self, evaluation_id: int) -> bool:
         """Refresh heartbeat_at of an evaluation this process owns; False if it lost it."""
-        return self._update_owned(evaluation_id, {"heartbeat_at": server_now()},
-                                  running_only=True)
+        return self._update_owned(evaluation_id, {"heartbeat_at": server_now()}, running_only=True)
 
     def complete(self, evaluation_id: int) -> None:
         """Mark the evaluation completed (it is then "cached" for later resolves)."""
@@ -230,25 +294,41 @@ class EvaluationRegistry:
         self._finish(evaluation_id, "interrupted", reason)
 
     def _finish(self, evaluation_id: int, status: str, error: str | None) -> None:
-        values = {"status": status, "error": error, "finished_at": server_now(),
-                  "heartbeat_at": server_now()}
+        values = {
+            "status": status,
+            "error": error,
+            "finished_at": server_now(),
+            "heartbeat_at": server_now(),
+        }
         updated = self._update_owned(evaluation_id, values, drop_rollouts=status != "completed")
         if not updated:
             raise LostEvaluationError(
                 f"evaluation {evaluation_id} is not owned by process {self.pid} on host "
-                f"{self.host} (absent, or claimed by another process)")
+                f"{self.host} (absent, or claimed by another process)"
+            )
 
-    def _update_owned(self, evaluation_id: int, values: dict[str, Any], *,
-                      running_only: bool = False, drop_rollouts: bool = False) -> bool:
-        conditions = [_evaluations.c.id == evaluation_id, _evaluations.c.host == self.host,
-                      _evaluations.c.pid == self.pid]
+    def _update_owned(
+        self,
+        evaluation_id: int,
+        values: dict[str, Any],
+        *,
+        running_only: bool = False,
+        drop_rollouts: bool = False,
+    ) -> bool:
+        conditions = [
+            _evaluations.c.id == evaluation_id,
+            _evaluations.c.host == self.host,
+            _evaluations.c.pid == self.pid,
+        ]
         if running_only:
             conditions.append(_evaluations.c.status == "running")
 
         def run() -> bool:
             with begin_write(self.engine) as conn:
-                updated = conn.execute(
-                    update(_evaluations).where(*conditions).values(**values)).rowcount == 1
+                updated = (
+                    conn.execute(update(_evaluations).where(*conditions).values(**values)).rowcount
+                    == 1
+                )
                 if updated and drop_rollouts:
                     delete_evaluation_rollouts(conn, evaluation_id)
                 return updated
@@ -266,8 +346,9 @@ class EvaluationRegistry:
         with self.engine.connect() as conn:
             return self._find(conn, int(policy_run_id), eval_config_hash)
 
-    def wait_for(self, evaluation_id: int, poll_s: float = 2.0,
-                 timeout_s: float | None = None) -> str:
+    def wait_for(
+        self, evaluation_id: int, poll_s: float = 2.0, timeout_s: float | None = None
+    ) -> str:
         """Poll until the evaluation leaves "running"; returns its final status. A dead
         owner gets it marked failed ("failed" is returned). ``TimeoutError`` after
         ``timeout_s`` (None: wait forever)."""
@@ -286,8 +367,7 @@ class EvaluationRegistry:
                 with_retry(lambda: self._mark_failed_tx(row, reason))  # noqa: B023
                 continue
             if deadline is not None and time.monotonic() > deadline:
-                raise TimeoutError(f"evaluation {evaluation_id} still running after "
-                                   f"{timeout_s} s")
+                raise TimeoutError(f"evaluation {evaluation_id} still running after {timeout_s} s")
             time.sleep(poll_s)
 
     def _mark_failed_tx(self, row: EvaluationRecord, reason: str) -> bool:
@@ -295,18 +375,30 @@ class EvaluationRegistry:
             return self._mark_failed(conn, row, reason)
 
     @staticmethod
-    def _find(conn: Connection, policy_run_id: int, eval_config_hash: str
-              ) -> EvaluationRecord | None:
-        row = conn.execute(select(_evaluations).where(
-            _evaluations.c.policy_run_id == policy_run_id,
-            _evaluations.c.eval_config_hash == eval_config_hash)).mappings().first()
+    def _find(
+        conn: Connection, policy_run_id: int, eval_config_hash: str
+    ) -> EvaluationRecord | None:
+        row = (
+            conn.execute(
+                select(_evaluations).where(
+                    _evaluations.c.policy_run_id == policy_run_id,
+                    _evaluations.c.eval_config_hash == eval_config_hash,
+                )
+            )
+            .mappings()
+            .first()
+        )
         return None if row is None else _record(row)
 
     @staticmethod
-    def _get(conn: Connection, evaluation_id: int, *, required: bool = True
-             ) -> EvaluationRecord | None:
-        row = conn.execute(select(_evaluations).where(
-            _evaluations.c.id == evaluation_id)).mappings().first()
+    def _get(
+        conn: Connection, evaluation_id: int, *, required: bool = True
+    ) -> EvaluationRecord | None:
+        row = (
+            conn.execute(select(_evaluations).where(_evaluations.c.id == evaluation_id))
+            .mappings()
+            .first()
+        )
         if row is None and required:
             raise KeyError(f"no evaluation with id {evaluation_id}")
         return None if row is None else _record(row)
@@ -319,12 +411,16 @@ def _record(row: Any) -> EvaluationRecord:
 def home_rollout():
     """SQLAlchemy condition on :class:`~lunarexp.db.models.Rollout`: as
     :func:`home_evaluation_sql`."""
-    return or_(Rollout.evaluation_id.is_(None),
-               Rollout.evaluation_id.in_(select(_evaluations.c.id).where(_evaluations.c.home)))
+    return or_(
+        Rollout.evaluation_id.is_(None),
+        Rollout.evaluation_id.in_(select(_evaluations.c.id).where(_evaluations.c.home)),
+    )
 
 
 def home_evaluation_sql(rollout_alias: str = "ro") -> str:
     """SQL condition on a ``rollouts`` alias: the rollout belongs to its run's home
     evaluation (or to no evaluation: written outside one, which counts as home)."""
-    return (f"({rollout_alias}.evaluation_id IS NULL OR {rollout_alias}.evaluation_id IN "
-            "(SELECT he.id FROM evaluations he WHERE he.home))")
+    return (
+        f"({rollout_alias}.evaluation_id IS NULL OR {rollout_alias}.evaluation_id IN "
+        "(SELECT he.id FROM evaluations he WHERE he.home))"
+    )

@@ -42,8 +42,12 @@ def sqlite_file(url: str) -> Path | None:
     an unparsable URL."""
     parsed = parse_url(url)
     database = parsed.database
-    if (parsed.get_backend_name() != "sqlite" or not database or database == ":memory:"
-            or database.startswith("file:")):
+    if (
+        parsed.get_backend_name() != "sqlite"
+        or not database
+        or database == ":memory:"
+        or database.startswith("file:")
+    ):
         return None
     return Path(database).expanduser()
 

@@ -41,20 +41,24 @@ def _add_rollout_moments(conn: Connection) -> None:
     ddl = ",\n".join(
         f"{name} BIGINT NOT NULL" if name.endswith("_n") else f"{name} FLOAT" for name in columns
     )
-    conn.execute(text(f"""
+    conn.execute(
+        text(f"""
         CREATE TABLE rollout_moments (
             rollout_id INTEGER NOT NULL,
             {ddl},
             PRIMARY KEY (rollout_id),
             FOREIGN KEY (rollout_id) REFERENCES rollouts (id) ON DELETE CASCADE
         )
-    """))
+    """)
+    )
     names = ", ".join(columns)
-    conn.execute(text(
-        f"INSERT INTO rollout_moments (rollout_id, {names}) "
-        f"SELECT rollout_id, {names} FROM "
-        f"({rollout_moments_sql('SELECT id FROM rollouts', physics_columns=False)}) m"
-    ))
+    conn.execute(
+        text(
+            f"INSERT INTO rollout_moments (rollout_id, {names}) "
+            f"SELECT rollout_id, {names} FROM "
+            f"({rollout_moments_sql('SELECT id FROM rollouts', physics_columns=False)}) m"
+        )
+    )
 
 
 def _add_rollout_diverged(conn: Connection) -> None:
@@ -63,11 +67,21 @@ def _add_rollout_diverged(conn: Connection) -> None:
 
 
 _V4_COLUMNS = {
-    "rollouts": [("start_x_m", "FLOAT"), ("start_y_m", "FLOAT"), ("start_yaw_rad", "FLOAT"),
-                 ("friction", "FLOAT"), ("path_length_m", "FLOAT"),
-                 ("bottomed_fraction", "FLOAT"), ("power_sampling", "VARCHAR(16)")],
-    "joint_samples": [("torque_abs_mean_nm", "FLOAT"), ("torque_abs_max_nm", "FLOAT"),
-                      ("torque_sq_mean_nm2", "FLOAT"), ("power_net_w", "FLOAT")],
+    "rollouts": [
+        ("start_x_m", "FLOAT"),
+        ("start_y_m", "FLOAT"),
+        ("start_yaw_rad", "FLOAT"),
+        ("friction", "FLOAT"),
+        ("path_length_m", "FLOAT"),
+        ("bottomed_fraction", "FLOAT"),
+        ("power_sampling", "VARCHAR(16)"),
+    ],
+    "joint_samples": [
+        ("torque_abs_mean_nm", "FLOAT"),
+        ("torque_abs_max_nm", "FLOAT"),
+        ("torque_sq_mean_nm2", "FLOAT"),
+        ("power_net_w", "FLOAT"),
+    ],
     "foot_samples": [("bottomed", "BOOLEAN")],
 }
 
@@ -93,12 +107,34 @@ def _dialect_types(conn: Connection) -> tuple[str, str, str]:
     """(id, JSON, time) column spellings of ``conn``'s dialect (SQLite's for others)."""
     return _DIALECT_TYPES.get(conn.dialect.name, _DIALECT_TYPES["sqlite"])
 
+
 # The columns rollouts had at version 4, in the order the v5 SQLite table keeps them.
 _V4_ROLLOUT_COLUMNS = (
-    "id", "run_id", "scenario", '"index"', "eval_seed", "cmd_vx_m_s", "cmd_vy_m_s",
-    "cmd_yaw_rate_rad_s", "duration_s", "dt_s", "distance_m", "mech_energy_j", "total_energy_j",
-    "mcot", "tracking_error", "net_tracking_error", "fell", "diverged", "start_x_m", "start_y_m",
-    "start_yaw_rad", "friction", "path_length_m", "bottomed_fraction", "power_sampling",
+    "id",
+    "run_id",
+    "scenario",
+    '"index"',
+    "eval_seed",
+    "cmd_vx_m_s",
+    "cmd_vy_m_s",
+    "cmd_yaw_rate_rad_s",
+    "duration_s",
+    "dt_s",
+    "distance_m",
+    "mech_energy_j",
+    "total_energy_j",
+    "mcot",
+    "tracking_error",
+    "net_tracking_error",
+    "fell",
+    "diverged",
+    "start_x_m",
+    "start_y_m",
+    "start_yaw_rad",
+    "friction",
+    "path_length_m",
+    "bottomed_fraction",
+    "power_sampling",
     "created_at",
 )
 _V5_SQLITE_ROLLOUTS = """
@@ -137,9 +173,11 @@ def _add_evaluations(conn: Connection) -> None:
     """
     dialect = conn.dialect.name
     id_type, json_type, time_type = _dialect_types(conn)
-    statuses = ", ".join(f"'{s}'" for s in ("pending", "running", "completed", "failed",
-                                            "interrupted"))
-    conn.execute(text(f"""
+    statuses = ", ".join(
+        f"'{s}'" for s in ("pending", "running", "completed", "failed", "interrupted")
+    )
+    conn.execute(
+        text(f"""
         CREATE TABLE evaluations (
             id {id_type}, policy_run_id INTEGER NOT NULL, eval_config {json_type} NOT NULL,
             eval_config_hash VARCHAR(64) NOT NULL, contact VARCHAR(32) NOT NULL,
@@ -153,10 +191,13 @@ def _add_evaluations(conn: Connection) -> None:
             CONSTRAINT uq_evaluations_run_hash UNIQUE (policy_run_id, eval_config_hash),
             FOREIGN KEY (policy_run_id) REFERENCES runs (id) ON DELETE CASCADE
         )
-    """))
-    conn.execute(text(
-        "CREATE UNIQUE INDEX uq_evaluations_home ON evaluations (policy_run_id) WHERE home"))
-    conn.execute(text("""
+    """)
+    )
+    conn.execute(
+        text("CREATE UNIQUE INDEX uq_evaluations_home ON evaluations (policy_run_id) WHERE home")
+    )
+    conn.execute(
+        text("""
         INSERT INTO evaluations (policy_run_id, eval_config, eval_config_hash, contact, home,
                                  overrides, status, code_version, code_commit, code_dirty,
                                  host, pid, pid_start_ticks, created_at, started_at,
@@ -171,28 +212,44 @@ def _add_evaluations(conn: Connection) -> None:
         FROM runs r JOIN rollouts ro ON ro.run_id = r.id
         GROUP BY r.id
         ORDER BY r.id
-    """))
+    """)
+    )
     if dialect == "sqlite":
         conn.execute(text(_V5_SQLITE_ROLLOUTS))
         columns = ", ".join(_V4_ROLLOUT_COLUMNS)
-        conn.execute(text(
-            f"INSERT INTO rollouts_v5 ({columns}, evaluation_id) "
-            f"SELECT {columns}, {_HOME_EVALUATION_OF_ROLLOUT} FROM rollouts"))
+        conn.execute(
+            text(
+                f"INSERT INTO rollouts_v5 ({columns}, evaluation_id) "
+                f"SELECT {columns}, {_HOME_EVALUATION_OF_ROLLOUT} FROM rollouts"
+            )
+        )
         conn.execute(text("DROP TABLE rollouts"))
         conn.execute(text("ALTER TABLE rollouts_v5 RENAME TO rollouts"))
         problems = conn.execute(text("PRAGMA foreign_key_check(rollouts)")).all()
         if problems:
             raise SchemaError(f"schema 5 migration: rollouts with broken references {problems[:5]}")
     else:
-        conn.execute(text("ALTER TABLE rollouts ADD COLUMN evaluation_id INTEGER "
-                          "REFERENCES evaluations (id) ON DELETE CASCADE"))
+        conn.execute(
+            text(
+                "ALTER TABLE rollouts ADD COLUMN evaluation_id INTEGER "
+                "REFERENCES evaluations (id) ON DELETE CASCADE"
+            )
+        )
         conn.execute(text(f"UPDATE rollouts SET evaluation_id = {_HOME_EVALUATION_OF_ROLLOUT}"))
         conn.execute(text("ALTER TABLE rollouts DROP CONSTRAINT uq_rollouts_run_scenario_index"))
-        conn.execute(text("ALTER TABLE rollouts ADD CONSTRAINT "
-                          "uq_rollouts_evaluation_scenario_index "
-                          'UNIQUE (evaluation_id, scenario, "index")'))
-    conn.execute(text('CREATE UNIQUE INDEX uq_rollouts_run_scenario_index ON rollouts '
-                      '(run_id, scenario, "index") WHERE evaluation_id IS NULL'))
+        conn.execute(
+            text(
+                "ALTER TABLE rollouts ADD CONSTRAINT "
+                "uq_rollouts_evaluation_scenario_index "
+                'UNIQUE (evaluation_id, scenario, "index")'
+            )
+        )
+    conn.execute(
+        text(
+            "CREATE UNIQUE INDEX uq_rollouts_run_scenario_index ON rollouts "
+            '(run_id, scenario, "index") WHERE evaluation_id IS NULL'
+        )
+    )
 
 
 def _add_run_machine(conn: Connection) -> None:
@@ -217,17 +274,19 @@ def _add_run_train_physics_hz(conn: Connection) -> None:
 
 
 MIGRATIONS: dict[int, Migration] = {
-    1: _add_rollout_moments, 2: _add_rollout_diverged, 3: _add_fair_comparison_columns,
-    4: _add_evaluations, 5: _add_run_machine, 6: _add_run_train_physics_hz,
+    1: _add_rollout_moments,
+    2: _add_rollout_diverged,
+    3: _add_fair_comparison_columns,
+    4: _add_evaluations,
+    5: _add_run_machine,
+    6: _add_run_train_physics_hz,
 }
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
 transaction it is given. Version 1 is the first released schema."""
 
 
-
 class SchemaError(RuntimeError):
     """The database's schema cannot be used by this version of lunarexp."""
-
 
 
 def init_db(

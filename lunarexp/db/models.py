@@ -168,8 +168,13 @@ class Evaluation(Base):
             name="ck_evaluations_status",
         ),
         UniqueConstraint("policy_run_id", "eval_config_hash", name="uq_evaluations_run_hash"),
-        Index("uq_evaluations_home", "policy_run_id", unique=True,
-              sqlite_where=text("home"), postgresql_where=text("home")),
+        Index(
+            "uq_evaluations_home",
+            "policy_run_id",
+            unique=True,
+            sqlite_where=text("home"),
+            postgresql_where=text("home"),
+        ),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
@@ -202,9 +207,7 @@ class TrainIteration(Base):
 
     __tablename__ = "train_iterations"
 
-    run_id: Mapped[int] = mapped_column(
-        ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True
-    )
+    run_id: Mapped[int] = mapped_column(ForeignKey("runs.id", ondelete="CASCADE"), primary_key=True)
     iteration: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
     mean_reward: Mapped[float | None] = mapped_column(Float)
     mean_episode_length: Mapped[float | None] = mapped_column(Float)
@@ -244,11 +247,18 @@ class Rollout(Base):
 
     __tablename__ = "rollouts"
     __table_args__ = (
-        UniqueConstraint("evaluation_id", "scenario", "index",
-                         name="uq_rollouts_evaluation_scenario_index"),
-        Index("uq_rollouts_run_scenario_index", "run_id", "scenario", "index", unique=True,
-              sqlite_where=text("evaluation_id IS NULL"),
-              postgresql_where=text("evaluation_id IS NULL")),
+        UniqueConstraint(
+            "evaluation_id", "scenario", "index", name="uq_rollouts_evaluation_scenario_index"
+        ),
+        Index(
+            "uq_rollouts_run_scenario_index",
+            "run_id",
+            "scenario",
+            "index",
+            unique=True,
+            sqlite_where=text("evaluation_id IS NULL"),
+            postgresql_where=text("evaluation_id IS NULL"),
+        ),
     )
 
     id: Mapped[int] = mapped_column(Integer, primary_key=True)
@@ -290,7 +300,8 @@ class Rollout(Base):
     over the physics substeps of each control step) or ``step_end`` (one reading at the
     end of each control step, the report's reading). NULL before schema 4 (step end)."""
     evaluation_id: Mapped[int | None] = mapped_column(
-        ForeignKey("evaluations.id", ondelete="CASCADE"))
+        ForeignKey("evaluations.id", ondelete="CASCADE")
+    )
     """The evaluation that wrote this rollout (schema 5); ``run_id`` is always the run
     whose policy walked. NULL only for rollouts written outside any evaluation, which
     count as their run's home rollouts and are unique per (run, scenario, index)."""
@@ -375,8 +386,13 @@ class RolloutMoments(Base):
     __table__ = Table(
         "rollout_moments",
         Base.metadata,
-        Column("rollout_id", Integer, ForeignKey("rollouts.id", ondelete="CASCADE"),
-               primary_key=True, autoincrement=False),
+        Column(
+            "rollout_id",
+            Integer,
+            ForeignKey("rollouts.id", ondelete="CASCADE"),
+            primary_key=True,
+            autoincrement=False,
+        ),
         *(
             Column(f"{metric}_{kind}", BigInteger if kind == "n" else Float, nullable=kind != "n")
             for metric in SAMPLE_METRICS

@@ -51,8 +51,11 @@ def rollout_moments_sql(rollout_ids: str, physics_columns: bool = True) -> str:
         sq_mean = "COALESCE(js.torque_sq_mean_nm2, js.torque_nm * js.torque_nm)"
         abs_max = "COALESCE(js.torque_abs_max_nm, ABS(js.torque_nm))"
     else:
-        abs_mean, sq_mean, abs_max = ("ABS(js.torque_nm)", "js.torque_nm * js.torque_nm",
-                                      "ABS(js.torque_nm)")
+        abs_mean, sq_mean, abs_max = (
+            "ABS(js.torque_nm)",
+            "js.torque_nm * js.torque_nm",
+            "ABS(js.torque_nm)",
+        )
     return f"""
         SELECT rollout_id,
                CAST(SUM(tau_n) AS BIGINT) AS abs_torque_n, SUM(tau_s) AS abs_torque_s,
@@ -120,8 +123,12 @@ def _coalesce(values: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(values), fallback, values)
 
 
-def _moments(values: np.ndarray, prefix: str, squares: np.ndarray | None = None,
-             peaks: np.ndarray | None = None) -> dict[str, int | float | None]:
+def _moments(
+    values: np.ndarray,
+    prefix: str,
+    squares: np.ndarray | None = None,
+    peaks: np.ndarray | None = None,
+) -> dict[str, int | float | None]:
     """Count, sum, sum of squares and max of the non-NULL ``values``, as SQL's COUNT, SUM
     and MAX; ``squares`` and ``peaks``, when given, stand for the squares and for the
     values in the last two (their own NULLs skipped, as SQL does)."""

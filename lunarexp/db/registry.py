@@ -200,8 +200,13 @@ class RunRegistry:
             if row is None:
                 run_id = conn.execute(
                     insert(_runs)
-                    .values(**claim, **self._owner(), config_hash=config_hash,
-                            status="running", created_at=server_now())
+                    .values(
+                        **claim,
+                        **self._owner(),
+                        config_hash=config_hash,
+                        status="running",
+                        created_at=server_now(),
+                    )
                     .returning(_runs.c.id)
                 ).scalar_one()
                 artifact_dir = artifact_root / f"run_{run_id:05d}_{config_hash[:10]}"
@@ -247,9 +252,7 @@ class RunRegistry:
         result = conn.execute(
             update(_runs)
             .where(_runs.c.id == row.id, _runs.c.status == row.status)
-            .values(
-                **values, **self._owner(), status="running", artifact_dir=artifact_dir
-            )
+            .values(**values, **self._owner(), status="running", artifact_dir=artifact_dir)
         )
         if result.rowcount != 1:
             return None
@@ -318,8 +321,12 @@ class RunRegistry:
         self._finish(run_id, "interrupted", reason)
 
     def _finish(self, run_id: int, status: str, error: str | None) -> None:
-        values = {"status": status, "error": error, "finished_at": server_now(),
-                  "heartbeat_at": server_now()}
+        values = {
+            "status": status,
+            "error": error,
+            "finished_at": server_now(),
+            "heartbeat_at": server_now(),
+        }
         self._require(self._update_owned(run_id, values), run_id)
 
     def _update_owned(
@@ -393,8 +400,9 @@ class RunRegistry:
 
     @staticmethod
     def _find(conn: Connection, config_hash: str) -> RunRecord | None:
-        row = conn.execute(
-            select(_runs).where(_runs.c.config_hash == config_hash)).mappings().first()
+        row = (
+            conn.execute(select(_runs).where(_runs.c.config_hash == config_hash)).mappings().first()
+        )
         return None if row is None else _record(row)
 
     @staticmethod

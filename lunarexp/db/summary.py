@@ -12,11 +12,19 @@ def home_headline(engine: Engine, run_id: int) -> str:
     """``slow: 0/2 fell, net tracking error 0.993, MCOT 0.79; fast: ...`` for the run's own
     rollouts (its home evaluation), scenarios in the order they were written; empty when
     it has none."""
-    query = (select(Rollout.scenario, func.count(), func.sum(cast(Rollout.fell, Integer)),
-                    func.avg(Rollout.net_tracking_error), func.avg(Rollout.mcot),
-                    func.min(Rollout.id))
-             .where(Rollout.run_id == run_id)
-             .group_by(Rollout.scenario).order_by(func.min(Rollout.id)))
+    query = (
+        select(
+            Rollout.scenario,
+            func.count(),
+            func.sum(cast(Rollout.fell, Integer)),
+            func.avg(Rollout.net_tracking_error),
+            func.avg(Rollout.mcot),
+            func.min(Rollout.id),
+        )
+        .where(Rollout.run_id == run_id)
+        .group_by(Rollout.scenario)
+        .order_by(func.min(Rollout.id))
+    )
     with engine.connect() as conn:
         rows = conn.execute(query).all()
     parts = []

@@ -153,8 +153,9 @@ def delete_rollouts(conn: Connection, run_id: int) -> None:
 def delete_evaluation_rollouts(conn: Connection, evaluation_id: int) -> None:
     """Delete the rollouts written by one evaluation, their samples and moments, in the
     caller's transaction."""
-    rollout_ids = (select(_rollouts.c.id).where(_rollouts.c.evaluation_id == evaluation_id)
-                   .scalar_subquery())
+    rollout_ids = (
+        select(_rollouts.c.id).where(_rollouts.c.evaluation_id == evaluation_id).scalar_subquery()
+    )
     for table in (JointSample.__table__, FootSample.__table__, _moments):
         conn.execute(delete(table).where(table.c.rollout_id.in_(rollout_ids)))
     conn.execute(delete(_rollouts).where(_rollouts.c.evaluation_id == evaluation_id))
@@ -215,16 +216,21 @@ def store_rollouts(
 
     def run() -> list[int]:
         with begin_write(engine) as conn:
-            ids = list(conn.execute(
-                insert(_rollouts).returning(_rollouts.c.id, sort_by_parameter_order=True),
-                values,
-            ).scalars())
+            ids = list(
+                conn.execute(
+                    insert(_rollouts).returning(_rollouts.c.id, sort_by_parameter_order=True),
+                    values,
+                ).scalars()
+            )
             for rollout_id, joints, feet in zip(ids, joint_rows, foot_rows, strict=True):
                 bulk_insert(conn, "joint_samples", rollout_id, JOINT_SAMPLE_COLUMNS, joints)
                 if feet is not None:
                     bulk_insert(conn, "foot_samples", rollout_id, FOOT_SAMPLE_COLUMNS, feet)
-            moment_rows = [{"rollout_id": rollout_id, **m}
-                           for rollout_id, m in zip(ids, moments, strict=True) if m is not None]
+            moment_rows = [
+                {"rollout_id": rollout_id, **m}
+                for rollout_id, m in zip(ids, moments, strict=True)
+                if m is not None
+            ]
             if moment_rows:
                 conn.execute(insert(_moments), moment_rows)
             return ids
@@ -275,8 +281,9 @@ def bulk_insert(
                 matrix[:full].reshape(-1, ROWS_PER_STATEMENT * len(spec)).tolist(),
             )
         if full < n:
-            cursor.executemany(f"INSERT INTO {table} ({names}) VALUES {row_sql}",
-                               matrix[full:].tolist())
+            cursor.executemany(
+                f"INSERT INTO {table} ({names}) VALUES {row_sql}", matrix[full:].tolist()
+            )
     finally:
         cursor.close()
 

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def sample_commands(env_cfg, n: int, rng: np.random.Generator, *,
-                    speed_draw: bool = True) -> np.ndarray:
+def sample_commands(
+    env_cfg, n: int, rng: np.random.Generator, *, speed_draw: bool = True
+) -> np.ndarray:
     """(n, 3) commands. With ``env_cfg.cmd_speed_max_m_s`` null (the report's), uniform in
     the configured box (report: U[-1, 1] m/s for vx and vy, U[-0.75, 0.75] rad/s for the
     yaw rate). With a speed, the planar part is a speed uniform in [0, speed] along a
@@ -62,15 +63,17 @@ class Commands:
         self.value = np.zeros((n, 3))
         self.fixed = False
 
-    def resample(self, env_ids: np.ndarray, episode_steps: np.ndarray,
-                 rng: np.random.Generator) -> None:
+    def resample(
+        self, env_ids: np.ndarray, episode_steps: np.ndarray, rng: np.random.Generator
+    ) -> None:
         """Draw new targets for ``env_ids`` (unless fixed) and put them in force, ramped by
         the episodes' steps since their reset (``episode_steps``, all environments)."""
         if len(env_ids) == 0:
             return
         if not self.fixed:
-            self.target[env_ids] = sample_commands(self.env_cfg, len(env_ids), rng,
-                                                    speed_draw=self.speed_draw)
+            self.target[env_ids] = sample_commands(
+                self.env_cfg, len(env_ids), rng, speed_draw=self.speed_draw
+            )
         self.ramp(env_ids, episode_steps)
 
     def fix(self, commands: np.ndarray, episode_steps: np.ndarray) -> None:

@@ -13,9 +13,11 @@ import numpy as np
 
 #: MuJoCo warnings after which mj_step has silently reset the simulation to the model's
 #: defaults (bad qpos/qvel/qacc): divergences, though the state they leave is finite.
-INSTABILITY_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQPOS),
-                        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-                        int(mujoco.mjtWarning.mjWARN_BADQACC)]
+INSTABILITY_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
 
 
 def warning_counts(batch, kinds: list[int] | None = None) -> np.ndarray:
@@ -25,8 +27,9 @@ def warning_counts(batch, kinds: list[int] | None = None) -> np.ndarray:
     return (counts if kinds is None else counts[:, kinds]).sum(axis=1)
 
 
-def unphysical(qpos: np.ndarray, qvel: np.ndarray, status, base_linvel_w: np.ndarray,
-               qdot: np.ndarray, env_cfg) -> np.ndarray:
+def unphysical(
+    qpos: np.ndarray, qvel: np.ndarray, status, base_linvel_w: np.ndarray, qdot: np.ndarray, env_cfg
+) -> np.ndarray:
     """(N,) simulations whose state is not finite, whose MuJoCo status is an error, or whose
     base (m/s) or fastest joint (rad/s) exceeds ``env_cfg``'s speed limits."""
     bad = ~(np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1))

@@ -54,11 +54,13 @@ class GaitClock:
             return {}
         self.phase = (self.phase + self.frequencies_hz(env.commands) * env.control_dt) % 1.0
         feet = env.site_xpos[:, env.info.foot_sites]
-        return {"gait_phase": self.phase.copy(),
-                "foot_swing_progress": foot_swing_progress(self.phase, self.duty),
-                "foot_clearance_m": foot_clearances_m(feet, env.ground_under,
-                                                      float(env.cfg.robot.foot_radius_m),
-                                                      env.soil_offset_m)}
+        return {
+            "gait_phase": self.phase.copy(),
+            "foot_swing_progress": foot_swing_progress(self.phase, self.duty),
+            "foot_clearance_m": foot_clearances_m(
+                feet, env.ground_under, float(env.cfg.robot.foot_radius_m), env.soil_offset_m
+            ),
+        }
 
     def observations(self) -> list[np.ndarray]:
         """The clock's observation terms: [(N, 2) sin and cos of the phase angle], or none
@@ -69,8 +71,12 @@ class GaitClock:
         return [np.column_stack([np.sin(angle), np.cos(angle)])]
 
 
-def foot_clearances_m(foot_pos_w: np.ndarray, ground_under: Callable, foot_radius_m: float,
-                      surface_offset_m: float = 0.0) -> np.ndarray:
+def foot_clearances_m(
+    foot_pos_w: np.ndarray,
+    ground_under: Callable,
+    foot_radius_m: float,
+    surface_offset_m: float = 0.0,
+) -> np.ndarray:
     """(N, 4) height of each foot sphere's lowest point above the surface under its centre,
     m (negative when sunk): centre height minus the radius minus the ground height there
     plus ``surface_offset_m`` (the soil layer's depth in soft).

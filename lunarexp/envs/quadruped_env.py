@@ -62,8 +62,14 @@ velocity, projected gravity, command, then q, qdot and the last action per joint
 class QuadrupedEnv(VecEnv):
     """N parallel quadrupeds on one terrain with rigid or RFT foot contact."""
 
-    def __init__(self, cfg, num_envs: int | None = None, seed: int | None = None,
-                 terrain_difficulty: float | None = None, device: str = "cpu"):
+    def __init__(
+        self,
+        cfg,
+        num_envs: int | None = None,
+        seed: int | None = None,
+        terrain_difficulty: float | None = None,
+        device: str = "cpu",
+    ):
         self.cfg = cfg
         self.device = device
         self.num_envs = int(num_envs if num_envs is not None else cfg.scale.num_envs)
@@ -76,10 +82,12 @@ class QuadrupedEnv(VecEnv):
         self.max_episode_length = int(round(cfg.env.episode_s / self.control_dt))
         self.resample_steps = int(round(cfg.env.command_resample_s / self.control_dt))
 
-        self.terrain = Terrain.from_config(cfg.terrain, seed=self.seed, rows=TERRAIN_TILES,
-                                           cols=TERRAIN_TILES)
-        self.difficulty = float(cfg.terrain.difficulty if terrain_difficulty is None
-                                else terrain_difficulty)
+        self.terrain = Terrain.from_config(
+            cfg.terrain, seed=self.seed, rows=TERRAIN_TILES, cols=TERRAIN_TILES
+        )
+        self.difficulty = float(
+            cfg.terrain.difficulty if terrain_difficulty is None else terrain_difficulty
+        )
         self.contact = make_contact(cfg, self.num_envs)
         self.model, self.info = self._build_model()
         self.total_mass_kg = self.info.total_mass_kg
@@ -172,9 +180,13 @@ class QuadrupedEnv(VecEnv):
     def _build_model(self):
         cfg = self.cfg
         return build_model(
-            cfg.robot, cfg.contact.physics_hz, cfg.env.gravity_m_s2,
+            cfg.robot,
+            cfg.contact.physics_hz,
+            cfg.env.gravity_m_s2,
             lambda spec: self.terrain.add_to_spec(spec, self.difficulty),
-            foot_visual_mesh=self.contact.foot_visual_mesh, physics=cfg.physics)
+            foot_visual_mesh=self.contact.foot_visual_mesh,
+            physics=cfg.physics,
+        )
 
     def set_terrain_difficulty(self, difficulty: float) -> None:
         """Regenerate the heightfield at a new difficulty (keeps every env's state).
@@ -232,11 +244,13 @@ class QuadrupedEnv(VecEnv):
         out = self._rollout_out.get(substeps)
         before = warning_counts(self.batch)
         out = self._rollout_out[substeps] = self.batch.rollout(
-            substeps, record=("actuator_force", "qvel", "sensordata"), out=out)
+            substeps, record=("actuator_force", "qvel", "sensordata"), out=out
+        )
         self.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
         self._warning_stop = warning_counts(self.batch) > before
-        self.joint_interval.add_series(out["actuator_force"],
-                                       out["qvel"][:, :, self.info.qvel_joints])
+        self.joint_interval.add_series(
+            out["actuator_force"], out["qvel"][:, :, self.info.qvel_joints]
+        )
         return out["sensordata"][:, :, self.info.sensor_foot_touch]
 
     def foot_touch_n(self) -> np.ndarray:
@@ -269,14 +283,24 @@ class QuadrupedEnv(VecEnv):
 
     def _observations(self) -> TensorDict:
         cmd = 0.5 * self.commands
-        shared = [self.base_angvel_b, self.projected_gravity_b, cmd, self.q, self.qdot,
-                  self.actions] + self.gait_clock.observations()
+        shared = [
+            self.base_angvel_b,
+            self.projected_gravity_b,
+            cmd,
+            self.q,
+            self.qdot,
+            self.actions,
+        ] + self.gait_clock.observations()
         linvel = [self.base_linvel_b] if self.cfg.env.policy_sees_base_linvel else []
         policy = np.concatenate([self.angvel_hist.reshape(self.num_envs, -1), *linvel, *shared], 1)
         critic = np.concatenate([self.base_linvel_b] + shared, axis=1)
-        return TensorDict({"policy": torch.as_tensor(policy, dtype=torch.float32),
-                           "critic": torch.as_tensor(critic, dtype=torch.float32)},
-                          batch_size=[self.num_envs])
+        return TensorDict(
+            {
+                "policy": torch.as_tensor(policy, dtype=torch.float32),
+                "critic": torch.as_tensor(critic, dtype=torch.float32),
+            },
+            batch_size=[self.num_envs],
+        )
 
     def get_observations(self) -> TensorDict:
         return self._observations()
@@ -320,8 +344,15 @@ class QuadrupedEnv(VecEnv):
         self.contact.reset(env_ids, self.rng)
         self.batch.forward(env_ids, stage=mujoco.mjtStage.mjSTAGE_VEL)
         self.episode_length_buf[torch.as_tensor(env_ids)] = 0
-        for history in (self.actions, self.last_actions, self.angvel_hist, self.prev_qdot,
-                        self.foot_air_time_s, self.prev_foot_vel, self.gait_clock.phase):
+        for history in (
+            self.actions,
+            self.last_actions,
+            self.angvel_hist,
+            self.prev_qdot,
+            self.foot_air_time_s,
+            self.prev_foot_vel,
+            self.gait_clock.phase,
+        ):
             history[env_ids] = 0.0
         self.prev_foot_contact[env_ids] = True
         self.resample_commands(env_ids)
@@ -377,8 +408,12 @@ class QuadrupedEnv(VecEnv):
             self._compute_state()
             self.angvel_hist[done_ids] = 0.0
         obs = self._observations()
-        return (obs, torch.as_tensor(reward, dtype=torch.float32),
-                torch.as_tensor(done, dtype=torch.long), extras)
+        return (
+            obs,
+            torch.as_tensor(reward, dtype=torch.float32),
+            torch.as_tensor(done, dtype=torch.long),
+            extras,
+        )
 
     def _update_air_time(self, foot_contact: np.ndarray) -> np.ndarray:
         """Advance each foot's air time (s off the ground, up to and including this step)
@@ -391,13 +426,24 @@ class QuadrupedEnv(VecEnv):
     def _snapshot(self, undesired: np.ndarray, touchdown: np.ndarray) -> StepSnapshot:
         """What the reward terms see of this step (copies of what the next step changes)."""
         return StepSnapshot(
-            cmd=self.commands.copy(), base_linvel_b=self.base_linvel_b,
-            base_angvel_b=self.base_angvel_b, projected_gravity_b=self.projected_gravity_b,
-            q=self.q, qdot=self.qdot, qddot=(self.qdot - self.prev_qdot) / self.control_dt,
-            torque_nm=self.actuator_force.copy(), action=self.actions.copy(),
-            last_action=self.last_actions.copy(), q_min=self.info.q_min, q_max=self.info.q_max,
-            undesired_contacts=undesired, foot_touchdown=touchdown, **self.gait_clock.tick(self),
-            foot_vel_w=self.prev_foot_vel, foot_air_time_s=self.foot_air_time_s.copy())
+            cmd=self.commands.copy(),
+            base_linvel_b=self.base_linvel_b,
+            base_angvel_b=self.base_angvel_b,
+            projected_gravity_b=self.projected_gravity_b,
+            q=self.q,
+            qdot=self.qdot,
+            qddot=(self.qdot - self.prev_qdot) / self.control_dt,
+            torque_nm=self.actuator_force.copy(),
+            action=self.actions.copy(),
+            last_action=self.last_actions.copy(),
+            q_min=self.info.q_min,
+            q_max=self.info.q_max,
+            undesired_contacts=undesired,
+            foot_touchdown=touchdown,
+            **self.gait_clock.tick(self),
+            foot_vel_w=self.prev_foot_vel,
+            foot_air_time_s=self.foot_air_time_s.copy(),
+        )
 
     def _extras(self, parts, terminated, time_out, diverged) -> dict:
         """rsl-rl's extras: time-outs for bootstrapping, and the per-step log means."""
@@ -406,26 +452,35 @@ class QuadrupedEnv(VecEnv):
         log["/divergence/resets"] = float(diverged.sum())
         log["/episode/terminations"] = float(terminated.sum())
         # diverged: which envs diverged this step (they are reset and flagged as time-outs).
-        return {"time_outs": torch.as_tensor(time_out), "diverged": torch.as_tensor(diverged),
-                "log": log}
+        return {
+            "time_outs": torch.as_tensor(time_out),
+            "diverged": torch.as_tensor(diverged),
+            "log": log,
+        }
 
     def _step_record(self, snap, foot_linvel, terminated, time_out, diverged) -> StepRecord:
         sinkage = self.foot_sinkage_m
         return StepRecord(
-            snapshot=snap, qpos=self.qpos.copy(), base_pos_w=self.base_pos_w.copy(),
+            snapshot=snap,
+            qpos=self.qpos.copy(),
+            base_pos_w=self.base_pos_w.copy(),
             foot_pos_w=self.foot_positions_w(),
             foot_slip_m_s=np.linalg.norm(foot_linvel[..., :2], axis=-1),
             foot_normal_force_n=self.foot_normal_force_n.copy(),
             foot_sinkage_m=None if sinkage is None else sinkage.copy(),
             foot_bottomed=self.foot_bottomed.copy(),
             joint_means=self.joint_interval.means() if self.measure_physics_rate else None,
-            terminated=terminated, time_out=time_out, diverged=diverged)
+            terminated=terminated,
+            time_out=time_out,
+            diverged=diverged,
+        )
 
     def _diverged(self) -> np.ndarray:
         """(N,) simulations that diverged this step (lunarexp.envs.divergence)."""
         warnings = warning_counts(self.batch, INSTABILITY_WARNINGS)
-        bad = unphysical(self.qpos, self.qvel, self.batch.status, self.base_linvel_w, self.qdot,
-                         self.cfg.env)
+        bad = unphysical(
+            self.qpos, self.qvel, self.batch.status, self.base_linvel_w, self.qdot, self.cfg.env
+        )
         bad |= self._warning_stop | (warnings > self._warnings_seen)
         self._warnings_seen = warnings
         return bad
@@ -442,8 +497,13 @@ class QuadrupedEnv(VecEnv):
         """(N, len(UNDESIRED_CONTACT_BODIES)) distance (m) of the base, thigh and shank geoms
         to the surface the robot stands on (terrain, or soil surface in soft); <= 0: touch."""
         ug = self.info.undesired_geoms
-        return surface_gaps_m(self.undesired_probes, self.geom_xpos[:, ug], self.geom_xmat[:, ug],
-                              self.ground_under, self.soil_offset_m)
+        return surface_gaps_m(
+            self.undesired_probes,
+            self.geom_xpos[:, ug],
+            self.geom_xmat[:, ug],
+            self.ground_under,
+            self.soil_offset_m,
+        )
 
     # ------------------------------------------------------------------ helpers for analysis
     def foot_positions_w(self) -> np.ndarray:

@@ -40,8 +40,9 @@ def surface_probes(geom_type: np.ndarray, geom_size: np.ndarray) -> SurfaceProbe
     lattice = np.stack(np.meshgrid(*[[-1.0, 0.0, 1.0]] * 3, indexing="ij"), -1).reshape(-1, 3)
     axis = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     geom, local, radius, start = [], [], [], []
-    for k, (kind, size) in enumerate(zip(np.asarray(geom_type), np.asarray(geom_size, float),
-                                         strict=True)):
+    for k, (kind, size) in enumerate(
+        zip(np.asarray(geom_type), np.asarray(geom_size, float), strict=True)
+    ):
         start.append(len(geom))
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             pts, r = lattice * size, 0.0
@@ -52,12 +53,16 @@ def surface_probes(geom_type: np.ndarray, geom_size: np.ndarray) -> SurfaceProbe
         geom += [k] * len(pts)
         local.append(pts)
         radius += [r] * len(pts)
-    return SurfaceProbes(np.array(geom), np.concatenate(local), np.array(radius),
-                         np.array(start))
+    return SurfaceProbes(np.array(geom), np.concatenate(local), np.array(radius), np.array(start))
 
 
-def surface_gaps_m(probes: SurfaceProbes, geom_xpos: np.ndarray, geom_xmat: np.ndarray,
-                   ground_under, soil_offset_m: float) -> np.ndarray:
+def surface_gaps_m(
+    probes: SurfaceProbes,
+    geom_xpos: np.ndarray,
+    geom_xmat: np.ndarray,
+    ground_under,
+    soil_offset_m: float,
+) -> np.ndarray:
     """(N, G) signed distance (m) of each geom to the surface; <= 0 is a touch.
 
     ``geom_xpos`` (N, G, 3) and ``geom_xmat`` (N, G, 9): world position and row-major

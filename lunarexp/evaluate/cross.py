@@ -39,13 +39,12 @@ from lunarexp.train.checkpoints import latest_checkpoint
 
 POLICY_INTERFACE: dict[str, str] = {
     "robot": "the robot the policy was trained on (its joints, links, default pose, limits "
-             "and PD gains: the observed q, qdot and the joint targets are in its terms)",
+    "and PD gains: the observed q, qdot and the joint targets are in its terms)",
     "env.control_hz": "the control rate (the observed angular-velocity history is spaced "
-                      "by it, and each action is held for one control step)",
-    "env.action_scale": "the action scale (joint target = action_scale x action + "
-                        "default pose)",
+    "by it, and each action is held for one control step)",
+    "env.action_scale": "the action scale (joint target = action_scale x action + default pose)",
     "env.policy_sees_base_linvel": "whether the policy observes the base linear velocity "
-                                   "(3 more inputs)",
+    "(3 more inputs)",
 }
 """Config keys (a section, or one key) that an evaluation may not change: what the policy
 sees and does is defined by them."""
@@ -53,10 +52,10 @@ sees and does is defined by them."""
 TRAINING_ONLY: dict[str, str] = {
     "ppo": "PPO settings: the actor is restored from the run's checkpoint as it was trained",
     "reward": "reward settings: an evaluation records no rewards, and the gait clock they "
-              "switch on (gait_phase) is part of what the policy observes",
+    "switch on (gait_phase) is part of what the policy observes",
     "curriculum": "curricula: an evaluation runs at the end of every curriculum",
     "physics.train_rate_fraction": "the training physics rate: an evaluation runs at "
-                                   "contact.physics_hz",
+    "contact.physics_hz",
 }
 """Config sections (or single keys) that only training reads: an override there would
 change the evaluation's hash and nothing else."""
@@ -68,14 +67,17 @@ def override_keys(overrides: list[str]) -> list[str]:
     keys = []
     for override in OverridesParser.create().parse_overrides(list(overrides)):
         if override.is_add() or override.is_force_add() or override.is_delete():
-            raise InputError(f"{override.input_line}: an evaluation override sets an existing "
-                             "key or group (key=value), it does not add or delete one")
+            raise InputError(
+                f"{override.input_line}: an evaluation override sets an existing "
+                "key or group (key=value), it does not add or delete one"
+            )
         keys.append(override.key_or_group)
     return keys
 
 
-def evaluation_config(run_cfg: DictConfig, overrides: list[str],
-                      composed: DictConfig | None = None) -> DictConfig:
+def evaluation_config(
+    run_cfg: DictConfig, overrides: list[str], composed: DictConfig | None = None
+) -> DictConfig:
     """The run's config with ``overrides`` applied at their keys, validated.
 
     ``composed`` is the default config composed with the same overrides (a Hydra job's
@@ -101,8 +103,10 @@ def evaluation_config(run_cfg: DictConfig, overrides: list[str],
     for key, what in POLICY_INTERFACE.items():
         before, after = OmegaConf.select(run_cfg, key), OmegaConf.select(ecfg, key)
         if _plain(before) != _plain(after):
-            raise InputError(f"{_first_difference(key, before, after)}: an evaluation may not "
-                             f"change {what}; evaluate a policy trained with it instead")
+            raise InputError(
+                f"{_first_difference(key, before, after)}: an evaluation may not "
+                f"change {what}; evaluate a policy trained with it instead"
+            )
     return ecfg
 
 
@@ -113,8 +117,11 @@ def _refuse_training_only(key: str) -> None:
 
 
 def _plain(node):
-    return OmegaConf.to_container(node, resolve=True, enum_to_str=True) \
-        if OmegaConf.is_config(node) else node
+    return (
+        OmegaConf.to_container(node, resolve=True, enum_to_str=True)
+        if OmegaConf.is_config(node)
+        else node
+    )
 
 
 def _first_difference(key: str, before, after) -> str:
@@ -131,11 +138,15 @@ def usable_policy(run) -> None:
     """Raise :class:`InputError` unless stored run ``run`` (a StoredRun) has a final policy:
     completed, with a checkpoint on disk."""
     if run.status != "completed":
-        raise InputError(f"run {run.id} is {run.status}, not completed: its checkpoints are "
-                         "not its final policy (finish it with lunarexp first)")
+        raise InputError(
+            f"run {run.id} is {run.status}, not completed: its checkpoints are "
+            "not its final policy (finish it with lunarexp first)"
+        )
     if latest_checkpoint(run.artifact_dir) is None:
-        raise InputError(f"run {run.id} has no checkpoint under "
-                         f"{run.artifact_dir / 'checkpoints'} (artifacts moved or deleted?)")
+        raise InputError(
+            f"run {run.id} has no checkpoint under "
+            f"{run.artifact_dir / 'checkpoints'} (artifacts moved or deleted?)"
+        )
 
 
 def _load_policy(run):
@@ -144,8 +155,10 @@ def _load_policy(run):
     try:
         actor, _ = load_actor(run)
     except Exception as exc:  # torch.load and rsl-rl raise many kinds for a bad file
-        raise InputError(f"run {run.id}: its checkpoint cannot be loaded "
-                         f"({type(exc).__name__}: {exc})".splitlines()[0]) from exc
+        raise InputError(
+            f"run {run.id}: its checkpoint cannot be loaded "
+            f"({type(exc).__name__}: {exc})".splitlines()[0]
+        ) from exc
     return actor, float(make_env(run.cfg, num_envs=1).total_mass_kg)
 
 
@@ -153,9 +166,16 @@ def _say(msg: str) -> None:
     print(f"[lunarexp-eval] {msg}", flush=True)
 
 
-def evaluate_stored_policy(engine, run_id: int, overrides: list[str], *,
-                           composed: DictConfig | None = None, force: bool = False,
-                           progress: bool = True, poll_s: float = 2.0) -> EvaluationRecord:
+def evaluate_stored_policy(
+    engine,
+    run_id: int,
+    overrides: list[str],
+    *,
+    composed: DictConfig | None = None,
+    force: bool = False,
+    progress: bool = True,
+    poll_s: float = 2.0,
+) -> EvaluationRecord:
     """Evaluate the policy of stored run ``run_id`` under its config plus ``overrides``
     (or serve the evaluation from the database); returns its ``evaluations`` row.
 
@@ -170,8 +190,11 @@ def evaluate_stored_policy(engine, run_id: int, overrides: list[str], *,
     ecfg = evaluation_config(run.cfg, overrides, composed)
     h, contact = config_hash(ecfg), str(ecfg.contact.name)
     # Recorded: the overrides that make the evaluation what it is (not db, force, threads).
-    recorded = [o for o, key in zip(overrides, override_keys(overrides), strict=True)
-                if key.split(".", 1)[0] not in RUN_IRRELEVANT_KEYS]
+    recorded = [
+        o
+        for o, key in zip(overrides, override_keys(overrides), strict=True)
+        if key.split(".", 1)[0] not in RUN_IRRELEVANT_KEYS
+    ]
     registry = EvaluationRegistry(engine)
     what = f"run {run.id}'s policy ({run.contact}) on {contact} {recorded}"
     found = registry.find(run.id, h)
@@ -182,24 +205,29 @@ def evaluate_stored_policy(engine, run_id: int, overrides: list[str], *,
         res = registry.resolve(run.id, h, to_container(ecfg), contact, recorded, force=force)
         ev = res.evaluation
         if res.action == "cached":
-            _say(f"cached: evaluation {ev.id}, {what}, hash {h[:10]}, completed "
-                 f"{ev.finished_at:%Y-%m-%d %H:%M}; nothing recomputed")
+            _say(
+                f"cached: evaluation {ev.id}, {what}, hash {h[:10]}, completed "
+                f"{ev.finished_at:%Y-%m-%d %H:%M}; nothing recomputed"
+            )
             return ev
         if res.action != "wait":
             break
-        _say(f"waiting for evaluation {ev.id} ({what}): running in process {ev.pid} on "
-             f"{ev.host}")
+        _say(f"waiting for evaluation {ev.id} ({what}): running in process {ev.pid} on {ev.host}")
         registry.wait_for(ev.id, poll_s=poll_s)
         force = False  # what we waited for is the fresh result
     if policy is None:
         policy, mass_kg = _load_policy(run)
     verb = "redoing" if res.action == "resume" else "starting"
     try:
-        with (stop_signals_raise(), Heartbeat(registry, ev.id),
-              during(f"evaluation {ev.id} of run {run.id}'s policy")):
+        with (
+            stop_signals_raise(),
+            Heartbeat(registry, ev.id),
+            during(f"evaluation {ev.id} of run {run.id}'s policy"),
+        ):
             _say(f"{verb} evaluation {ev.id}: {what}, hash {h[:10]}")
-            evaluate_run(ecfg, policy, engine, run.id, mass_kg, progress=progress,
-                         evaluation_id=ev.id)
+            evaluate_run(
+                ecfg, policy, engine, run.id, mass_kg, progress=progress, evaluation_id=ev.id
+            )
     except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: at any stage, never a failure
         stop = as_interrupted(exc)
         registry.interrupt(ev.id, str(stop))

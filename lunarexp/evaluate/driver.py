@@ -46,8 +46,16 @@ def scenario_commands(eval_cfg, speed_m_s: float, n: int, rng: np.random.Generat
 
 def scenario_steps(cfg, scenario) -> int:
     """Control steps of one traversal of ``scenario`` (its duration at this scale)."""
-    return max(1, int(round(float(scenario.duration_s) * float(cfg.scale.eval_duration_scale)
-                            * float(cfg.env.control_hz))))
+    return max(
+        1,
+        int(
+            round(
+                float(scenario.duration_s)
+                * float(cfg.scale.eval_duration_scale)
+                * float(cfg.env.control_hz)
+            )
+        ),
+    )
 
 
 def scenario_draws(cfg, scenario, n: int, seed: int, interior_half_m: float):
@@ -57,8 +65,9 @@ def scenario_draws(cfg, scenario, n: int, seed: int, interior_half_m: float):
     rng = np.random.default_rng(seed)
     commands = scenario_commands(cfg.eval, float(scenario.speed_m_s), n, rng)
     duration_s = scenario_steps(cfg, scenario) / float(cfg.env.control_hz)
-    start_xy, start_yaw = draw_start_poses(commands, duration_s, interior_half_m - EDGE_MARGIN_M,
-                                           rng)
+    start_xy, start_yaw = draw_start_poses(
+        commands, duration_s, interior_half_m - EDGE_MARGIN_M, rng
+    )
     return commands, start_xy, start_yaw
 
 
@@ -92,16 +101,22 @@ def setup_scenario(cfg, scenario, n: int, seed: int) -> Scenario:
     """The env of ``n`` traversals of ``scenario`` drawn from ``seed``, reset and ready."""
     steps = scenario_steps(cfg, scenario)
     env = prepare_env(cfg, n, seed, steps)
-    commands, start_xy, start_yaw = scenario_draws(cfg, scenario, n, seed,
-                                                   env.terrain.interior_half_m)
+    commands, start_xy, start_yaw = scenario_draws(
+        cfg, scenario, n, seed, env.terrain.interior_half_m
+    )
     env.set_start_poses(start_xy, start_yaw)
     env.set_commands(commands)
     env.reset()
     return Scenario(env, commands, steps, env.get_observations())
 
 
-def drive(env, policy, obs, steps: int | None = None,
-          before_step: Callable[[int, object], object] | None = None) -> Iterator:
+def drive(
+    env,
+    policy,
+    obs,
+    steps: int | None = None,
+    before_step: Callable[[int, object], object] | None = None,
+) -> Iterator:
     """Step ``env`` with ``policy`` (a deterministic actor) ``steps`` times (None: until the
     caller stops), yielding each step's StepRecord. ``before_step(t, obs)`` may change the
     env (e.g. the viewer's commands) and returns the observations to act on."""

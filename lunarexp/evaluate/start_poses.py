@@ -22,8 +22,13 @@ EDGE_MARGIN_M: float = 1.0
 PATH_SAMPLES: int = 1001
 
 
-def commanded_path_xy(commands: np.ndarray, duration_s: float, start_xy_m: np.ndarray,
-                      start_yaw_rad: np.ndarray, samples: int = PATH_SAMPLES) -> np.ndarray:
+def commanded_path_xy(
+    commands: np.ndarray,
+    duration_s: float,
+    start_xy_m: np.ndarray,
+    start_yaw_rad: np.ndarray,
+    samples: int = PATH_SAMPLES,
+) -> np.ndarray:
     """(N, samples, 2) world x, y (m) of the perfectly tracked path of each (N, 3) base-frame
     command (vx, vy, yaw rate) from its start (N, 2) and heading (N,), at ``samples`` times
     evenly spread over [0, duration_s] (formula in the module docstring)."""
@@ -37,12 +42,15 @@ def commanded_path_xy(commands: np.ndarray, duration_s: float, start_xy_m: np.nd
     vx, vy = commands[:, 0:1], commands[:, 1:2]
     dx_b, dy_b = a * vx - b * vy, b * vx + a * vy
     c, s = np.cos(start_yaw_rad)[:, None], np.sin(start_yaw_rad)[:, None]
-    return np.stack([start_xy_m[:, 0:1] + c * dx_b - s * dy_b,
-                     start_xy_m[:, 1:2] + s * dx_b + c * dy_b], axis=-1)
+    return np.stack(
+        [start_xy_m[:, 0:1] + c * dx_b - s * dy_b, start_xy_m[:, 1:2] + s * dx_b + c * dy_b],
+        axis=-1,
+    )
 
 
-def draw_start_poses(commands: np.ndarray, duration_s: float, half_extent_m: float,
-                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def draw_start_poses(
+    commands: np.ndarray, duration_s: float, half_extent_m: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Start positions (N, 2), m, and headings (N,), rad, such that every commanded path lies
     within the square |x|, |y| <= ``half_extent_m``.
 
@@ -60,5 +68,6 @@ def draw_start_poses(commands: np.ndarray, duration_s: float, half_extent_m: flo
         worst = int(np.argmax((lo - hi).max(axis=1)))
         raise ValueError(
             f"commanded path {worst} ({commands[worst].tolist()} for {duration_s} s) does not fit "
-            f"in the {2 * half_extent_m:g} m square of the evaluation terrain")
+            f"in the {2 * half_extent_m:g} m square of the evaluation terrain"
+        )
     return rng.uniform(lo, hi), yaw

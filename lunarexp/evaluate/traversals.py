@@ -97,18 +97,26 @@ def run_scenario(cfg, policy, scenario, n: int, seed: int, progress=None) -> Tra
     step_end = JointIntervalMeans((n, 12))
 
     tr = Trace(
-        commands=sc.commands, cmd_xy=np.zeros((n, steps, 2)),
-        torque_nm=np.zeros((n, steps, 12)), qdot_rad_s=np.zeros((n, steps, 12)),
+        commands=sc.commands,
+        cmd_xy=np.zeros((n, steps, 2)),
+        torque_nm=np.zeros((n, steps, 12)),
+        qdot_rad_s=np.zeros((n, steps, 12)),
         joint_means={k: np.zeros((n, steps, 12)) for k in JOINT_MEAN_COLUMNS},
         power_sampling=sampling,
-        base_xy_m=np.zeros((n, steps + 1, 2)), v_xy_base=np.zeros((n, steps, 2)),
-        foot_pos_m=np.zeros((n, steps, 4, 3)), foot_force_n=np.zeros((n, steps, 4)),
+        base_xy_m=np.zeros((n, steps + 1, 2)),
+        v_xy_base=np.zeros((n, steps, 2)),
+        foot_pos_m=np.zeros((n, steps, 4, 3)),
+        foot_force_n=np.zeros((n, steps, 4)),
         foot_contact=np.zeros((n, steps, 4), bool),
         sinkage_m=np.zeros((n, steps, 4)) if env.contact.granular else None,
         bottomed=np.zeros((n, steps, 4), bool),
-        slip_m_s=np.zeros((n, steps, 4)), length=np.full(n, steps), fell=np.zeros(n, bool),
-        diverged=np.zeros(n, bool), dt_s=dt,
-        start_xy_m=env.start_xy_m.copy(), start_yaw_rad=env.start_yaw_rad.copy(),
+        slip_m_s=np.zeros((n, steps, 4)),
+        length=np.full(n, steps),
+        fell=np.zeros(n, bool),
+        diverged=np.zeros(n, bool),
+        dt_s=dt,
+        start_xy_m=env.start_xy_m.copy(),
+        start_yaw_rad=env.start_yaw_rad.copy(),
         friction=env.friction.copy(),
     )
     tr.base_xy_m[:, 0] = env.base_pos_w[:, :2]
@@ -164,13 +172,25 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
     g = float(cfg.env.gravity_m_s2)
     if T == 0:  # diverged at its first step: nothing walked, nothing to normalise by
         nan = float("nan")
-        metrics = {"distance_m": 0.0, "path_length_m": 0.0, "mech_energy_j": 0.0,
-                   "total_energy_j": 0.0, "mcot": nan, "tracking_error": nan,
-                   "net_tracking_error": nan}
+        metrics = {
+            "distance_m": 0.0,
+            "path_length_m": 0.0,
+            "mech_energy_j": 0.0,
+            "total_energy_j": 0.0,
+            "mcot": nan,
+            "tracking_error": nan,
+            "net_tracking_error": nan,
+        }
     else:
         metrics = traversal_metrics(
-            tr.base_xy_m[i, 1 : T + 1], power["mech"], power["total"], cmd_xy,
-            tr.v_xy_base[i, :T], tr.dt_s, mass_kg=mass_kg, gravity_m_s2=g,
+            tr.base_xy_m[i, 1 : T + 1],
+            power["mech"],
+            power["total"],
+            cmd_xy,
+            tr.v_xy_base[i, :T],
+            tr.dt_s,
+            mass_kg=mass_kg,
+            gravity_m_s2=g,
         )
         # The path starts at the spawn point, one sample before the first step's position.
         path = tr.base_xy_m[i, : T + 1]
@@ -178,7 +198,8 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
         metrics["path_length_m"] = path_length_m(path)
         metrics["mcot"] = mcot(metrics["mech_energy_j"], mass_kg, g, metrics["distance_m"])
         metrics["net_tracking_error"] = net_tracking_error(
-            metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s))
+            metrics["distance_m"], commanded_distance_m(cmd_xy, tr.dt_s)
+        )
     steps = np.repeat(np.arange(T), 12)
     joints = {
         "step": steps,
@@ -198,8 +219,9 @@ def _rollout_rows(cfg, tr: Trace, i: int, mass_kg: float):
             "foot": np.tile(np.array(FOOT_NAMES, dtype=object), T),
             "contact": tr.foot_contact[i, :T].ravel(),
             "normal_force_n": tr.foot_force_n[i, :T].ravel(),
-            "sinkage_m": (tr.sinkage_m[i, :T].ravel() if tr.sinkage_m is not None
-                          else np.full(T * 4, np.nan)),
+            "sinkage_m": (
+                tr.sinkage_m[i, :T].ravel() if tr.sinkage_m is not None else np.full(T * 4, np.nan)
+            ),
             "slip_speed_m_s": tr.slip_m_s[i, :T].ravel(),
             "bottomed": tr.bottomed[i, :T].ravel(),
             "foot_x_m": tr.foot_pos_m[i, :T, :, 0].ravel(),
@@ -216,8 +238,15 @@ long ones (a 50 s one has 40 000 rows) go one or two at a time, so the write loc
 for a fraction of a second and a training that shares the SQLite file is not held up."""
 
 
-def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float,
-                 progress: bool = True, evaluation_id: int | None = None) -> list[int]:
+def evaluate_run(
+    cfg,
+    policy,
+    engine,
+    run_id: int,
+    mass_kg: float,
+    progress: bool = True,
+    evaluation_id: int | None = None,
+) -> list[int]:
     """All scenarios of ``cfg.eval``; returns the stored rollout ids (``run_id``: the run
     whose policy walks; ``evaluation_id``: the ``evaluations`` row they belong to)."""
     n = int(cfg.scale.eval_traversals)
@@ -229,26 +258,42 @@ def evaluate_run(cfg, policy, engine, run_id: int, mass_kg: float,
     pending_rows = 0
     bar = None
     if progress:
-        total = sum(int(round(float(sc.duration_s) * float(cfg.scale.eval_duration_scale)
-                              * float(cfg.env.control_hz))) for sc in cfg.eval.scenarios)
-        bar = progress_bar(total, f"evaluate {cfg.contact.name} ({n} traversals/scenario)",
-                           unit="step")
+        total = sum(
+            int(
+                round(
+                    float(sc.duration_s)
+                    * float(cfg.scale.eval_duration_scale)
+                    * float(cfg.env.control_hz)
+                )
+            )
+            for sc in cfg.eval.scenarios
+        )
+        bar = progress_bar(
+            total, f"evaluate {cfg.contact.name} ({n} traversals/scenario)", unit="step"
+        )
     try:
         for k, scenario in enumerate(cfg.eval.scenarios):
             tr = run_scenario(cfg, policy, scenario, n, seed + 7919 * k, progress=bar)
             for i in range(n):
                 metrics, joints, feet, T = _rollout_rows(cfg, tr, i, mass_kg)
                 row = {
-                    "run_id": run_id, "evaluation_id": evaluation_id,
-                    "scenario": str(scenario.name), "index": i,
+                    "run_id": run_id,
+                    "evaluation_id": evaluation_id,
+                    "scenario": str(scenario.name),
+                    "index": i,
                     "eval_seed": seed + 7919 * k,
-                    "cmd_vx_m_s": float(tr.commands[i, 0]), "cmd_vy_m_s": float(tr.commands[i, 1]),
+                    "cmd_vx_m_s": float(tr.commands[i, 0]),
+                    "cmd_vy_m_s": float(tr.commands[i, 1]),
                     "cmd_yaw_rate_rad_s": float(tr.commands[i, 2]),
-                    "duration_s": T * tr.dt_s, "dt_s": tr.dt_s, "fell": bool(tr.fell[i]),
-                    "diverged": bool(tr.diverged[i]), "power_sampling": tr.power_sampling,
+                    "duration_s": T * tr.dt_s,
+                    "dt_s": tr.dt_s,
+                    "fell": bool(tr.fell[i]),
+                    "diverged": bool(tr.diverged[i]),
+                    "power_sampling": tr.power_sampling,
                     "start_x_m": float(tr.start_xy_m[i, 0]),
                     "start_y_m": float(tr.start_xy_m[i, 1]),
-                    "start_yaw_rad": float(tr.start_yaw_rad[i]), "friction": float(tr.friction[i]),
+                    "start_yaw_rad": float(tr.start_yaw_rad[i]),
+                    "friction": float(tr.friction[i]),
                     **{key: float(v) for key, v in metrics.items()},
                 }
                 pending.append((row, joints, feet))

@@ -63,7 +63,8 @@ def select_gl_backend() -> str:
         else:
             raise RenderUnavailable(
                 "no offscreen GL backend: neither libOSMesa (apt install libosmesa6) nor "
-                "libEGL loads; or set MUJOCO_GL yourself")
+                "libEGL loads; or set MUJOCO_GL yourself"
+            )
         os.environ["MUJOCO_GL"] = chosen
     if chosen in OFFSCREEN_BACKENDS and "OpenGL" not in sys.modules:
         os.environ.setdefault("PYOPENGL_PLATFORM", chosen)
@@ -91,7 +92,8 @@ def _bind_context_class(backend: str) -> None:
     except ImportError as exc:
         raise RenderUnavailable(
             f"MUJOCO_GL={backend} cannot load in this process (OpenGL was imported earlier "
-            f"with another platform?): {exc}") from exc
+            f"with another platform?): {exc}"
+        ) from exc
     gl_context.GLContext = GLContext
 
 
@@ -101,7 +103,8 @@ def check_rendering() -> str:
     import mujoco  # after select_gl_backend (module docstring)
 
     model = mujoco.MjModel.from_xml_string(
-        "<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>")
+        "<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>"
+    )
     try:
         renderer = mujoco.Renderer(model, 16, 16)
     except Exception as exc:  # the backends raise ImportError, RuntimeError or GL errors
@@ -143,8 +146,15 @@ class FrameRenderer:
     collector frees its GL context during interpreter shutdown, which raises there.
     """
 
-    def __init__(self, model, width: int = 320, height: int = 240, *, camera: str = "track",
-                 soil_offset_m: float | None = None):
+    def __init__(
+        self,
+        model,
+        width: int = 320,
+        height: int = 240,
+        *,
+        camera: str = "track",
+        soil_offset_m: float | None = None,
+    ):
         select_gl_backend()
         import mujoco  # after select_gl_backend (module docstring)
 
@@ -161,7 +171,8 @@ class FrameRenderer:
             self.renderer = mujoco.Renderer(model, int(height), int(width))
         except Exception as exc:
             raise RenderUnavailable(
-                f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {type(exc).__name__}: {exc}") from exc
+                f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {type(exc).__name__}: {exc}"
+            ) from exc
         # Shadow maps cost 4x the frame under software GL (measured on OSMesa, 320 x 240,
         # Perlin terrain: 6 fps with, 24 fps without); the feet's colours show contact.
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False

@@ -84,19 +84,29 @@ def stored_rollout(engine, run_id: int, scenario: str, index: int) -> StoredRoll
     """A rollout row and its joint samples as (T, 12) arrays; LookupError if absent."""
     with engine.connect() as conn:
         # The run's own rollout: a replay re-runs it under the run's config.
-        row = conn.execute(select(Rollout).where(
-            Rollout.run_id == int(run_id), Rollout.scenario == scenario,
-            Rollout.traversal_index == int(index), home_rollout())).first()
+        row = conn.execute(
+            select(Rollout).where(
+                Rollout.run_id == int(run_id),
+                Rollout.scenario == scenario,
+                Rollout.traversal_index == int(index),
+                home_rollout(),
+            )
+        ).first()
         if row is None:
-            have = conn.execute(select(Rollout.scenario, Rollout.traversal_index)
-                                .where(Rollout.run_id == int(run_id))
-                                .order_by(Rollout.scenario, Rollout.traversal_index)).all()
+            have = conn.execute(
+                select(Rollout.scenario, Rollout.traversal_index)
+                .where(Rollout.run_id == int(run_id))
+                .order_by(Rollout.scenario, Rollout.traversal_index)
+            ).all()
             listed = ", ".join(f"{s}/{i}" for s, i in have) or "none"
-            raise LookupError(f"run {run_id} has no rollout {scenario}/{index} "
-                              f"(stored scenario/index: {listed})")
+            raise LookupError(
+                f"run {run_id} has no rollout {scenario}/{index} (stored scenario/index: {listed})"
+            )
         samples = conn.execute(
-            select(JointSample.step, JointSample.joint, JointSample.torque_nm,
-                   JointSample.qdot_rad_s).where(JointSample.rollout_id == row.id)).all()
+            select(
+                JointSample.step, JointSample.joint, JointSample.torque_nm, JointSample.qdot_rad_s
+            ).where(JointSample.rollout_id == row.id)
+        ).all()
     steps = int(round(row.duration_s / row.dt_s))
     column = {name: j for j, name in enumerate(JOINT_NAMES)}
     tau = np.full((steps, 12), np.nan)
@@ -105,17 +115,34 @@ def stored_rollout(engine, run_id: int, scenario: str, index: int) -> StoredRoll
         tau[step, column[joint]] = torque
         qd[step, column[joint]] = qdot
     if np.isnan(tau).any() or np.isnan(qd).any():
-        raise ReplayMismatch(f"rollout {row.id} lacks joint samples for some of its "
-                             f"{steps} steps x 12 joints")
+        raise ReplayMismatch(
+            f"rollout {row.id} lacks joint samples for some of its {steps} steps x 12 joints"
+        )
     command = np.array([row.cmd_vx_m_s, row.cmd_vy_m_s, row.cmd_yaw_rate_rad_s])
-    return StoredRollout(id=row.id, scenario=row.scenario, index=int(index),
-                         eval_seed=int(row.eval_seed), command=command, dt_s=float(row.dt_s),
-                         steps=steps, fell=bool(row.fell), torque_nm=tau, qdot_rad_s=qd)
+    return StoredRollout(
+        id=row.id,
+        scenario=row.scenario,
+        index=int(index),
+        eval_seed=int(row.eval_seed),
+        command=command,
+        dt_s=float(row.dt_s),
+        steps=steps,
+        fell=bool(row.fell),
+        torque_nm=tau,
+        qdot_rad_s=qd,
+    )
 
 
-def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, *,
-                   max_steps: int | None = None, atol: float = DEFAULT_ATOL,
-                   check: bool = True) -> Replay:
+def replay_rollout(
+    engine,
+    run_id: int,
+    scenario: str = "slow",
+    index: int = 0,
+    *,
+    max_steps: int | None = None,
+    atol: float = DEFAULT_ATOL,
+    check: bool = True,
+) -> Replay:
     """Simulate stored traversal ``scenario``/``index`` of run ``run_id`` again.
 
     ``max_steps`` replays only the first steps (the prefix of a deterministic rollout is
@@ -127,8 +154,9 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
     cfg = run.cfg
     scenarios = {str(s.name): s for s in cfg.eval.scenarios}
     if scenario not in scenarios:
-        raise LookupError(f"run {run_id}'s config has no scenario {scenario!r} "
-                          f"(has {sorted(scenarios)})")
+        raise LookupError(
+            f"run {run_id}'s config has no scenario {scenario!r} (has {sorted(scenarios)})"
+        )
     n = int(cfg.scale.eval_traversals)
     seed = stored.eval_seed
     # The evaluation ran with the run's torch thread count; matching it keeps the actor's
@@ -144,22 +172,33 @@ def replay_rollout(engine, run_id: int, scenario: str = "slow", index: int = 0, 
         raise ReplayMismatch(
             f"run {run_id} {scenario}/{index}: the seed {seed} gives command "
             f"{commands[index].tolist()}, the database holds {stored.command.tolist()}: the "
-            f"command draws changed since the run (recorded with code {run.code_version})")
+            f"command draws changed since the run (recorded with code {run.code_version})"
+        )
 
     tr = _follow(env, actor, sc.obs, steps, index)
     steps = len(tr.force_n)
-    contact = stance_from_force(tr.force_n, env.control_dt,
-                                StanceRule.from_config(cfg.eval.stance))
+    contact = stance_from_force(tr.force_n, env.control_dt, StanceRule.from_config(cfg.eval.stance))
     tau, qd = tr.torque_nm, tr.qdot_rad_s
     dev_tau = np.abs(tau - stored.torque_nm[:steps])
     dev_qd = np.abs(qd - stored.qdot_rad_s[:steps])
     replay = Replay(
-        run=run, scenario=scenario, index=int(index), eval_seed=seed, command=commands[index],
-        dt_s=env.control_dt, qpos=tr.qpos, torque_nm=tau, qdot_rad_s=qd,
-        base_linvel_b=tr.base_linvel_b, yaw_rate_rad_s=tr.yaw_rate_rad_s, foot_contact=contact,
+        run=run,
+        scenario=scenario,
+        index=int(index),
+        eval_seed=seed,
+        command=commands[index],
+        dt_s=env.control_dt,
+        qpos=tr.qpos,
+        torque_nm=tau,
+        qdot_rad_s=qd,
+        base_linvel_b=tr.base_linvel_b,
+        yaw_rate_rad_s=tr.yaw_rate_rad_s,
+        foot_contact=contact,
         power_total_w=motor_power(tau, qd, motor=DT50M)["total"].sum(axis=-1),
-        fell=tr.fell, max_dev_torque_nm=float(dev_tau.max(initial=0.0)),
-        max_dev_qdot_rad_s=float(dev_qd.max(initial=0.0)), model=env.model,
+        fell=tr.fell,
+        max_dev_torque_nm=float(dev_tau.max(initial=0.0)),
+        max_dev_qdot_rad_s=float(dev_qd.max(initial=0.0)),
+        model=env.model,
         soil_offset_m=env.soil_offset_m if env.contact.granular else None,
     )
     if check:
@@ -202,24 +241,29 @@ def _follow(env, actor, obs, steps: int, index: int) -> _Followed:
             fell = True
             steps = t + 1
             break
-    return _Followed(qpos[:steps], tau[:steps], qd[:steps], linvel[:steps], yaw_rate[:steps],
-                     force[:steps], fell)
+    return _Followed(
+        qpos[:steps], tau[:steps], qd[:steps], linvel[:steps], yaw_rate[:steps], force[:steps], fell
+    )
 
 
 def _check_fidelity(replay: Replay, stored: StoredRollout, dev_tau, dev_qd, atol: float) -> None:
     run = replay.run
     where = f"run {run.id} ({run.contact}) {replay.scenario}/{replay.index}"
-    why = (f"the run was recorded with code {run.code_version}; a changed environment, "
-           f"contact model, robot model or policy since then breaks the replay")
+    why = (
+        f"the run was recorded with code {run.code_version}; a changed environment, "
+        f"contact model, robot model or policy since then breaks the replay"
+    )
     if replay.max_dev_torque_nm > atol or replay.max_dev_qdot_rad_s > atol:
         first = int(np.argmax((dev_tau > atol).any(axis=1) | (dev_qd > atol).any(axis=1)))
         raise ReplayMismatch(
             f"{where}: the replay leaves the stored joint_samples from step {first} on: "
             f"max |torque - stored| = {replay.max_dev_torque_nm:.3g} N m, max |qdot - stored| "
-            f"= {replay.max_dev_qdot_rad_s:.3g} rad/s (tolerance {atol:g}); {why}")
+            f"= {replay.max_dev_qdot_rad_s:.3g} rad/s (tolerance {atol:g}); {why}"
+        )
     ended = replay.fell or replay.steps == stored.steps
     if ended and (replay.fell, replay.steps) != (stored.fell, stored.steps):
         raise ReplayMismatch(
             f"{where}: the replay {'fell' if replay.fell else 'did not fall'} after "
             f"{replay.steps} steps, the stored traversal {'fell' if stored.fell else 'ran'} "
-            f"{stored.steps} steps; {why}")
+            f"{stored.steps} steps; {why}"
+        )

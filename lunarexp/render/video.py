@@ -74,8 +74,8 @@ def overlay_lines(replay: Replay, step: int) -> list[str]:
         f"t {(step + 1) * replay.dt_s:5.2f} s",
         f"cmd vx {c[0]:+.2f} vy {c[1]:+.2f} wz {c[2]:+.2f}",
         f"act vx {v[0]:+.2f} vy {v[1]:+.2f} wz {replay.yaw_rate_rad_s[step]:+.2f}",
-        f"power {replay.power_total_w[step]:6.1f} W" + ("  FELL" if replay.fell and
-                                                      step == replay.steps - 1 else ""),
+        f"power {replay.power_total_w[step]:6.1f} W"
+        + ("  FELL" if replay.fell and step == replay.steps - 1 else ""),
     ]
 
 
@@ -101,8 +101,15 @@ def write_video(frames, path: str | Path, fps: int) -> int:
     path.parent.mkdir(parents=True, exist_ok=True)
     count = 0
     # macro_block_size=2: keep even sizes as they are (the default 16 rescales them).
-    writer = imageio.get_writer(str(path), format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                pixelformat="yuv420p", macro_block_size=2)
+    writer = imageio.get_writer(
+        str(path),
+        format="FFMPEG",
+        mode="I",
+        fps=fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=2,
+    )
     try:
         for frame in frames:
             h, w = frame.shape[:2]
@@ -120,8 +127,9 @@ def _check_size(width: int, height: int) -> None:
         raise ValueError(f"video size {width} x {height}: width and height must be even and > 0")
 
 
-def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
-                   height: int = 240, fps: int = 25) -> Clip:
+def render_replays(
+    replays: list[Replay], path: str | Path, *, width: int = 320, height: int = 240, fps: int = 25
+) -> Clip:
     """Video of one or more replays side by side (one ``width`` x ``height`` panel each).
 
     Panels run on one clock; one that ended (a fall, a shorter traversal) holds its last frame.
@@ -157,27 +165,53 @@ def render_replays(replays: list[Replay], path: str | Path, *, width: int = 320,
     finally:
         for fr in renderers:
             fr.close()
-    return Clip(path=Path(path), frames=count, width=width * len(replays), height=height,
-                fps=fps, render_fps=count / max(elapsed[0], 1e-9), replays=tuple(replays),
-                still=still[0], still_time_s=(int(shown[middle]) + 1) * dt)
+    return Clip(
+        path=Path(path),
+        frames=count,
+        width=width * len(replays),
+        height=height,
+        fps=fps,
+        render_fps=count / max(elapsed[0], 1e-9),
+        replays=tuple(replays),
+        still=still[0],
+        still_time_s=(int(shown[middle]) + 1) * dt,
+    )
 
 
 def _max_steps(max_seconds: float | None, dt_s: float) -> int | None:
     return None if max_seconds is None else max(1, int(round(max_seconds / dt_s)))
 
 
-def render_rollout(engine, run_id: int, path: str | Path, *, scenario: str = "slow",
-                   index: int = 0, width: int = 320, height: int = 240, fps: int = 25,
-                   max_seconds: float | None = None) -> Clip:
+def render_rollout(
+    engine,
+    run_id: int,
+    path: str | Path,
+    *,
+    scenario: str = "slow",
+    index: int = 0,
+    width: int = 320,
+    height: int = 240,
+    fps: int = 25,
+    max_seconds: float | None = None,
+) -> Clip:
     """Replay (fidelity-checked) and render one stored traversal."""
     dt = 1.0 / float(load_run(engine, run_id).cfg.env.control_hz)
     replay = replay_rollout(engine, run_id, scenario, index, max_steps=_max_steps(max_seconds, dt))
     return render_replays([replay], path, width=width, height=height, fps=fps)
 
 
-def render_comparison(engine, run_ids: list[int], path: str | Path, *, scenario: str = "slow",
-                      index: int = 0, width: int = 320, height: int = 240, fps: int = 25,
-                      max_seconds: float | None = None) -> Clip:
+def render_comparison(
+    engine,
+    run_ids: list[int],
+    path: str | Path,
+    *,
+    scenario: str = "slow",
+    index: int = 0,
+    width: int = 320,
+    height: int = 240,
+    fps: int = 25,
+    max_seconds: float | None = None,
+) -> Clip:
     """Runs side by side on the same stored traversal (scenario, index).
 
     ReplayMismatch when the runs' stored commands differ (runs with different seeds or
@@ -189,15 +223,25 @@ def render_comparison(engine, run_ids: list[int], path: str | Path, *, scenario:
             raise ReplayMismatch(
                 f"{scenario}/{index}: run {run_ids[0]} was commanded {stored[0].command.tolist()}"
                 f" (eval seed {stored[0].eval_seed}), run {rid} {s.command.tolist()} (eval seed "
-                f"{s.eval_seed}); the runs differ in seed or evaluation settings")
+                f"{s.eval_seed}); the runs differ in seed or evaluation settings"
+            )
     dt = 1.0 / float(load_run(engine, run_ids[0]).cfg.env.control_hz)
-    replays = [replay_rollout(engine, rid, scenario, index, max_steps=_max_steps(max_seconds, dt))
-               for rid in run_ids]
+    replays = [
+        replay_rollout(engine, rid, scenario, index, max_steps=_max_steps(max_seconds, dt))
+        for rid in run_ids
+    ]
     return render_replays(replays, path, width=width, height=height, fps=fps)
 
 
-def render_report_clips(engine, out_dir: str | Path, *, width: int = 320, height: int = 240,
-                        fps: int = 25, max_seconds: float | None = 10.0) -> list[Clip]:
+def render_report_clips(
+    engine,
+    out_dir: str | Path,
+    *,
+    width: int = 320,
+    height: int = 240,
+    fps: int = 25,
+    max_seconds: float | None = 10.0,
+) -> list[Clip]:
     """One clip per contact model and scenario: traversal 0 of the first completed run of
     each contact (lowest run id), the first ``max_seconds`` of it (None: all of it).
 
@@ -206,23 +250,38 @@ def render_report_clips(engine, out_dir: str | Path, *, width: int = 320, height
     environments of the scenario's batch, hence the default cut.
     """
     with engine.connect() as conn:
-        runs = conn.execute(select(Run.id, Run.contact).where(Run.status == "completed")
-                            .order_by(Run.id)).all()
+        runs = conn.execute(
+            select(Run.id, Run.contact).where(Run.status == "completed").order_by(Run.id)
+        ).all()
         first: dict[str, int] = {}
         for rid, contact in runs:
             first.setdefault(contact, rid)
         jobs = []
         for contact, rid in first.items():
-            scenarios = conn.execute(select(Rollout.scenario).where(
-                Rollout.run_id == rid, Rollout.traversal_index == 0, home_rollout())
-                .order_by(Rollout.id)).scalars().all()
+            scenarios = (
+                conn.execute(
+                    select(Rollout.scenario)
+                    .where(Rollout.run_id == rid, Rollout.traversal_index == 0, home_rollout())
+                    .order_by(Rollout.id)
+                )
+                .scalars()
+                .all()
+            )
             jobs.extend((contact, rid, s) for s in scenarios)
     out = Path(out_dir)
     clips = []
     for contact, rid, scenario in jobs:
-        clip = render_rollout(engine, rid, out / f"{contact}_{scenario}.mp4", scenario=scenario,
-                              index=0, width=width, height=height, fps=fps,
-                              max_seconds=max_seconds)
+        clip = render_rollout(
+            engine,
+            rid,
+            out / f"{contact}_{scenario}.mp4",
+            scenario=scenario,
+            index=0,
+            width=width,
+            height=height,
+            fps=fps,
+            max_seconds=max_seconds,
+        )
         clip.path.with_suffix(".png").write_bytes(png_bytes(clip.still))
         clips.append(clip)
     return clips

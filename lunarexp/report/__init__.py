@@ -72,11 +72,29 @@ def gait_per_rollout(conn, rollouts: pd.DataFrame) -> pd.DataFrame:
     for r in rollouts.itertuples(index=False):
         summary = rollout_gait(foot_series(conn, r.rollout_id), float(r.dt_s))
         if summary is not None:
-            rows.append({"rollout_id": r.rollout_id, "contact": r.contact,
-                         "scenario": r.scenario, **summary})
-    return pd.DataFrame(rows, columns=["rollout_id", "contact", "scenario", "duty_factor",
-                                       "stride_length_m", "stride_frequency_hz", "swing_height_m",
-                                       "swing_clearance_m", "slip_m_s", "gait"])
+            rows.append(
+                {
+                    "rollout_id": r.rollout_id,
+                    "contact": r.contact,
+                    "scenario": r.scenario,
+                    **summary,
+                }
+            )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "rollout_id",
+            "contact",
+            "scenario",
+            "duty_factor",
+            "stride_length_m",
+            "stride_frequency_hz",
+            "swing_height_m",
+            "swing_clearance_m",
+            "slip_m_s",
+            "gait",
+        ],
+    )
 
 
 def build_report(engine: Engine, where: str | Filter | None = None, gait: bool = True) -> Report:
@@ -90,35 +108,46 @@ def build_report(engine: Engine, where: str | Filter | None = None, gait: bool =
         flt = resolve_config(conn, flt)
         rollouts = select_rollouts(conn, flt)
         if rollouts.empty:
-            raise EmptyReport("no rollouts match the filter" if flt.description
-                              else "the database holds no rollouts")
+            raise EmptyReport(
+                "no rollouts match the filter"
+                if flt.description
+                else "the database holds no rollouts"
+            )
         selection = select_experiment(conn, flt, rollouts["run_id"].unique())
         flt, arms = selection.filter, selection.arms
-        rollouts = (rollouts[rollouts["run_id"].isin(selection.kept["id"])]
-                    .assign(contact=lambda f: f["run_id"].map(arms))
-                    .sort_values(["contact", "scenario", "seed", "run_id", "traversal_index"],
-                                 ignore_index=True))
+        rollouts = (
+            rollouts[rollouts["run_id"].isin(selection.kept["id"])]
+            .assign(contact=lambda f: f["run_id"].map(arms))
+            .sort_values(
+                ["contact", "scenario", "seed", "run_id", "traversal_index"], ignore_index=True
+            )
+        )
         partials = rollout_power_partials(conn, flt)
         per_traversal = _per_arm(traversal_partials(conn, flt), arms)
         gaits = gait_per_rollout(conn, rollouts) if gait else None
     stats = traversal_stats(per_traversal, rollouts, partials)
-    tables = [traversal_table(stats, s, per_traversal)
-              for s in scenario_order(rollouts["scenario"])]
+    tables = [
+        traversal_table(stats, s, per_traversal) for s in scenario_order(rollouts["scenario"])
+    ]
     if gaits is not None and not gaits.empty:
         tables.append(gait_table(gaits))
     tables.append(seeds_table(per_run_means(rollouts, partials)))
     tables.append(outliers_table(rollouts, partials))
     for table in tables:
         table.notes.extend(selection.notes)
-    return Report(rollouts=rollouts, power_partials=partials, tables=tables, stats=stats,
-                  selection=selection)
+    return Report(
+        rollouts=rollouts, power_partials=partials, tables=tables, stats=stats, selection=selection
+    )
 
 
 def _per_arm(partials: pd.DataFrame, arms: dict[int, str]) -> pd.DataFrame:
     """Per-run traversal partials added up per arm (``contact``) and scenario."""
     frame = partials.assign(contact=partials["run_id"].map(arms)).drop(columns="run_id")
-    how = {c: "max" if c.endswith("_max") else "sum"
-           for c in frame.columns if c not in ("contact", "scenario")}
+    how = {
+        c: "max" if c.endswith("_max") else "sum"
+        for c in frame.columns
+        if c not in ("contact", "scenario")
+    }
     return frame.groupby(["contact", "scenario"], as_index=False, sort=True).agg(how)
 
 
@@ -128,12 +157,15 @@ def published_tables(report: Report) -> list[ReportTable]:
     one to set beside the publication (:attr:`Selection.published_refusal`)."""
     contacts = contact_order(report.rollouts["contact"])
     selection = report.selection
-    if (REFERENCE_CONTACT not in contacts or report.stats is None or selection is None
-            or selection.published_refusal is not None):
+    if (
+        REFERENCE_CONTACT not in contacts
+        or report.stats is None
+        or selection is None
+        or selection.published_refusal is not None
+    ):
         return []
     values = per_traversal_values(report.rollouts, report.power_partials)
-    tables = [published_table(report.stats, values, c) for c in contacts
-              if c != REFERENCE_CONTACT]
+    tables = [published_table(report.stats, values, c) for c in contacts if c != REFERENCE_CONTACT]
     for table in tables:
         table.notes.extend(selection.notes)
     return tables

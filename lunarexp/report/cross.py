@@ -36,37 +36,49 @@ def cross_rollouts(engine: Engine, flt: Filter = NO_FILTER) -> pd.DataFrame:
     return rollouts[rollouts["run_id"].isin(selection.kept["id"])].reset_index(drop=True)
 
 
-def transfer_report(rollouts: pd.DataFrame, plots: bool = True
-                    ) -> tuple[list[ReportTable], list[ReportFigure]]:
+def transfer_report(
+    rollouts: pd.DataFrame, plots: bool = True
+) -> tuple[list[ReportTable], list[ReportFigure]]:
     """The transfer matrix tables and (with ``plots``) heat maps, per scenario; empty
     without any rollout of a home or ground-only evaluation."""
     frame = matrix_rollouts(rollouts)
     if frame.empty:
         return [], []
     tables = transfer_tables(frame)
-    figures = [ReportFigure(
-        name=t.name, kind="matrix",
-        caption=f"{t.title.split(':')[0]}: mean over policies of each cell (rows trained on, "
-                "columns evaluated on; the diagonal is each policy on its home ground); "
-                "colour per panel.",
-        figure=plot_transfer_matrix(t.data, MATRIX_METRICS))
-        for t in tables if plots and len(t.data)]
+    figures = [
+        ReportFigure(
+            name=t.name,
+            kind="matrix",
+            caption=f"{t.title.split(':')[0]}: mean over policies of each cell (rows trained on, "
+            "columns evaluated on; the diagonal is each policy on its home ground); "
+            "colour per panel.",
+            figure=plot_transfer_matrix(t.data, MATRIX_METRICS),
+        )
+        for t in tables
+        if plots and len(t.data)
+    ]
     return tables, figures
 
 
-def zeta_report(rollouts: pd.DataFrame, plots: bool = True
-                ) -> tuple[list[ReportTable], list[ReportFigure]]:
+def zeta_report(
+    rollouts: pd.DataFrame, plots: bool = True
+) -> tuple[list[ReportTable], list[ReportFigure]]:
     """The soil-sensitivity tables and (with ``plots``) figures, per scenario; empty
     without any granular evaluation."""
     points = zeta_points(rollouts)
     if points.empty:
         return [], []
     tables = zeta_tables(points)
-    figures = [ReportFigure(
-        name=t.name, kind="zeta",
-        caption=f"{t.title.split(':')[0]}: each granular policy's means over its traversals "
-                "against the evaluation zeta (log axis), one line per policy; dotted lines "
-                "mark the presets' zetas.",
-        figure=plot_zeta_sensitivity(t.data, ZETA_METRICS))
-        for t in tables if plots]
+    figures = [
+        ReportFigure(
+            name=t.name,
+            kind="zeta",
+            caption=f"{t.title.split(':')[0]}: each granular policy's means over its traversals "
+            "against the evaluation zeta (log axis), one line per policy; dotted lines "
+            "mark the presets' zetas.",
+            figure=plot_zeta_sensitivity(t.data, ZETA_METRICS),
+        )
+        for t in tables
+        if plots
+    ]
     return tables, figures

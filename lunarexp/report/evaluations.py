@@ -34,8 +34,19 @@ from lunarexp.report.queries import (
 EVALUATION_METRICS = ("fell", "net_tracking_error", "total_energy_j", "mcot", "mean_sinkage_m")
 """Per-traversal metrics the cross-evaluation reports summarise (``fell`` as 0/1)."""
 
-_KEYS = ["run_id", "seed", "trained_on", "trained_zeta", "evaluation_id", "home",
-         "evaluated_on", "eval_kind", "eval_zeta", "override_keys", "scenario"]
+_KEYS = [
+    "run_id",
+    "seed",
+    "trained_on",
+    "trained_zeta",
+    "evaluation_id",
+    "home",
+    "evaluated_on",
+    "eval_kind",
+    "eval_zeta",
+    "override_keys",
+    "scenario",
+]
 
 
 def config_zeta(config: dict) -> float:
@@ -82,19 +93,23 @@ def evaluated_rollouts(conn: Connection, flt: Filter = NO_FILTER) -> pd.DataFram
     """
     raw = pd.read_sql(text(sql), conn, params=flt.params)
     run_configs = raw["run_config"].map(json_document)
-    eval_configs = [json_document(e) if pd.notna(eid) else run
-                    for e, eid, run in zip(raw["eval_config"], raw["evaluation_id"],
-                                           run_configs, strict=True)]
+    eval_configs = [
+        json_document(e) if pd.notna(eid) else run
+        for e, eid, run in zip(raw["eval_config"], raw["evaluation_id"], run_configs, strict=True)
+    ]
     home = raw["evaluation_id"].isna() | raw["eval_home"].fillna(False).astype(bool)
-    out = raw.drop(columns=["run_config", "eval_config", "eval_contact", "eval_home",
-                            "overrides"]).assign(
+    out = raw.drop(
+        columns=["run_config", "eval_config", "eval_contact", "eval_home", "overrides"]
+    ).assign(
         trained_zeta=[config_zeta(c) for c in run_configs],
         evaluated_on=raw["eval_contact"].where(raw["evaluation_id"].notna(), raw["trained_on"]),
         eval_kind=[config_kind(c) for c in eval_configs],
         eval_zeta=[config_zeta(c) for c in eval_configs],
         home=home.to_numpy(),
-        override_keys=[() if h else override_keys(_overrides(o))
-                       for h, o in zip(home, raw["overrides"], strict=True)],
+        override_keys=[
+            () if h else override_keys(_overrides(o))
+            for h, o in zip(home, raw["overrides"], strict=True)
+        ],
         evaluation_id=raw["evaluation_id"].fillna(-1).astype("int64"),
     )
     return out[["rollout_id", *_KEYS, "traversal_index", *EVALUATION_METRICS]]
@@ -119,12 +134,16 @@ def policy_evaluations(conn: Connection, run_ids: list[int]) -> pd.DataFrame:
     """One row per evaluation of the policies of ``run_ids``, any status: id,
     policy_run_id, contact (the ground walked), home, overrides (a list) and status."""
     ids = ", ".join(str(int(i)) for i in run_ids) or "-1"
-    raw = pd.read_sql(text(f"""
+    raw = pd.read_sql(
+        text(f"""
         SELECT id, policy_run_id, contact, home, overrides, status FROM evaluations
         WHERE policy_run_id IN ({ids}) ORDER BY id
-    """), conn)
-    return raw.assign(home=raw["home"].astype(bool),
-                      overrides=[_overrides(o) for o in raw["overrides"]])
+    """),
+        conn,
+    )
+    return raw.assign(
+        home=raw["home"].astype(bool), overrides=[_overrides(o) for o in raw["overrides"]]
+    )
 
 
 def _rollouts_of(evaluation_ids: list[int]) -> str:
@@ -136,7 +155,8 @@ def evaluation_rollouts(conn: Connection, evaluation_ids: list[int]) -> pd.DataF
     """One row per rollout of the evaluations ``evaluation_ids``, with the columns of
     :func:`lunarexp.report.queries.select_rollouts` less the run's (plus its
     ``evaluation_id``), ordered by evaluation, scenario and index."""
-    df = pd.read_sql(text(f"""
+    df = pd.read_sql(
+        text(f"""
         SELECT ro.id AS rollout_id, ro.run_id, ro.evaluation_id, ro.scenario,
                ro."index" AS traversal_index, ro.eval_seed, ro.dt_s, ro.duration_s,
                ro.distance_m, ro.mech_energy_j, ro.total_energy_j, ro.mcot,
@@ -144,7 +164,9 @@ def evaluation_rollouts(conn: Connection, evaluation_ids: list[int]) -> pd.DataF
                ro.bottomed_fraction, ro.power_sampling
         FROM rollouts ro WHERE ro.id IN ({_rollouts_of(evaluation_ids)})
         ORDER BY ro.evaluation_id, ro.scenario, ro."index"
-    """), conn)
+    """),
+        conn,
+    )
     for flag in ("fell", "diverged"):
         df[flag] = df[flag].astype("boolean")
     return df
@@ -154,4 +176,3 @@ def evaluation_power_partials(conn: Connection, evaluation_ids: list[int]) -> pd
     """:func:`lunarexp.report.queries.rollout_power_partials` of the rollouts of the
     evaluations ``evaluation_ids``."""
     return power_partials_of(conn, _rollouts_of(evaluation_ids))
-

@@ -45,8 +45,13 @@ from lunarexp.report.tables.common import REFERENCE_CONTACT
 KEY_CHARS = 8
 """Hex digits of the experiment and family keys shown (of their sha256)."""
 
-SELECTOR_KEYS = ("scale.name", "terrain.name", "scale.iterations", "scale.num_envs",
-                 "scale.eval_traversals")
+SELECTOR_KEYS = (
+    "scale.name",
+    "terrain.name",
+    "scale.iterations",
+    "scale.num_envs",
+    "scale.eval_traversals",
+)
 """Config keys tried first when a message names the ``--config`` filter of a family."""
 
 SOIL_PHASE_ON_RIGID = "curriculum.soil_phase_on_rigid"
@@ -148,8 +153,10 @@ def run_keys(contact: str, config: Mapping[str, Any]) -> tuple[str, str]:
     """(family, experiment) keys of a run: ``KEY_CHARS`` hex digits of the sha256 of its
     family and experiment configs (the experiment's with the run's contact column, which
     a stored config names too)."""
-    return (_digest(family_config(config)),
-            _digest({"contact_column": contact, "config": experiment_config(config)}))
+    return (
+        _digest(family_config(config)),
+        _digest({"contact_column": contact, "config": experiment_config(config)}),
+    )
 
 
 def _value_text(value: Any) -> str:
@@ -173,8 +180,10 @@ def arm_labels(runs: pd.DataFrame) -> dict[str, str]:
         if len(experiments) == 1:
             labels[experiments["experiment"].iloc[0]] = str(name)
             continue
-        flat = {e: flatten_config(experiment_config(c))
-                for e, c in zip(experiments["experiment"], experiments["config"], strict=True)}
+        flat = {
+            e: flatten_config(experiment_config(c))
+            for e, c in zip(experiments["experiment"], experiments["config"], strict=True)
+        }
         differing = _differing_keys(flat.values())
         for e, f in flat.items():
             shown = ", ".join(f"{k}={_value_text(f.get(k, '(absent)'))}" for k in differing)
@@ -187,9 +196,11 @@ def arm_labels(runs: pd.DataFrame) -> dict[str, str]:
 def _differing_keys(flats: Iterable[Mapping[str, Any]]) -> list[str]:
     flats = list(flats)
     keys = sorted(set().union(*flats))
-    return [k for k in keys
-            if len({json.dumps(f.get(k, "(absent)"), sort_keys=True, default=str)
-                    for f in flats}) > 1]
+    return [
+        k
+        for k in keys
+        if len({json.dumps(f.get(k, "(absent)"), sort_keys=True, default=str) for f in flats}) > 1
+    ]
 
 
 @dataclass
@@ -238,36 +249,48 @@ class Selection:
         """One sentence: the family, its scale and terrain, and each arm's runs and seeds."""
         arms = []
         kept = self.kept
-        order = sorted(kept["arm"].unique(), key=lambda a: (not a.startswith(REFERENCE_CONTACT),
-                                                            a))
+        order = sorted(kept["arm"].unique(), key=lambda a: (not a.startswith(REFERENCE_CONTACT), a))
         for arm in order:
             grp = kept[kept["arm"] == arm]
-            arms.append(f"{arm} = experiment {grp['experiment'].iloc[0]} "
-                        f"({_listed('run', grp['id'])}; {_listed('seed', sorted(grp['seed']))})")
-        studies = sorted({f"{s}/{'' if pd.isna(t) else int(t)}"
-                          for s, t in zip(kept["study_name"], kept["trial_number"], strict=True)
-                          if isinstance(s, str)})
+            arms.append(
+                f"{arm} = experiment {grp['experiment'].iloc[0]} "
+                f"({_listed('run', grp['id'])}; {_listed('seed', sorted(grp['seed']))})"
+            )
+        studies = sorted(
+            {
+                f"{s}/{'' if pd.isna(t) else int(t)}"
+                for s, t in zip(kept["study_name"], kept["trial_number"], strict=True)
+                if isinstance(s, str)
+            }
+        )
         study = f", study/trial {', '.join(studies)}" if studies else ""
-        return (f"Experiment family {self.family}: {scale_text(self.family_config)}, terrain "
-                f"{_named(self.family_config, 'terrain')}{study}; arms: {'; '.join(arms)}.")
+        return (
+            f"Experiment family {self.family}: {scale_text(self.family_config)}, terrain "
+            f"{_named(self.family_config, 'terrain')}{study}; arms: {'; '.join(arms)}."
+        )
 
     @property
     def notes(self) -> list[str]:
         """:meth:`describe`; that no arm is the reference where the reference contact has
         several experiments; one note per run left out as a second run of its seed."""
         notes = [self.describe()]
-        references = sorted(self.kept.loc[self.kept["arm_name"] == REFERENCE_CONTACT, "arm"]
-                            .unique())
+        references = sorted(
+            self.kept.loc[self.kept["arm_name"] == REFERENCE_CONTACT, "arm"].unique()
+        )
         if len(references) > 1:
-            notes.append(f"{REFERENCE_CONTACT} has {len(references)} experiments here "
-                         f"({', '.join(references)}), so no arm is the reference and no "
-                         f"difference against {REFERENCE_CONTACT} is computed: narrow the "
-                         "selection to one of them.")
+            notes.append(
+                f"{REFERENCE_CONTACT} has {len(references)} experiments here "
+                f"({', '.join(references)}), so no arm is the reference and no "
+                f"difference against {REFERENCE_CONTACT} is computed: narrow the "
+                "selection to one of them."
+            )
         for r in self.runs[~self.runs["kept"]].itertuples(index=False):
             counted = self.kept[(self.kept["arm"] == r.arm) & (self.kept["seed"] == r.seed)]
-            notes.append(f"Run {r.id} ({r.arm}, seed {r.seed}) is left out: run "
-                         f"{int(counted['id'].iloc[0])} is the same experiment and seed, and "
-                         "a seed counts once (the newest run).")
+            notes.append(
+                f"Run {r.id} ({r.arm}, seed {r.seed}) is left out: run "
+                f"{int(counted['id'].iloc[0])} is the same experiment and seed, and "
+                "a seed counts once (the newest run)."
+            )
         return notes
 
 
@@ -282,12 +305,18 @@ def _named(config: Mapping[str, Any], group: str) -> str:
 
 
 def scale_text(config: Mapping[str, Any]) -> str:
-    """"scale 'quick' (600 iterations, 256 envs, 10 traversals per scenario)" from a
+    """ "scale 'quick' (600 iterations, 256 envs, 10 traversals per scenario)" from a
     config's ``scale`` node (what it records of it)."""
     scale = config.get("scale") or {}
-    parts = [f"{scale[k]} {label}" for k, label in (
-        ("iterations", "iterations"), ("num_envs", "envs"),
-        ("eval_traversals", "traversals per scenario")) if scale.get(k) is not None]
+    parts = [
+        f"{scale[k]} {label}"
+        for k, label in (
+            ("iterations", "iterations"),
+            ("num_envs", "envs"),
+            ("eval_traversals", "traversals per scenario"),
+        )
+        if scale.get(k) is not None
+    ]
     if scale.get("eval_duration_scale") not in (None, 1, 1.0):
         parts.append(f"traversals {scale['eval_duration_scale']:g} x the report's length")
     return f"scale {_named(config, 'scale')}" + (f" ({', '.join(parts)})" if parts else "")
@@ -305,41 +334,50 @@ def select_experiment(conn: Connection, flt: Filter, run_ids: Iterable[int]) -> 
     runs = with_keys(run_configs(conn, run_ids))
     if runs["family"].nunique() > 1:
         raise MixedExperiments(mixed_message(runs))
-    runs["arm_name"] = [arm_name(c, cfg)
-                        for c, cfg in zip(runs["contact"], runs["config"], strict=True)]
+    runs["arm_name"] = [
+        arm_name(c, cfg) for c, cfg in zip(runs["contact"], runs["config"], strict=True)
+    ]
     runs["arm"] = runs["experiment"].map(arm_labels(runs))
     newest = runs.groupby(["arm", "seed"])["id"].transform("max")
     runs["kept"] = runs["id"] == newest
-    return Selection(runs=runs.reset_index(drop=True),
-                     filter=flt.restricted(runs.loc[runs["kept"], "id"]))
+    return Selection(
+        runs=runs.reset_index(drop=True), filter=flt.restricted(runs.loc[runs["kept"], "id"])
+    )
 
 
 def mixed_message(runs: pd.DataFrame) -> str:
     """One line: how many families, the config keys they differ in, and per family the
     ``--config`` filters that select it, with its run count."""
-    families = {f: family_config(c) for f, c in
-                zip(runs["family"], runs["config"], strict=True)}
+    families = {f: family_config(c) for f, c in zip(runs["family"], runs["config"], strict=True)}
     flat = {f: flatten_config(cfg) for f, cfg in families.items()}
-    differing = sorted(_differing_keys(flat.values()),
-                       key=lambda k: (SELECTOR_KEYS.index(k) if k in SELECTOR_KEYS
-                                      else len(SELECTOR_KEYS), k))
+    differing = sorted(
+        _differing_keys(flat.values()),
+        key=lambda k: (SELECTOR_KEYS.index(k) if k in SELECTOR_KEYS else len(SELECTOR_KEYS), k),
+    )
     counts = runs["family"].value_counts()
     listed = []
     for f in sorted(flat, key=lambda f: (-counts[f], f))[:4]:
         chosen = _selector(f, families, flat, differing)
-        how = (" ".join(f"--config {shlex.quote(c.text)}" for c in chosen) if chosen
-               else "(no --config filter tells it apart)")
+        how = (
+            " ".join(f"--config {shlex.quote(c.text)}" for c in chosen)
+            if chosen
+            else "(no --config filter tells it apart)"
+        )
         listed.append(f"{how} ({counts[f]} run{'' if counts[f] == 1 else 's'})")
     more = f"; {len(flat) - 4} more" if len(flat) > 4 else ""
-    keys = ", ".join(differing[:5]) + (f" and {len(differing) - 5} more keys"
-                                       if len(differing) > 5 else "")
-    return (f"the selected runs are {len(flat)} experiment families, which the report does not "
-            f"pool: they differ in {keys}; narrow the selection to one with "
-            f"{'; '.join(listed)}{more}")
+    keys = ", ".join(differing[:5]) + (
+        f" and {len(differing) - 5} more keys" if len(differing) > 5 else ""
+    )
+    return (
+        f"the selected runs are {len(flat)} experiment families, which the report does not "
+        f"pool: they differ in {keys}; narrow the selection to one with "
+        f"{'; '.join(listed)}{more}"
+    )
 
 
-def _selector(family: str, configs: Mapping[str, dict], flat: Mapping[str, dict],
-              keys: list[str]) -> list[ConfigMatch] | None:
+def _selector(
+    family: str, configs: Mapping[str, dict], flat: Mapping[str, dict], keys: list[str]
+) -> list[ConfigMatch] | None:
     """The fewest conditions, in ``keys`` order, that hold for ``family`` alone."""
     chosen, matching = [], set(configs)
     for key in keys:

@@ -105,8 +105,10 @@ def parse_config_match(source: str) -> ConfigMatch:
     negate = key.endswith("!")
     key = key.removesuffix("!").strip()
     if not op or not _KEY.fullmatch(key) or not raw.strip():
-        raise FilterError(f"--config {source!r}: expected KEY=VALUE or KEY!=VALUE with a dotted "
-                          "config key, e.g. scale.name=quick or contact.zeta=2.15e7")
+        raise FilterError(
+            f"--config {source!r}: expected KEY=VALUE or KEY!=VALUE with a dotted "
+            "config key, e.g. scale.name=quick or contact.zeta=2.15e7"
+        )
     try:
         value = json.loads(raw)
     except ValueError:
@@ -139,8 +141,9 @@ class Filter:
     def description(self) -> str:
         """The filter as the user gave it: ``--where`` text and ``--config`` conditions
         ("" for none)."""
-        return " AND ".join([*([self.source] if self.source else []),
-                             *(f"config {c.text}" for c in self.config)])
+        return " AND ".join(
+            [*([self.source] if self.source else []), *(f"config {c.text}" for c in self.config)]
+        )
 
 
 _TOKEN = re.compile(
@@ -173,7 +176,8 @@ def _tokenize(source: str) -> list[_Token]:
         match = _TOKEN.match(source, pos)
         if match is None:
             raise FilterError(
-                f"--where: character {source[pos]!r} at position {pos} is not allowed")
+                f"--where: character {source[pos]!r} at position {pos} is not allowed"
+            )
         kind, value = match.lastgroup, match.group()
         if kind == "comment":
             raise FilterError(f"--where: comments ({value!r} at position {pos}) are not allowed")
@@ -194,12 +198,12 @@ def _unquote(name: str) -> str:
 class _Parser:
     """Recursive descent over the accepted subset, emitting SQL with bound literals::
 
-        expr      := and_expr (OR and_expr)*
-        and_expr  := not_expr (AND not_expr)*
-        not_expr  := NOT not_expr | '(' expr ')' | predicate
-        predicate := operand cmp operand | operand [NOT] IN '(' literal (',' literal)* ')'
-                   | operand IS [NOT] NULL | boolean_column
-        operand   := column | literal;  literal := ['-'] number | string | TRUE | FALSE
+    expr      := and_expr (OR and_expr)*
+    and_expr  := not_expr (AND not_expr)*
+    not_expr  := NOT not_expr | '(' expr ')' | predicate
+    predicate := operand cmp operand | operand [NOT] IN '(' literal (',' literal)* ')'
+               | operand IS [NOT] NULL | boolean_column
+    operand   := column | literal;  literal := ['-'] number | string | TRUE | FALSE
     """
 
     def __init__(self, source: str) -> None:

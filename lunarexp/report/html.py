@@ -92,13 +92,18 @@ SectionBuilder = Callable[[PageInput], "Section | None"]
 
 # --- HTML pieces -------------------------------------------------------------------------
 
+
 def esc(value: object) -> str:
     """``value`` as HTML-escaped text; None as the empty string."""
     return html.escape("" if value is None else str(value))
 
 
-def table_html(frame: pd.DataFrame, caption: str | None = None, raw_columns: Sequence[str] = (),
-               css_class: str = "report") -> str:
+def table_html(
+    frame: pd.DataFrame,
+    caption: str | None = None,
+    raw_columns: Sequence[str] = (),
+    css_class: str = "report",
+) -> str:
     """``frame`` (its index reset into columns when named) as an HTML table; cells are
     escaped except those of ``raw_columns`` (already HTML)."""
     if any(name is not None for name in frame.index.names):
@@ -106,20 +111,27 @@ def table_html(frame: pd.DataFrame, caption: str | None = None, raw_columns: Seq
     head = "".join(f"<th>{esc(c)}</th>" for c in frame.columns)
     rows = []
     for values in frame.itertuples(index=False):
-        cells = "".join(f"<td>{v if c in raw_columns else esc(v)}</td>"
-                        for c, v in zip(frame.columns, values, strict=True))
+        cells = "".join(
+            f"<td>{v if c in raw_columns else esc(v)}</td>"
+            for c, v in zip(frame.columns, values, strict=True)
+        )
         rows.append(f"<tr>{cells}</tr>")
     cap = f'<p class="caption">{esc(caption)}</p>' if caption else ""
-    return (f'{cap}<div class="scroll"><table class="{css_class}"><thead><tr>{head}</tr></thead>'
-            f"<tbody>{''.join(rows)}</tbody></table></div>")
+    return (
+        f'{cap}<div class="scroll"><table class="{css_class}"><thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(rows)}</tbody></table></div>"
+    )
 
 
 def report_table_html(table: ReportTable, raw_columns: Sequence[str] = ()) -> str:
     """A report table as an HTML block: its display table captioned by its title (the title alone
     when empty), then its notes."""
     notes = "".join(f'<p class="note">{esc(n)}</p>' for n in table.notes)
-    body = table_html(table.display, table.title, raw_columns) if len(table.display) else (
-        f'<p class="caption">{esc(table.title)}</p>')
+    body = (
+        table_html(table.display, table.title, raw_columns)
+        if len(table.display)
+        else (f'<p class="caption">{esc(table.title)}</p>')
+    )
     return f'<div class="table" id="table-{esc(table.name)}">{body}{notes}</div>'
 
 
@@ -127,12 +139,15 @@ def figure_html(figure: ReportFigure, number: int) -> str:
     """The figure as an embedded PNG with its numbered caption."""
     data = base64.b64encode(figure.png()).decode("ascii")
     width, height = (int(round(v * PNG_DPI)) for v in figure.figure.get_size_inches())
-    return (f'<figure id="figure-{esc(figure.name)}"><img src="data:image/png;base64,{data}" '
-            f'width="{width}" height="{height}" alt="{esc(figure.name)}">'
-            f"<figcaption><b>Figure {number}.</b> {esc(figure.caption)}</figcaption></figure>")
+    return (
+        f'<figure id="figure-{esc(figure.name)}"><img src="data:image/png;base64,{data}" '
+        f'width="{width}" height="{height}" alt="{esc(figure.name)}">'
+        f"<figcaption><b>Figure {number}.</b> {esc(figure.caption)}</figcaption></figure>"
+    )
 
 
 # --- sections ----------------------------------------------------------------------------
+
 
 def provenance_section(page: PageInput) -> Section:
     """Runs and provenance: database, filter, the runs listed, and the configs and package versions
@@ -153,19 +168,32 @@ def provenance_section(page: PageInput) -> Section:
         ("filter", page.where or "none (every rollout)"),
         *([("experiment", " ".join(selection.notes))] if selection is not None else []),
         ("runs", f"{len(runs)}; seeds {', '.join(map(str, sorted(runs['seed'].unique())))}"),
-        ("traversals", ", ".join(f"{s}: {n}"
-                                 for s, n in rollouts.groupby("scenario").size().items())),
-        ("page written", f"{page.generated_at:%Y-%m-%d %H:%M:%S} UTC by lunarexp "
-                         f"{code_version_label(*code_version()) or '(not in a git checkout)'}"),
+        (
+            "traversals",
+            ", ".join(f"{s}: {n}" for s, n in rollouts.groupby("scenario").size().items()),
+        ),
+        (
+            "page written",
+            f"{page.generated_at:%Y-%m-%d %H:%M:%S} UTC by lunarexp "
+            f"{code_version_label(*code_version()) or '(not in a git checkout)'}",
+        ),
     ]
     facts_html = "".join(f"<dt>{esc(k)}</dt><dd>{esc(v)}</dd>" for k, v in facts)
-    body = [f'<dl class="facts">{facts_html}</dl>',
-            table_html(listing, "Runs: iterations done / planned, wall time from start to finish, "
-                                "parent = the rigid twin a soft run started from")]
+    body = [
+        f'<dl class="facts">{facts_html}</dl>',
+        table_html(
+            listing,
+            "Runs: iterations done / planned, wall time from start to finish, "
+            "parent = the rigid twin a soft run started from",
+        ),
+    ]
     diffs = config_differences(dict(zip(runs["id"], runs["config"], strict=True)))
     if len(runs) > 1:
-        body.append(table_html(diffs, "Config keys whose values differ between the runs")
-                    if len(diffs) else '<p>The runs have identical configs.</p>')
+        body.append(
+            table_html(diffs, "Config keys whose values differ between the runs")
+            if len(diffs)
+            else "<p>The runs have identical configs.</p>"
+        )
     packages = package_differences(dict(zip(runs["id"], runs["package_versions"], strict=True)))
     if len(packages):
         body.append(table_html(packages, "Package versions recorded with each run"))
@@ -177,8 +205,9 @@ def traversal_section(page: PageInput) -> Section | None:
     tables = [t for t in page.report.tables if t.name.startswith("traversal_")]
     if not tables:
         return None
-    return Section("traversals", "Traversal statistics",
-                   "".join(report_table_html(t) for t in tables))
+    return Section(
+        "traversals", "Traversal statistics", "".join(report_table_html(t) for t in tables)
+    )
 
 
 def gait_section(page: PageInput) -> Section | None:
@@ -200,21 +229,26 @@ def published_section(page: PageInput) -> Section | None:
     selection = page.report.selection
     refusal = None if selection is None else selection.published_refusal
     if refusal is not None:
-        return Section("published", "Beside the published tables",
-                       f'<p class="note">Not shown: {esc(refusal)}.</p>')
+        return Section(
+            "published",
+            "Beside the published tables",
+            f'<p class="note">Not shown: {esc(refusal)}.</p>',
+        )
     tables = published_tables(page.report)
     if not tables:
         return None
-    return Section("published", "Beside the published tables",
-                   "".join(report_table_html(t) for t in tables))
+    return Section(
+        "published", "Beside the published tables", "".join(report_table_html(t) for t in tables)
+    )
 
 
 def transfer_section(page: PageInput) -> Section | None:
     """The transfer matrix (``--matrix``) with its heat maps; None unless some policy was
     evaluated off its home ground."""
     tables = [t for t in page.cross_tables if t.name.startswith("transfer_")]
-    if not any(len(t.data) and (t.data["trained_on"] != t.data["evaluated_on"]).any()
-               for t in tables):
+    if not any(
+        len(t.data) and (t.data["trained_on"] != t.data["evaluated_on"]).any() for t in tables
+    ):
         return None
     return Section("transfer", "Transfer matrix", _tables_and_figures(page, tables, "matrix"))
 
@@ -223,23 +257,37 @@ def zeta_section(page: PageInput) -> Section | None:
     """The soil sensitivity (``--zeta``) with its figures; None unless some policy was
     evaluated at two zetas or more."""
     tables = [t for t in page.cross_tables if t.name.startswith("zeta_")]
-    if not any(len(t.data) and (t.data.groupby("run_id")["eval_zeta"].nunique() > 1).any()
-               for t in tables):
+    if not any(
+        len(t.data) and (t.data.groupby("run_id")["eval_zeta"].nunique() > 1).any() for t in tables
+    ):
         return None
     return Section("zeta", "Soil sensitivity", _tables_and_figures(page, tables, "zeta"))
 
 
 def _tables_and_figures(page: PageInput, tables: list[ReportTable], kind: str) -> str:
     numbered = [(n, f) for n, f in enumerate(page.figures, start=1) if f.kind == kind]
-    return ("".join(report_table_html(t) for t in tables)
-            + "".join(figure_html(f, n) for n, f in numbered))
+    return "".join(report_table_html(t) for t in tables) + "".join(
+        figure_html(f, n) for n, f in numbered
+    )
 
 
 def replay_command(db_url: str, run_id: int, scenario: str, index: int, rollout_id: int) -> str:
     """The ``lunarexp-video`` command that replays one traversal into an MP4."""
-    return shlex.join(["lunarexp-video", "--db", db_url, "--run", str(int(run_id)),
-                       "--scenario", str(scenario), "--index", str(int(index)),
-                       "--out", f"rollout{int(rollout_id)}.mp4"])
+    return shlex.join(
+        [
+            "lunarexp-video",
+            "--db",
+            db_url,
+            "--run",
+            str(int(run_id)),
+            "--scenario",
+            str(scenario),
+            "--index",
+            str(int(index)),
+            "--out",
+            f"rollout{int(rollout_id)}.mp4",
+        ]
+    )
 
 
 def outliers_section(page: PageInput) -> Section | None:
@@ -250,17 +298,22 @@ def outliers_section(page: PageInput) -> Section | None:
         return None
     if not len(table.data):
         return Section("outliers", "Outliers", report_table_html(table))
-    commands = [replay_command(page.shown_url, r.run_id, r.scenario, r.traversal_index,
-                               r.rollout_id)
-                for r in table.data.itertuples(index=False)]
+    commands = [
+        replay_command(page.shown_url, r.run_id, r.scenario, r.traversal_index, r.rollout_id)
+        for r in table.data.itertuples(index=False)
+    ]
     display = table.display.reset_index()
-    display["replay"] = [f'<code id="replay-{int(rid)}">{esc(c)}</code>'
-                         for rid, c in zip(table.data["rollout_id"], commands, strict=True)]
+    display["replay"] = [
+        f'<code id="replay-{int(rid)}">{esc(c)}</code>'
+        for rid, c in zip(table.data["rollout_id"], commands, strict=True)
+    ]
     shown = ReportTable(table.name, table.title, display, table.data, table.notes)
     note = ""
     if page.shown_url != page.db_url:
-        note = ('<p class="note">The password in the database URL is masked (***): put it back '
-                'to replay.</p>')
+        note = (
+            '<p class="note">The password in the database URL is masked (***): put it back '
+            "to replay.</p>"
+        )
     return Section("outliers", "Outliers", report_table_html(shown, raw_columns=("replay",)) + note)
 
 
@@ -272,7 +325,8 @@ def stills_section(page: PageInput) -> Section | None:
         f'<figure><img src="data:image/png;base64,'
         f'{base64.b64encode(s.png).decode("ascii")}" alt="{esc(s.label)}">'
         f"<figcaption>{esc(s.label)}; video <code>{esc(s.video)}</code></figcaption></figure>"
-        for s in page.stills)
+        for s in page.stills
+    )
     return Section("stills", "Video stills", body)
 
 
@@ -289,10 +343,12 @@ def _figures_section(kind: str, id_: str, title: str) -> SectionBuilder:
 
 
 training_section = _figures_section("training", "training", "Training")
-traces_section = _figures_section("traces", "traces",
-                                  "Torque, power and footfall of paired traversals")
-distributions_section = _figures_section("distributions", "distributions",
-                                         "Distributions over traversals")
+traces_section = _figures_section(
+    "traces", "traces", "Torque, power and footfall of paired traversals"
+)
+distributions_section = _figures_section(
+    "distributions", "distributions", "Distributions over traversals"
+)
 
 SECTIONS: tuple[SectionBuilder, ...] = (
     provenance_section,
@@ -334,13 +390,14 @@ def build_page(page: PageInput, sections: Sequence[SectionBuilder] = SECTIONS) -
     """The whole page as one HTML document."""
     built = [s for s in (builder(page) for builder in sections) if s is not None]
     nav = "".join(f'<li><a href="#{esc(s.id)}">{esc(s.title)}</a></li>' for s in built)
-    body = "".join(f'<section id="{esc(s.id)}"><h2>{esc(s.title)}</h2>{s.body}</section>'
-                   for s in built)
+    body = "".join(
+        f'<section id="{esc(s.id)}"><h2>{esc(s.title)}</h2>{s.body}</section>' for s in built
+    )
     contacts = ", ".join(sorted(page.report.rollouts["contact"].unique()))
     selection = page.report.selection
     scale = "" if selection is None else f"; {scale_text(selection.family_config)}"
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
         '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>lunarexp report: {esc(contacts)}</title><style>{_STYLE}</style></head><body>"

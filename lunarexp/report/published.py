@@ -56,7 +56,8 @@ def _tables(data: dict) -> dict[tuple[str, str], dict[str, Published]]:
     for row in data["rows"]:
         rec = dict(zip(data["columns"], row, strict=True))
         tables.setdefault((rec["scenario"], rec["terrain"]), {})[rec["metric"]] = Published(
-            float(rec["mean"]), float(rec["sd"]), float(rec["max"]))
+            float(rec["mean"]), float(rec["sd"]), float(rec["max"])
+        )
     return tables
 
 
@@ -65,18 +66,21 @@ PUBLISHED_TRAVERSALS = _tables(_DATA)
 
 PUBLISHED_TERRAINS = ("rigid", "soft")
 
-PUBLISHED_SCENARIOS = {name: PublishedScenario(float(s["speed_m_s"]), float(s["duration_s"]),
-                                               int(s["traversals"]))
-                       for name, s in _DATA["scenarios"].items()}
+PUBLISHED_SCENARIOS = {
+    name: PublishedScenario(float(s["speed_m_s"]), float(s["duration_s"]), int(s["traversals"]))
+    for name, s in _DATA["scenarios"].items()
+}
 """The publication's traversal types: forward command, length, count."""
 
 
 def published_means(scenario: str, metric: str) -> dict[str, float]:
     """``{"published <terrain>": mean}`` for each terrain the publication gives ``metric``
     for in ``scenario`` (empty for other scenarios or metrics)."""
-    return {f"published {terrain}": PUBLISHED_TRAVERSALS[(scenario, terrain)][metric].mean
-            for terrain in PUBLISHED_TERRAINS
-            if metric in PUBLISHED_TRAVERSALS.get((scenario, terrain), {})}
+    return {
+        f"published {terrain}": PUBLISHED_TRAVERSALS[(scenario, terrain)][metric].mean
+        for terrain in PUBLISHED_TERRAINS
+        if metric in PUBLISHED_TRAVERSALS.get((scenario, terrain), {})
+    }
 
 
 UNCOMPARED_SCALES = ("smoke",)
@@ -88,9 +92,13 @@ def published_refusal(scale_name: str | None) -> str | None:
     """Why runs of ``scale_name`` are not set beside the published tables; None when they
     are (a scale the runs record, not in :data:`UNCOMPARED_SCALES`)."""
     if scale_name is None:
-        return ("the runs record no scale.name, so nothing says they are meant to compare with "
-                "the publication")
+        return (
+            "the runs record no scale.name, so nothing says they are meant to compare with "
+            "the publication"
+        )
     if scale_name in UNCOMPARED_SCALES:
-        return (f"scale '{scale_name}' is not compared with the publication (it proves the "
-                "pipeline and learns nothing)")
+        return (
+            f"scale '{scale_name}' is not compared with the publication (it proves the "
+            "pipeline and learns nothing)"
+        )
     return None

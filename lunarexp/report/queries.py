@@ -39,15 +39,24 @@ from lunarexp.report.filters import (  # noqa: F401  (re-exported: the filter's 
 NO_FILTER = Filter()
 """The queries' default: every (home) rollout."""
 
-_RUN_CONFIG_TYPES = {"id": Integer(), "contact": String(), "seed": Integer(), "config": JSONDoc,
-                     "study_name": String(), "trial_number": Integer()}
+_RUN_CONFIG_TYPES = {
+    "id": Integer(),
+    "contact": String(),
+    "seed": Integer(),
+    "config": JSONDoc,
+    "study_name": String(),
+    "trial_number": Integer(),
+}
 
 
 def run_configs(conn: Connection, run_ids: Iterable[int] | None = None) -> pd.DataFrame:
     """id, contact, seed, config (decoded dict), study_name and trial_number of the runs
     ``run_ids`` (every run when None), ordered by id."""
-    sql = text(f"SELECT {', '.join(_RUN_CONFIG_TYPES)} FROM runs"
-               + ("" if run_ids is None else " WHERE id IN :run_ids") + " ORDER BY id")
+    sql = text(
+        f"SELECT {', '.join(_RUN_CONFIG_TYPES)} FROM runs"
+        + ("" if run_ids is None else " WHERE id IN :run_ids")
+        + " ORDER BY id"
+    )
     params = {}
     if run_ids is not None:
         sql = sql.bindparams(bindparam("run_ids", expanding=True))
@@ -72,10 +81,18 @@ def resolve_config(conn: Connection, flt: Filter) -> Filter:
     if flt.resolved or not flt.config:
         return flt
     runs = run_configs(conn)
-    kept = [rid for rid, cfg in zip(runs["id"], runs["config"], strict=True)
-            if all(c.matches(cfg) for c in flt.config)]
-    return Filter(sql=flt.restricted(kept).sql, params=flt.params, source=flt.source,
-                  config=flt.config, resolved=True)
+    kept = [
+        rid
+        for rid, cfg in zip(runs["id"], runs["config"], strict=True)
+        if all(c.matches(cfg) for c in flt.config)
+    ]
+    return Filter(
+        sql=flt.restricted(kept).sql,
+        params=flt.params,
+        source=flt.source,
+        config=flt.config,
+        resolved=True,
+    )
 
 
 def _selected(flt: Filter) -> str:
@@ -83,12 +100,20 @@ def _selected(flt: Filter) -> str:
     # model, soil, terrain) are not its results and would mix grounds in a table.
     if flt.config and not flt.resolved:
         raise ValueError("a filter with --config conditions: resolve_config() it first")
-    return (f"FROM rollouts ro JOIN runs r ON r.id = ro.run_id "
-            f"WHERE {home_evaluation_sql('ro')} AND {flt.sql}")
+    return (
+        f"FROM rollouts ro JOIN runs r ON r.id = ro.run_id "
+        f"WHERE {home_evaluation_sql('ro')} AND {flt.sql}"
+    )
 
 
-TRAVERSAL_COLUMNS = ("distance_m", "total_energy_j", "mcot", "tracking_error", "net_tracking_error",
-                     "bottomed_fraction")
+TRAVERSAL_COLUMNS = (
+    "distance_m",
+    "total_energy_j",
+    "mcot",
+    "tracking_error",
+    "net_tracking_error",
+    "bottomed_fraction",
+)
 """Per-traversal metric columns of ``rollouts`` that the tables summarise."""
 
 OUTCOME_FLAGS = ("fell", "diverged")
@@ -123,8 +148,9 @@ def traversal_partials(conn: Connection, flt: Filter = NO_FILTER) -> pd.DataFram
     take the max)."""
     flt = resolve_config(conn, flt)
     parts = [moments_sql(f"ro.{col}", col) for col in TRAVERSAL_COLUMNS]
-    parts += [moments_sql(f"CASE WHEN ro.{f} THEN 1 WHEN NOT ro.{f} THEN 0 END", f)
-              for f in OUTCOME_FLAGS]
+    parts += [
+        moments_sql(f"CASE WHEN ro.{f} THEN 1 WHEN NOT ro.{f} THEN 0 END", f) for f in OUTCOME_FLAGS
+    ]
     sql = f"""
         SELECT r.id AS run_id, r.contact, ro.scenario, CAST(COUNT(*) AS BIGINT) AS traversals,
                {", ".join(parts)}
@@ -147,19 +173,24 @@ def rollout_power_partials(conn: Connection, flt: Filter = NO_FILTER) -> pd.Data
     return power_partials_of(conn, f"SELECT ro.id {_selected(flt)}", flt.params)
 
 
-def power_partials_of(conn: Connection, rollout_ids: str, params: dict | None = None
-                      ) -> pd.DataFrame:
+def power_partials_of(
+    conn: Connection, rollout_ids: str, params: dict | None = None
+) -> pd.DataFrame:
     """:func:`rollout_power_partials` of the rollouts of the subquery ``rollout_ids`` (a
     ``SELECT ro.id FROM rollouts ro ...`` with its bound ``params``), whatever their
     evaluation."""
     params = params or {}
     columns = ", ".join(f"m.{name}" for name in MOMENT_COLUMNS)
-    stored = pd.read_sql(text(f"""
+    stored = pd.read_sql(
+        text(f"""
         SELECT m.rollout_id, {columns}
         FROM rollout_moments m
         WHERE m.rollout_id IN ({rollout_ids})
         ORDER BY m.rollout_id
-    """), conn, params=params)
+    """),
+        conn,
+        params=params,
+    )
     missing = f"""
         SELECT mr.id FROM rollouts mr WHERE mr.id IN ({rollout_ids})
         AND NOT EXISTS (SELECT 1 FROM rollout_moments m WHERE m.rollout_id = mr.id)

@@ -28,17 +28,31 @@ from lunarexp.report.experiments import flatten_config, soil_phase_config, with_
 from lunarexp.report.queries import NO_FILTER, Filter, resolve_config
 
 _LISTING_TYPES = {
-    "id": Integer(), "contact": String(), "seed": Integer(), "status": String(),
-    "config": JSONDoc, "code_version": String(), "host": String(),
-    "created_at": UTCDateTime(), "started_at": UTCDateTime(), "finished_at": UTCDateTime(),
-    "heartbeat_at": UTCDateTime(), "error": Text(), "parent_run_id": Integer(),
-    "study_name": String(), "trial_number": Integer(), "iterations_done": Integer(),
-    "rollouts": Integer(), "package_versions": JSONDoc, "machine": JSONDoc,
+    "id": Integer(),
+    "contact": String(),
+    "seed": Integer(),
+    "status": String(),
+    "config": JSONDoc,
+    "code_version": String(),
+    "host": String(),
+    "created_at": UTCDateTime(),
+    "started_at": UTCDateTime(),
+    "finished_at": UTCDateTime(),
+    "heartbeat_at": UTCDateTime(),
+    "error": Text(),
+    "parent_run_id": Integer(),
+    "study_name": String(),
+    "trial_number": Integer(),
+    "iterations_done": Integer(),
+    "rollouts": Integer(),
+    "package_versions": JSONDoc,
+    "machine": JSONDoc,
 }
 
 
-def run_listing(conn: Connection, flt: Filter = NO_FILTER,
-                run_ids: Iterable[int] | None = None) -> pd.DataFrame:
+def run_listing(
+    conn: Connection, flt: Filter = NO_FILTER, run_ids: Iterable[int] | None = None
+) -> pd.DataFrame:
     """One row per selected run (``flt``, and among ``run_ids`` when given), ordered by id.
 
     Columns: the runs columns id, contact, seed, status, config (dict), package_versions
@@ -55,8 +69,15 @@ def run_listing(conn: Connection, flt: Filter = NO_FILTER,
     if run_ids is not None:
         ids_sql, params["run_ids"] = "AND r.id IN :run_ids", [int(i) for i in run_ids]
         if not params["run_ids"]:
-            return pd.DataFrame(columns=[*_LISTING_TYPES, "iterations_planned", "wall_time_s",
-                                         "family", "experiment"])
+            return pd.DataFrame(
+                columns=[
+                    *_LISTING_TYPES,
+                    "iterations_planned",
+                    "wall_time_s",
+                    "family",
+                    "experiment",
+                ]
+            )
     sql = text(f"""
         SELECT r.id, r.contact, r.seed, r.status, r.config, r.package_versions, r.machine,
                r.code_version,
@@ -65,10 +86,10 @@ def run_listing(conn: Connection, flt: Filter = NO_FILTER,
                (SELECT MAX(ti.iteration) FROM train_iterations ti WHERE ti.run_id = r.id)
                    AS iterations_done,
                (SELECT COUNT(*) FROM rollouts x WHERE x.run_id = r.id
-                    AND {home_evaluation_sql('x')}) AS rollouts
+                    AND {home_evaluation_sql("x")}) AS rollouts
         FROM runs r
         WHERE r.id IN (SELECT r.id FROM runs r LEFT JOIN rollouts ro ON ro.run_id = r.id
-                           AND {home_evaluation_sql('ro')}
+                           AND {home_evaluation_sql("ro")}
                        WHERE {flt.sql}) {ids_sql}
         ORDER BY r.id
     """)
@@ -88,41 +109,56 @@ def run_listing(conn: Connection, flt: Filter = NO_FILTER,
 def listing_display(runs: pd.DataFrame) -> pd.DataFrame:
     """The listing as a reader wants it: one string column per item, the first line of
     each error, times to the second (UTC)."""
-    return pd.DataFrame({
-        "id": runs["id"].astype(int).astype(str),
-        "contact": runs["contact"],
-        "seed": runs["seed"].astype(int).astype(str),
-        "status": runs["status"],
-        "iterations": [f"{d}/{'?' if p is None else p}"
-                       for d, p in zip(runs["iterations_done"], runs["iterations_planned"],
-                                       strict=True)],
-        "wall time": runs["wall_time_s"].map(format_duration),
-        "parent": runs["parent_run_id"].map(_id_or_blank),
-        "study/trial": [_study_trial(s, t)
-                        for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)],
-        "family": runs["family"],
-        "experiment": runs["experiment"],
-        "created (UTC)": runs["created_at"].map(_utc_text),
-        "error": runs["error"].map(first_line),
-    })
+    return pd.DataFrame(
+        {
+            "id": runs["id"].astype(int).astype(str),
+            "contact": runs["contact"],
+            "seed": runs["seed"].astype(int).astype(str),
+            "status": runs["status"],
+            "iterations": [
+                f"{d}/{'?' if p is None else p}"
+                for d, p in zip(runs["iterations_done"], runs["iterations_planned"], strict=True)
+            ],
+            "wall time": runs["wall_time_s"].map(format_duration),
+            "parent": runs["parent_run_id"].map(_id_or_blank),
+            "study/trial": [
+                _study_trial(s, t)
+                for s, t in zip(runs["study_name"], runs["trial_number"], strict=True)
+            ],
+            "family": runs["family"],
+            "experiment": runs["experiment"],
+            "created (UTC)": runs["created_at"].map(_utc_text),
+            "error": runs["error"].map(first_line),
+        }
+    )
 
 
 def listing_records(runs: pd.DataFrame) -> list[dict[str, Any]]:
     """The listing as JSON-ready records (ISO 8601 times, the first line of each error)."""
     records = []
     for r in runs.itertuples(index=False):
-        records.append({
-            "id": int(r.id), "contact": r.contact, "seed": int(r.seed), "status": r.status,
-            "iterations_done": int(r.iterations_done), "iterations_planned": r.iterations_planned,
-            "wall_time_s": None if math.isnan(r.wall_time_s) else round(float(r.wall_time_s), 3),
-            "parent_run_id": _int_or_none(r.parent_run_id),
-            "study_name": _str_or_none(r.study_name),
-            "trial_number": _int_or_none(r.trial_number),
-            "created_at": r.created_at.isoformat() if _present(r.created_at) else None,
-            "code_version": _str_or_none(r.code_version), "rollouts": int(r.rollouts),
-            "family": r.family, "experiment": r.experiment,
-            "error": first_line(r.error) or None,
-        })
+        records.append(
+            {
+                "id": int(r.id),
+                "contact": r.contact,
+                "seed": int(r.seed),
+                "status": r.status,
+                "iterations_done": int(r.iterations_done),
+                "iterations_planned": r.iterations_planned,
+                "wall_time_s": None
+                if math.isnan(r.wall_time_s)
+                else round(float(r.wall_time_s), 3),
+                "parent_run_id": _int_or_none(r.parent_run_id),
+                "study_name": _str_or_none(r.study_name),
+                "trial_number": _int_or_none(r.trial_number),
+                "created_at": r.created_at.isoformat() if _present(r.created_at) else None,
+                "code_version": _str_or_none(r.code_version),
+                "rollouts": int(r.rollouts),
+                "family": r.family,
+                "experiment": r.experiment,
+                "error": first_line(r.error) or None,
+            }
+        )
     return records
 
 
@@ -133,11 +169,15 @@ def config_differences(configs: Mapping[int, Mapping[str, Any]]) -> pd.DataFrame
     keys = sorted(set().union(*flat.values())) if flat else []
     rows = {}
     for key in keys:
-        values = [json.dumps(f[key], sort_keys=True, default=str) if key in f else None
-                  for f in flat.values()]
+        values = [
+            json.dumps(f[key], sort_keys=True, default=str) if key in f else None
+            for f in flat.values()
+        ]
         if len(set(values)) > 1:
-            rows[key] = {f"run {rid}": "(absent)" if v is None else v.strip('"')
-                         for rid, v in zip(flat, values, strict=True)}
+            rows[key] = {
+                f"run {rid}": "(absent)" if v is None else v.strip('"')
+                for rid, v in zip(flat, values, strict=True)
+            }
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=[f"run {rid}" for rid in flat])
     frame.index.name = "config key"
     return frame
@@ -154,7 +194,8 @@ def package_differences(versions: Mapping[int, Mapping[str, Any] | None]) -> pd.
         text_ = "; ".join(
             f"{version} ("
             f"{'all runs' if len(rids) == len(versions) else 'runs ' + ', '.join(map(str, rids))})"
-            for version, rids in used.items())
+            for version, rids in used.items()
+        )
         rows.append({"package": package, "version (runs)": text_})
     return pd.DataFrame(rows, columns=["package", "version (runs)"])
 
@@ -173,14 +214,23 @@ def training_curves(conn: Connection, run_ids: Iterable[int]) -> pd.DataFrame:
         SELECT run_id, iteration, {", ".join(TRAINING_COLUMNS)}, extra
         FROM train_iterations WHERE run_id IN :run_ids ORDER BY run_id, iteration
     """).bindparams(bindparam("run_ids", expanding=True))
-    typed = sql.columns(run_id=Integer(), iteration=Integer(), extra=JSONDoc,
-                        **{c: Float() for c in TRAINING_COLUMNS})
+    typed = sql.columns(
+        run_id=Integer(),
+        iteration=Integer(),
+        extra=JSONDoc,
+        **{c: Float() for c in TRAINING_COLUMNS},
+    )
     rows = conn.execute(typed, {"run_ids": [int(i) for i in run_ids] or [-1]}).mappings().all()
-    records = [{**{k: v for k, v in r.items() if k != "extra"},
-                **{k: _number((r["extra"] or {}).get(k)) for k in TRAINING_EXTRAS}}
-               for r in rows]
-    return pd.DataFrame(records,
-                        columns=["run_id", "iteration", *TRAINING_COLUMNS, *TRAINING_EXTRAS])
+    records = [
+        {
+            **{k: v for k, v in r.items() if k != "extra"},
+            **{k: _number((r["extra"] or {}).get(k)) for k in TRAINING_EXTRAS},
+        }
+        for r in rows
+    ]
+    return pd.DataFrame(
+        records, columns=["run_id", "iteration", *TRAINING_COLUMNS, *TRAINING_EXTRAS]
+    )
 
 
 def _number(value) -> float:
@@ -245,8 +295,11 @@ def _planned_iterations(config: Mapping[str, Any]) -> int | None:
 
 
 def _wall_time_s(run: Any) -> float:
-    end = run.finished_at if _present(run.finished_at) else (
-        run.heartbeat_at if run.status == "running" else None)
+    end = (
+        run.finished_at
+        if _present(run.finished_at)
+        else (run.heartbeat_at if run.status == "running" else None)
+    )
     if not (_present(run.started_at) and _present(end)):
         return math.nan
     return (end - run.started_at).total_seconds()

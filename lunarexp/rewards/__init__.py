@@ -14,8 +14,15 @@ from lunarexp.rewards.terms import (
     term_params_of,
 )
 
-__all__ = ["TERMS", "RewardManager", "StepSnapshot", "gait_clock_hz", "gait_clock_params",
-           "term_param_problems", "term_params_of"]
+__all__ = [
+    "TERMS",
+    "RewardManager",
+    "StepSnapshot",
+    "gait_clock_hz",
+    "gait_clock_params",
+    "term_param_problems",
+    "term_params_of",
+]
 
 
 class RewardManager:
@@ -27,8 +34,9 @@ class RewardManager:
     """
 
     def __init__(self, reward_cfg, control_dt_s: float):
-        unknown = [n for n in list(reward_cfg.weights) + list(reward_cfg.smoothing)
-                   if n not in TERMS]
+        unknown = [
+            n for n in list(reward_cfg.weights) + list(reward_cfg.smoothing) if n not in TERMS
+        ]
         if unknown:
             raise KeyError(f"unknown reward terms {unknown}; known: {sorted(TERMS)}")
         self.weights = {n: float(w) for n, w in reward_cfg.weights.items() if float(w) != 0.0}

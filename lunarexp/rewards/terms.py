@@ -77,8 +77,9 @@ TERMS: dict[str, TermFn] = {}
 PARAM_CHECKS: dict[str, dict[str, tuple[Callable[[float], bool], str]]] = {}
 
 
-def term(name: str, checks: dict[str, tuple[Callable[[float], bool], str]] | None = None
-         ) -> Callable[[TermFn], TermFn]:
+def term(
+    name: str, checks: dict[str, tuple[Callable[[float], bool], str]] | None = None
+) -> Callable[[TermFn], TermFn]:
     """Register ``fn(snapshot, *, param=default, ...)`` as reward term ``name``."""
 
     def register(fn: TermFn) -> TermFn:
@@ -100,8 +101,9 @@ def term_params_of(fn: TermFn) -> dict[str, float]:
     params = {}
     for p in list(sig.parameters.values())[1:]:
         if p.kind is not inspect.Parameter.KEYWORD_ONLY or p.default is inspect.Parameter.empty:
-            raise ValueError(f"{fn.__name__}: parameter {p.name!r} must be keyword-only "
-                             "with a default")
+            raise ValueError(
+                f"{fn.__name__}: parameter {p.name!r} must be keyword-only with a default"
+            )
         params[p.name] = p.default
     return params
 
@@ -124,8 +126,11 @@ def term_param_problems(name: str, params: Mapping[str, object]) -> list[str]:
         if key not in declared:
             takes = ", ".join(declared) or "no parameters"
             problems.append(f"{where}: {name} takes {takes}")
-        elif isinstance(value, bool) or not isinstance(value, (int, float)) \
-                or not math.isfinite(value):
+        elif (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             problems.append(f"{where} = {value!r}: must be a finite number")
         elif key in PARAM_CHECKS[name] and not PARAM_CHECKS[name][key][0](float(value)):
             problems.append(f"{where} = {value!r}: must be {PARAM_CHECKS[name][key][1]}")
@@ -217,8 +222,9 @@ def lin_vel_progress(s: StepSnapshot, *, overshoot_slope: float = 0.0) -> np.nda
 
 
 @term("feet_air_time", checks={"target_s": _POSITIVE})
-def feet_air_time(s: StepSnapshot, *, target_s: float = 0.25,
-                  min_command_m_s: float = 0.05) -> np.ndarray:
+def feet_air_time(
+    s: StepSnapshot, *, target_s: float = 0.25, min_command_m_s: float = 0.05
+) -> np.ndarray:
     """sum over feet touching down this step of (swing duration - target_s), s, when the
     planar command is faster than min_command_m_s (else 0). Not in the report: it pays
     steps of at least target_s and charges shuffling (a gait of very short swings)."""
@@ -239,14 +245,27 @@ def ang_vel_xy(s: StepSnapshot) -> np.ndarray:
     return np.sum(s.base_angvel_b[:, :2] ** 2, axis=1)
 
 
-@term("gait_phase", checks={"frequency_hz": _POSITIVE, "swing_height_m": _POSITIVE,
-                            "sigma_m2": _POSITIVE,
-                            "duty": (lambda v: 0.0 < v < 1.0, "in (0, 1)"),
-                            "sunk_swing_weight": (lambda v: v >= 0.0, ">= 0"),
-                            "hz_per_m_s": (lambda v: v >= 0.0, ">= 0")})
-def gait_phase(s: StepSnapshot, *, frequency_hz: float = 2.0, duty: float = 0.5,
-               swing_height_m: float = 0.03, sigma_m2: float = 4e-4,
-               sunk_swing_weight: float = 0.0, hz_per_m_s: float = 0.0) -> np.ndarray:
+@term(
+    "gait_phase",
+    checks={
+        "frequency_hz": _POSITIVE,
+        "swing_height_m": _POSITIVE,
+        "sigma_m2": _POSITIVE,
+        "duty": (lambda v: 0.0 < v < 1.0, "in (0, 1)"),
+        "sunk_swing_weight": (lambda v: v >= 0.0, ">= 0"),
+        "hz_per_m_s": (lambda v: v >= 0.0, ">= 0"),
+    },
+)
+def gait_phase(
+    s: StepSnapshot,
+    *,
+    frequency_hz: float = 2.0,
+    duty: float = 0.5,
+    swing_height_m: float = 0.03,
+    sigma_m2: float = 4e-4,
+    sunk_swing_weight: float = 0.0,
+    hz_per_m_s: float = 0.0,
+) -> np.ndarray:
     """exp(-sum_feet (c - h*)^2 / sigma_m2): foot clearances against a trot driven by the
     gait clock (sigma_m2 in m^2): the target h* is 0 in stance and half a sine of peak
     ``swing_height_m`` over the swing. Not in the report. With this term on, the

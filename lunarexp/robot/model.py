@@ -118,8 +118,11 @@ def _foot_site_quat(leg_angle_rad: float, pitch_plus_knee_rad: float) -> list[fl
     the leg (at yaw 0) has pitch + knee = ``pitch_plus_knee_rad``: the inverse of the foot
     body's rotation Rz(leg angle) R_{-y}(pitch + knee)."""
     body = np.zeros(4)
-    mujoco.mju_mulQuat(body, np.array(_axis_angle_quat([0, 0, 1], leg_angle_rad)),
-                       np.array(_axis_angle_quat([0, -1, 0], pitch_plus_knee_rad)))
+    mujoco.mju_mulQuat(
+        body,
+        np.array(_axis_angle_quat([0, 0, 1], leg_angle_rad)),
+        np.array(_axis_angle_quat([0, -1, 0], pitch_plus_knee_rad)),
+    )
     inv = np.zeros(4)
     mujoco.mju_negQuat(inv, body)
     return inv.tolist()
@@ -164,8 +167,14 @@ def _set_solver_options(option, physics) -> None:
     option.cone = getattr(mujoco.mjtCone, f"mjCONE_{option_value(physics.cone).upper()}")
 
 
-def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
-               foot_visual_mesh=None, physics=None) -> mujoco.MjSpec:
+def build_spec(
+    robot_cfg,
+    physics_hz: float,
+    gravity_m_s2: float,
+    add_ground=None,
+    foot_visual_mesh=None,
+    physics=None,
+) -> mujoco.MjSpec:
     """MjSpec of the ground and the robot.
 
     ``add_ground(spec) -> geom``: adds the ground geom named "terrain" (e.g.
@@ -200,8 +209,12 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     if add_ground is not None:
         add_ground(spec)
     else:
-        world.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                       size=[50, 50, 0.1], rgba=[0.55, 0.52, 0.48, 1])
+        world.add_geom(
+            name="terrain",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[50, 50, 0.1],
+            rgba=[0.55, 0.52, 0.48, 1],
+        )
     for geom in world.geoms:
         geom.contype = 0
         geom.conaffinity = 1
@@ -211,13 +224,27 @@ def build_spec(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=Non
     base = world.add_body(name="base", pos=[0, 0, stand_height_m(rc)])
     base.add_freejoint(name="root")
     hx, hy, hz = (0.5 * s for s in rc.base_size_m)
-    base.add_geom(name="base", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz],
-                  mass=rc.base_mass_kg, rgba=[0.85, 0.55, 0.2, 1], **body_collision)
-    base.add_site(name="base_touch", type=mujoco.mjtGeom.mjGEOM_BOX,
-                  size=[hx + 0.005, hy + 0.005, hz + 0.005], rgba=[0, 0, 0, 0])
+    base.add_geom(
+        name="base",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[hx, hy, hz],
+        mass=rc.base_mass_kg,
+        rgba=[0.85, 0.55, 0.2, 1],
+        **body_collision,
+    )
+    base.add_site(
+        name="base_touch",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[hx + 0.005, hy + 0.005, hz + 0.005],
+        rgba=[0, 0, 0, 0],
+    )
     base.add_site(name="imu", pos=[0, 0, 0])
-    base.add_camera(name="track", mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
-                    pos=[0, -1.6, 0.9], xyaxes=[1, 0, 0, 0, 0.5, 1])
+    base.add_camera(
+        name="track",
+        mode=mujoco.mjtCamLight.mjCAMLIGHT_TRACKCOM,
+        pos=[0, -1.6, 0.9],
+        xyaxes=[1, 0, 0, 0, 0.5, 1],
+    )
 
     for leg in LEGS:
         _add_leg(spec, base, leg, rc, body_collision, foot_visual_mesh)
@@ -234,62 +261,113 @@ def _add_leg(spec, base, leg: str, rc, body_collision: dict, foot_visual_mesh) -
 
     phi = LEG_ANGLES_RAD[leg]
     hip_pos = [rc.hip_radius_m * math.cos(phi), rc.hip_radius_m * math.sin(phi), 0.0]
-    yaw_body = base.add_body(name=f"{leg}_hip", pos=hip_pos,
-                             quat=_axis_angle_quat([0, 0, 1], phi))
-    yaw_body.add_joint(name=f"{leg}_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
-                       range=[rc.q_min[0], rc.q_max[0]],
-                       limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                       armature=armature, damping=rc.joint_damping_nm_s_rad)
+    yaw_body = base.add_body(name=f"{leg}_hip", pos=hip_pos, quat=_axis_angle_quat([0, 0, 1], phi))
+    yaw_body.add_joint(
+        name=f"{leg}_yaw",
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0, 0, 1],
+        range=[rc.q_min[0], rc.q_max[0]],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        armature=armature,
+        damping=rc.joint_damping_nm_s_rad,
+    )
     _add_motor(yaw_body, f"{leg}_yaw_motor", rc, [0, 0, 1])
     _add_capsule_link(yaw_body, f"{leg}_yaw_link", rc.yaw_link_m, rc, _NO_COLLISION)
 
     thigh = yaw_body.add_body(name=f"{leg}_thigh", pos=[rc.yaw_link_m, 0, 0])
-    thigh.add_joint(name=f"{leg}_pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
-                    range=[rc.q_min[1], rc.q_max[1]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                    armature=armature, damping=rc.joint_damping_nm_s_rad)
+    thigh.add_joint(
+        name=f"{leg}_pitch",
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=tangential_axis,
+        range=[rc.q_min[1], rc.q_max[1]],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        armature=armature,
+        damping=rc.joint_damping_nm_s_rad,
+    )
     _add_motor(thigh, f"{leg}_pitch_motor", rc, [0, 1, 0])
     _add_capsule_link(thigh, f"{leg}_thigh", rc.thigh_m, rc, body_collision)
-    thigh.add_site(name=f"{leg}_thigh_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                   fromto=[0, 0, 0, rc.thigh_m, 0, 0], size=[rc.link_radius_m + 0.004, 0, 0],
-                   rgba=[0, 0, 0, 0])
+    thigh.add_site(
+        name=f"{leg}_thigh_touch",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, rc.thigh_m, 0, 0],
+        size=[rc.link_radius_m + 0.004, 0, 0],
+        rgba=[0, 0, 0, 0],
+    )
 
     shank = thigh.add_body(name=f"{leg}_shank", pos=[rc.thigh_m, 0, 0])
-    shank.add_joint(name=f"{leg}_knee", type=mujoco.mjtJoint.mjJNT_HINGE, axis=tangential_axis,
-                    range=[rc.q_min[2], rc.q_max[2]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                    armature=armature, damping=rc.joint_damping_nm_s_rad)
+    shank.add_joint(
+        name=f"{leg}_knee",
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=tangential_axis,
+        range=[rc.q_min[2], rc.q_max[2]],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        armature=armature,
+        damping=rc.joint_damping_nm_s_rad,
+    )
     _add_motor(shank, f"{leg}_knee_motor", rc, [0, 1, 0])
     # The shank's collision capsule stops short of the foot so foot contacts stay foot contacts.
     shank_collide_m = max(rc.shank_m - 2.5 * rc.foot_radius_m, 0.01)
     _add_capsule_link(shank, f"{leg}_shank", rc.shank_m, rc, _NO_COLLISION)
-    shank.add_geom(name=f"{leg}_shank_collision", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                   fromto=[0, 0, 0, shank_collide_m, 0, 0], size=[rc.link_radius_m, 0, 0],
-                   mass=0.0, rgba=[0, 0, 0, 0], group=3, **body_collision)
-    shank.add_site(name=f"{leg}_shank_touch", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-                   fromto=[0, 0, 0, shank_collide_m, 0, 0],
-                   size=[rc.link_radius_m + 0.004, 0, 0], rgba=[0, 0, 0, 0])
+    shank.add_geom(
+        name=f"{leg}_shank_collision",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, shank_collide_m, 0, 0],
+        size=[rc.link_radius_m, 0, 0],
+        mass=0.0,
+        rgba=[0, 0, 0, 0],
+        group=3,
+        **body_collision,
+    )
+    shank.add_site(
+        name=f"{leg}_shank_touch",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, shank_collide_m, 0, 0],
+        size=[rc.link_radius_m + 0.004, 0, 0],
+        rgba=[0, 0, 0, 0],
+    )
 
     foot = shank.add_body(name=f"{leg}_foot", pos=[rc.shank_m, 0, 0])
-    foot.add_geom(name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                  size=[rc.foot_radius_m, 0, 0], mass=rc.foot_mass_kg,
-                  rgba=[0.3, 0.3, 0.35, 1], condim=3, **_ROBOT)
+    foot.add_geom(
+        name=f"{leg}_foot",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[rc.foot_radius_m, 0, 0],
+        mass=rc.foot_mass_kg,
+        rgba=[0.3, 0.3, 0.35, 1],
+        condim=3,
+        **_ROBOT,
+    )
     # The foot site's frame is world-aligned in the default pose (z up), so a foot mesh
     # given "flat side up, z up" (the RFT hemisphere) has its dome down when standing.
     foot_quat = _foot_site_quat(phi, rc.default_q[1] + rc.default_q[2])
     foot.add_site(name=f"{leg}_foot", pos=[0, 0, 0], quat=foot_quat)
-    foot.add_site(name=f"{leg}_foot_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
-                  size=[rc.foot_radius_m + 0.005, 0, 0], rgba=[0, 0, 0, 0])
+    foot.add_site(
+        name=f"{leg}_foot_touch",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[rc.foot_radius_m + 0.005, 0, 0],
+        rgba=[0, 0, 0, 0],
+    )
     if foot_visual_mesh is not None:
         verts, faces = foot_visual_mesh
-        spec.add_mesh(name=f"{leg}_foot_mesh",
-                      uservert=np.asarray(verts, float).ravel().tolist(),
-                      userface=np.asarray(faces, int).ravel().tolist())
-        foot.add_geom(name=f"{leg}_foot_visual", type=mujoco.mjtGeom.mjGEOM_MESH,
-                      meshname=f"{leg}_foot_mesh", mass=0.0, group=2, quat=foot_quat,
-                      rgba=[0.3, 0.3, 0.35, 1], **_NO_COLLISION)
+        spec.add_mesh(
+            name=f"{leg}_foot_mesh",
+            uservert=np.asarray(verts, float).ravel().tolist(),
+            userface=np.asarray(faces, int).ravel().tolist(),
+        )
+        foot.add_geom(
+            name=f"{leg}_foot_visual",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname=f"{leg}_foot_mesh",
+            mass=0.0,
+            group=2,
+            quat=foot_quat,
+            rgba=[0.3, 0.3, 0.35, 1],
+            **_NO_COLLISION,
+        )
 
     for kind in JOINT_KINDS:
-        act = spec.add_actuator(name=f"{leg}_{kind}", target=f"{leg}_{kind}",
-                                trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act = spec.add_actuator(
+            name=f"{leg}_{kind}", target=f"{leg}_{kind}", trntype=mujoco.mjtTrn.mjTRN_JOINT
+        )
         act.set_to_position(kp=rc.kp_nm_rad, kv=rc.kd_nm_s_rad)
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         act.forcerange = [-rc.torque_limit_nm, rc.torque_limit_nm]
@@ -298,15 +376,31 @@ def _add_leg(spec, base, leg: str, rc, body_collision: dict, foot_visual_mesh) -
 def _add_sensors(spec) -> None:
     """Foot velocity and touch sensors, and the touch sites of the base, thighs and shanks."""
     for leg in LEGS:
-        spec.add_sensor(name=f"{leg}_foot_linvel", type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{leg}_foot")
-        spec.add_sensor(name=f"{leg}_foot_angvel", type=mujoco.mjtSensor.mjSENS_FRAMEANGVEL,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{leg}_foot")
-        spec.add_sensor(name=f"{leg}_foot_touch", type=mujoco.mjtSensor.mjSENS_TOUCH,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{leg}_foot_touch")
+        spec.add_sensor(
+            name=f"{leg}_foot_linvel",
+            type=mujoco.mjtSensor.mjSENS_FRAMELINVEL,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{leg}_foot",
+        )
+        spec.add_sensor(
+            name=f"{leg}_foot_angvel",
+            type=mujoco.mjtSensor.mjSENS_FRAMEANGVEL,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{leg}_foot",
+        )
+        spec.add_sensor(
+            name=f"{leg}_foot_touch",
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{leg}_foot_touch",
+        )
     for body in UNDESIRED_CONTACT_BODIES:
-        spec.add_sensor(name=f"{body}_touch", type=mujoco.mjtSensor.mjSENS_TOUCH,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"{body}_touch")
+        spec.add_sensor(
+            name=f"{body}_touch",
+            type=mujoco.mjtSensor.mjSENS_TOUCH,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"{body}_touch",
+        )
 
 
 def _collision_geom(body: str) -> str:
@@ -339,9 +433,11 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
         sensor_foot_angvel=np.stack([sensor_slice(f"{leg}_foot_angvel") for leg in LEGS]),
         sensor_foot_touch=np.array([sensor_slice(f"{leg}_foot_touch")[0] for leg in LEGS]),
         sensor_undesired_touch=np.array(
-            [sensor_slice(f"{b}_touch")[0] for b in UNDESIRED_CONTACT_BODIES]),
+            [sensor_slice(f"{b}_touch")[0] for b in UNDESIRED_CONTACT_BODIES]
+        ),
         undesired_geoms=np.array(
-            [model.geom(_collision_geom(b)).id for b in UNDESIRED_CONTACT_BODIES]),
+            [model.geom(_collision_geom(b)).id for b in UNDESIRED_CONTACT_BODIES]
+        ),
         default_q=np.tile(np.asarray(robot_cfg.default_q, float), len(LEGS)),
         q_min=np.tile(np.asarray(robot_cfg.q_min, float), len(LEGS)),
         q_max=np.tile(np.asarray(robot_cfg.q_max, float), len(LEGS)),
@@ -350,15 +446,20 @@ def robot_info(model: mujoco.MjModel, robot_cfg) -> RobotInfo:
     )
 
 
-def build_model(robot_cfg, physics_hz: float, gravity_m_s2: float, add_ground=None,
-                foot_visual_mesh=None, physics=None) -> tuple[mujoco.MjModel, RobotInfo]:
+def build_model(
+    robot_cfg,
+    physics_hz: float,
+    gravity_m_s2: float,
+    add_ground=None,
+    foot_visual_mesh=None,
+    physics=None,
+) -> tuple[mujoco.MjModel, RobotInfo]:
     """Compile the model. Keyframe 0 ("default") is the default pose standing on z = 0.
 
     qpos0 stays the all-zero pose: MuJoCo measures hinge angles from qpos0, so moving it
     would shift the joint angle origin.
     """
-    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, add_ground, foot_visual_mesh,
-                      physics)
+    spec = build_spec(robot_cfg, physics_hz, gravity_m_s2, add_ground, foot_visual_mesh, physics)
     model = spec.compile()
     info = robot_info(model, robot_cfg)
     qpos = model.qpos0.copy()

@@ -82,9 +82,14 @@ def mirror_command(c: torch.Tensor, mirror: str) -> torch.Tensor:
 
 def _shared(x: torch.Tensor, mirror: str) -> list[torch.Tensor]:
     """The terms common to both observations: angvel, gravity, command, q, qdot, action."""
-    return [mirror_pseudovector(x[..., 0:3], mirror), mirror_vector(x[..., 3:6], mirror),
-            mirror_command(x[..., 6:9], mirror), mirror_joints(x[..., 9:21], mirror),
-            mirror_joints(x[..., 21:33], mirror), mirror_joints(x[..., 33:45], mirror)]
+    return [
+        mirror_pseudovector(x[..., 0:3], mirror),
+        mirror_vector(x[..., 3:6], mirror),
+        mirror_command(x[..., 6:9], mirror),
+        mirror_joints(x[..., 9:21], mirror),
+        mirror_joints(x[..., 21:33], mirror),
+        mirror_joints(x[..., 33:45], mirror),
+    ]
 
 
 POLICY_OBS_WIDTHS = {66: False, 69: True}
@@ -96,21 +101,22 @@ def mirror_policy_obs(obs: torch.Tensor, mirror: str) -> torch.Tensor:
     """(..., 66) ``policy`` observations, or (..., 69) with the base linear velocity after
     the history."""
     if obs.shape[-1] not in POLICY_OBS_WIDTHS:
-        raise ValueError(f"policy observations of width {obs.shape[-1]}: the mirrors know "
-                         f"widths {sorted(POLICY_OBS_WIDTHS)}")
+        raise ValueError(
+            f"policy observations of width {obs.shape[-1]}: the mirrors know "
+            f"widths {sorted(POLICY_OBS_WIDTHS)}"
+        )
     h = 3 * HISTORY
     hist = obs[..., :h].reshape(*obs.shape[:-1], HISTORY, 3)
     parts = [mirror_pseudovector(hist, mirror).reshape(*obs.shape[:-1], h)]
     if POLICY_OBS_WIDTHS[obs.shape[-1]]:
-        parts.append(mirror_vector(obs[..., h:h + 3], mirror))
+        parts.append(mirror_vector(obs[..., h : h + 3], mirror))
         h += 3
     return torch.cat([*parts, *_shared(obs[..., h:], mirror)], dim=-1)
 
 
 def mirror_critic_obs(obs: torch.Tensor, mirror: str) -> torch.Tensor:
     """(..., 48) ``critic`` observations."""
-    return torch.cat([mirror_vector(obs[..., 0:3], mirror), *_shared(obs[..., 3:], mirror)],
-                     dim=-1)
+    return torch.cat([mirror_vector(obs[..., 0:3], mirror), *_shared(obs[..., 3:], mirror)], dim=-1)
 
 
 def mirror_group(mirrors: tuple[str, ...]) -> list[tuple[str, ...]]:
@@ -138,8 +144,11 @@ def augmentation(mirrors: tuple[str, ...]):
         if obs is not None:
             parts = {"policy": mirror_policy_obs, "critic": mirror_critic_obs}
             obs_out = TensorDict(
-                {key: torch.cat([_apply(parts[key], obs[key], g) for g in group])
-                 for key in obs.keys()},  # noqa: SIM118  (iterating a TensorDict yields rows)
+                {
+                    key: torch.cat([_apply(parts[key], obs[key], g) for g in group])
+                    # Iterating a TensorDict yields rows, hence .keys().
+                    for key in obs.keys()  # noqa: SIM118
+                },
                 batch_size=[obs.batch_size[0] * len(group)],
             )
         act_out = None

@@ -105,8 +105,9 @@ class PlannedRun:
         return config_hash(self.cfg)
 
 
-def load_study(name: str = DEFAULT_STUDY, overrides: list[str] | None = None,
-               study_dir: Path = STUDY_DIR) -> StudyConfig:
+def load_study(
+    name: str = DEFAULT_STUDY, overrides: list[str] | None = None, study_dir: Path = STUDY_DIR
+) -> StudyConfig:
     """Compose ``<study_dir>/<name>.yaml`` with Hydra ``overrides`` (``seeds=[10,11]``,
     ``only_arms=[R,S]``) and check it; raises ConfigError naming the key."""
     path = Path(study_dir)
@@ -128,12 +129,17 @@ def check_study(study: StudyConfig) -> None:
     """Raise ConfigError naming every key that names an arm or a seed list wrongly."""
     problems = []
     arms = set(study.arms)
-    named = {"only_arms": study.only_arms or [], "evaluated_arms": study.evaluated_arms,
-             "effects.soil_arms": list(study.effects.soil_arms),
-             "effects.variant_pairs": [*study.effects.variant_pairs,
-                                       *study.effects.variant_pairs.values()],
-             "effects.rigid_arm": [study.effects.rigid_arm],
-             "effects.budget_arm": [study.effects.budget_arm]}
+    named = {
+        "only_arms": study.only_arms or [],
+        "evaluated_arms": study.evaluated_arms,
+        "effects.soil_arms": list(study.effects.soil_arms),
+        "effects.variant_pairs": [
+            *study.effects.variant_pairs,
+            *study.effects.variant_pairs.values(),
+        ],
+        "effects.rigid_arm": [study.effects.rigid_arm],
+        "effects.budget_arm": [study.effects.budget_arm],
+    }
     for key, names in named.items():
         unknown = sorted(set(names) - arms)
         if unknown:
@@ -144,8 +150,10 @@ def check_study(study: StudyConfig) -> None:
     if study.traversals < 1:
         problems.append(f"traversals = {study.traversals}: must be >= 1")
     if len(study.effects.zeta_grounds) != 2:
-        problems.append(f"effects.zeta_grounds = {study.effects.zeta_grounds}: must be "
-                        "[low zeta ground, high zeta ground]")
+        problems.append(
+            f"effects.zeta_grounds = {study.effects.zeta_grounds}: must be "
+            "[low zeta ground, high zeta ground]"
+        )
     if problems:
         raise ConfigError(f"study {study.name}: " + "; ".join(problems))
 
@@ -163,9 +171,13 @@ def arm_seeds(study: StudyConfig, arm: str) -> list[int]:
 def run_overrides(study: StudyConfig, arm: str, seed: int) -> list[str]:
     """The ``lunarexp`` overrides of ``arm`` at ``seed``: scale, the study's run overrides,
     the traversal count, the arm's own, the seed."""
-    return [f"scale={study.scale}", *study.run_overrides,
-            f"scale.eval_traversals={study.traversals}", *study.arms[arm].overrides,
-            f"seed={seed}"]
+    return [
+        f"scale={study.scale}",
+        *study.run_overrides,
+        f"scale.eval_traversals={study.traversals}",
+        *study.arms[arm].overrides,
+        f"seed={seed}",
+    ]
 
 
 def plan(study: StudyConfig, extra: list[str] | None = None) -> list[PlannedRun]:
@@ -188,5 +200,10 @@ def plan(study: StudyConfig, extra: list[str] | None = None) -> list[PlannedRun]
 def evaluation_cells(study: StudyConfig) -> list[tuple[str, int, str]]:
     """Every (arm, seed, ground) the study evaluates beyond the home evaluations."""
     enabled = enabled_arms(study)
-    return [(arm, seed, ground) for arm in study.evaluated_arms if arm in enabled
-            for seed in arm_seeds(study, arm) for ground in study.grounds]
+    return [
+        (arm, seed, ground)
+        for arm in study.evaluated_arms
+        if arm in enabled
+        for seed in arm_seeds(study, arm)
+        for ground in study.grounds
+    ]

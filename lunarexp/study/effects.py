@@ -109,25 +109,60 @@ def contrasts(study: StudyConfig) -> list[Contrast]:
     pairs += [(arm, rigid_arm, _home(study, arm)) for arm, rigid_arm in roles.variant_pairs.items()]
     for arm, rigid_arm, ground in pairs:
         if {arm, rigid_arm} <= enabled:
-            out.append(Contrast("report", f"{arm} vs {rigid_arm}", ground, (arm, ground),
-                                (rigid_arm, rigid), True))
+            out.append(
+                Contrast(
+                    "report",
+                    f"{arm} vs {rigid_arm}",
+                    ground,
+                    (arm, ground),
+                    (rigid_arm, rigid),
+                    True,
+                )
+            )
     for arm in evaluated:
         out += [Contrast("ground", arm, g, (arm, g), (arm, rigid), True) for g in soils]
     if roles.budget_arm in evaluated:
         for arm in (a for a in roles.soil_arms if a in evaluated):
-            out += [Contrast("policy", f"{arm} vs {roles.budget_arm}", g, (arm, g),
-                             (roles.budget_arm, g), True) for g in study.grounds]
+            out += [
+                Contrast(
+                    "policy",
+                    f"{arm} vs {roles.budget_arm}",
+                    g,
+                    (arm, g),
+                    (roles.budget_arm, g),
+                    True,
+                )
+                for g in study.grounds
+            ]
     if {roles.budget_arm, roles.rigid_arm} <= enabled:
-        out.append(Contrast("budget", f"{roles.budget_arm} vs {roles.rigid_arm}", rigid,
-                            (roles.budget_arm, rigid), (roles.rigid_arm, rigid), False))
+        out.append(
+            Contrast(
+                "budget",
+                f"{roles.budget_arm} vs {roles.rigid_arm}",
+                rigid,
+                (roles.budget_arm, rigid),
+                (roles.rigid_arm, rigid),
+                False,
+            )
+        )
     low, high = roles.zeta_grounds
     if {low, high} <= set(study.grounds):
-        out += [Contrast("zeta", arm, f"{high} vs {low}", (arm, high), (arm, low), False)
-                for arm in evaluated]
+        out += [
+            Contrast("zeta", arm, f"{high} vs {low}", (arm, high), (arm, low), False)
+            for arm in evaluated
+        ]
     trained = {g: a for a, g in roles.soil_arms.items() if a in enabled}
     if low in trained and high in trained:
-        out.append(Contrast("zeta", f"{trained[high]} vs {trained[low]}", "home",
-                            (trained[high], high), (trained[low], low), False))
+        out.append(
+            Contrast(
+                "zeta",
+                f"{trained[high]} vs {trained[low]}",
+                "home",
+                (trained[high], high),
+                (trained[low], low),
+                False,
+            )
+        )
     return out
 
 
@@ -141,8 +176,9 @@ def _home(study: StudyConfig, arm: str) -> str:
     return contact
 
 
-def rollout_metrics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
-                    gaits: pd.DataFrame | None) -> pd.DataFrame:
+def rollout_metrics(
+    rollouts: pd.DataFrame, power_partials: pd.DataFrame, gaits: pd.DataFrame | None
+) -> pd.DataFrame:
     """One row per rollout: ``rollout_id``, ``evaluation_id``, ``scenario`` and each
     :data:`METRICS` value of that traversal (NaN where it was not recorded)."""
     rollouts, partials = without_electronics(rollouts, power_partials)
@@ -151,9 +187,17 @@ def rollout_metrics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
         with np.errstate(invalid="ignore", divide="ignore"):
             values[metric] = partials[f"{metric}_s"] / partials[f"{metric}_n"]
         values[f"{metric}_max"] = partials[f"{metric}_max"]
-    out = rollouts[["rollout_id", "evaluation_id", "scenario", "distance_m",
-                    "total_energy_no_elec_j", "mcot", "net_tracking_error"]].merge(
-        values, on="rollout_id", how="left")
+    out = rollouts[
+        [
+            "rollout_id",
+            "evaluation_id",
+            "scenario",
+            "distance_m",
+            "total_energy_no_elec_j",
+            "mcot",
+            "net_tracking_error",
+        ]
+    ].merge(values, on="rollout_id", how="left")
     if gaits is not None and not gaits.empty:
         out = out.merge(gaits[["rollout_id", *_GAIT_METRICS]], on="rollout_id", how="left")
     for metric in METRICS:
@@ -178,15 +222,18 @@ def cell_values(cells: pd.DataFrame, metrics: pd.DataFrame) -> pd.DataFrame:
     merged = keys.merge(metrics, on="evaluation_id")
     grouped = merged.groupby(["arm", "seed", "ground", "scenario"], sort=True)
     means = grouped[list(METRICS)].mean()
-    long = means.reset_index().melt(id_vars=["arm", "seed", "ground", "scenario"],
-                                    var_name="metric", value_name="value")
+    long = means.reset_index().melt(
+        id_vars=["arm", "seed", "ground", "scenario"], var_name="metric", value_name="value"
+    )
     counts = grouped.size().rename("traversals").reset_index()
-    return (long.merge(counts, on=["arm", "seed", "ground", "scenario"])
-            .rename(columns={"scenario": "speed"}))
+    return long.merge(counts, on=["arm", "seed", "ground", "scenario"]).rename(
+        columns={"scenario": "speed"}
+    )
 
 
-def compute_effects(values: pd.DataFrame, study_contrasts: list[Contrast], speeds: list[str],
-                    level: float = LEVEL) -> tuple[pd.DataFrame, pd.DataFrame]:
+def compute_effects(
+    values: pd.DataFrame, study_contrasts: list[Contrast], speeds: list[str], level: float = LEVEL
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(effects, effects_by_seed) of every contrast, metric and speed from the cell values
     (:func:`cell_values`). Every row is there whatever has finished: one without seeds on
     both sides has n_seeds 0 and NaN estimate."""
@@ -198,19 +245,39 @@ def compute_effects(values: pd.DataFrame, study_contrasts: list[Contrast], speed
                 a = _side(indexed, c.minuend, speed, metric)
                 b = _side(indexed, c.subtrahend, speed, metric)
                 paired = pd.concat({"minuend": a, "subtrahend": b}, axis=1).dropna()
-                key = {"metric": metric, "speed": speed, "effect": c.effect, "arm": c.arm,
-                       "ground": c.ground}
-                by_seed += [{**key, "seed": int(seed), "value": p.minuend - p.subtrahend,
-                             "minuend": p.minuend, "subtrahend": p.subtrahend}
-                            for seed, p in paired.iterrows()]
-                rows.append({**key, "contrast": c.text,
-                             **_interval(paired["minuend"], paired["subtrahend"], level),
-                             **_sign(metric, speed, c.signed)})
+                key = {
+                    "metric": metric,
+                    "speed": speed,
+                    "effect": c.effect,
+                    "arm": c.arm,
+                    "ground": c.ground,
+                }
+                by_seed += [
+                    {
+                        **key,
+                        "seed": int(seed),
+                        "value": p.minuend - p.subtrahend,
+                        "minuend": p.minuend,
+                        "subtrahend": p.subtrahend,
+                    }
+                    for seed, p in paired.iterrows()
+                ]
+                rows.append(
+                    {
+                        **key,
+                        "contrast": c.text,
+                        **_interval(paired["minuend"], paired["subtrahend"], level),
+                        **_sign(metric, speed, c.signed),
+                    }
+                )
     effects = pd.DataFrame(rows)
-    effects["agrees"] = [agreement(r.ci_low, r.ci_high, r.estimate, r.report_sign)
-                         for r in effects.itertuples(index=False)]
-    return effects, pd.DataFrame(by_seed, columns=[*KEY_COLUMNS, "seed", "value", "minuend",
-                                                   "subtrahend"])
+    effects["agrees"] = [
+        agreement(r.ci_low, r.ci_high, r.estimate, r.report_sign)
+        for r in effects.itertuples(index=False)
+    ]
+    return effects, pd.DataFrame(
+        by_seed, columns=[*KEY_COLUMNS, "seed", "value", "minuend", "subtrahend"]
+    )
 
 
 def _side(indexed: pd.Series, cell: tuple[str, str], speed: str, metric: str) -> pd.Series:
@@ -226,16 +293,20 @@ def _interval(a: pd.Series, b: pd.Series, level: float) -> dict[str, float | int
     n = len(a)
     estimate = float((a - b).mean()) if n else math.nan
     interval = paired_interval(a.to_numpy(float), b.to_numpy(float), level) if n >= 2 else None
-    return {"estimate": estimate,
-            "ci_low": math.nan if interval is None else interval.low,
-            "ci_high": math.nan if interval is None else interval.high,
-            "n_seeds": n}
+    return {
+        "estimate": estimate,
+        "ci_low": math.nan if interval is None else interval.low,
+        "ci_high": math.nan if interval is None else interval.high,
+        "n_seeds": n,
+    }
 
 
 def _sign(metric: str, speed: str, signed: bool) -> dict[str, str]:
     sign = report_sign(metric, speed) if signed else None
-    return {"report_sign": {None: "", 1: "+", -1: "-"}[sign],
-            "report_source": REPORT_SIGNS[metric].source if signed and sign is not None else ""}
+    return {
+        "report_sign": {None: "", 1: "+", -1: "-"}[sign],
+        "report_source": REPORT_SIGNS[metric].source if signed and sign is not None else "",
+    }
 
 
 def agreement(ci_low: float, ci_high: float, estimate: float, report_sign_text: str) -> str:
@@ -251,29 +322,41 @@ def agreement(ci_low: float, ci_high: float, estimate: float, report_sign_text: 
 def effects_table(effects: pd.DataFrame, notes: list[str] | None = None) -> ReportTable:
     """The effects as a report table: one row per effect, metric and speed."""
     pct = f"{LEVEL * 100:g} %"
-    display = pd.DataFrame({
-        "Effect": effects["effect"], "Arm": effects["arm"], "Ground": effects["ground"],
-        "Metric": effects["metric"].map(METRICS), "Speed": effects["speed"],
-        f"Estimate [{pct} CI]": [
-            "n/a" if not np.isfinite(r.estimate) else
-            (f"{fmt(r.estimate)} [{fmt(r.ci_low)}, {fmt(r.ci_high)}]"
-             if np.isfinite(r.ci_low) else fmt(r.estimate))
-            for r in effects.itertuples(index=False)],
-        "Seeds": effects["n_seeds"].astype(int),
-        "Report sign": effects["report_sign"],
-        "Agrees": effects["agrees"],
-    })
+    display = pd.DataFrame(
+        {
+            "Effect": effects["effect"],
+            "Arm": effects["arm"],
+            "Ground": effects["ground"],
+            "Metric": effects["metric"].map(METRICS),
+            "Speed": effects["speed"],
+            f"Estimate [{pct} CI]": [
+                "n/a"
+                if not np.isfinite(r.estimate)
+                else (
+                    f"{fmt(r.estimate)} [{fmt(r.ci_low)}, {fmt(r.ci_high)}]"
+                    if np.isfinite(r.ci_low)
+                    else fmt(r.estimate)
+                )
+                for r in effects.itertuples(index=False)
+            ],
+            "Seeds": effects["n_seeds"].astype(int),
+            "Report sign": effects["report_sign"],
+            "Agrees": effects["agrees"],
+        }
+    )
     counts = effects[effects["report_sign"] != ""]["agrees"].value_counts()
-    summary = (f"Of {int(counts.sum())} rows with a report sign: {int(counts.get('yes', 0))} "
-               f"agree, {int(counts.get('no', 0))} disagree, "
-               f"{int(counts.get('unresolved', 0))} unresolved (the interval contains 0 or "
-               "there are fewer than 2 seeds).")
+    summary = (
+        f"Of {int(counts.sum())} rows with a report sign: {int(counts.get('yes', 0))} "
+        f"agree, {int(counts.get('no', 0))} disagree, "
+        f"{int(counts.get('unresolved', 0))} unresolved (the interval contains 0 or "
+        "there are fewer than 2 seeds)."
+    )
     return ReportTable(
         name="effects",
         title=f"Effects: paired differences of per-seed means with {pct} t intervals over "
-              "seeds (report: soil policy on its soil - rigid policy on rigid; ground: "
-              "same policy on soil - on rigid; policy: soil-trained - budget-matched rigid "
-              "on one ground; budget: R_plus - R on rigid; zeta: high - low zeta)",
+        "seeds (report: soil policy on its soil - rigid policy on rigid; ground: "
+        "same policy on soil - on rigid; policy: soil-trained - budget-matched rigid "
+        "on one ground; budget: R_plus - R on rigid; zeta: high - low zeta)",
         display=display.set_index(["Effect", "Arm", "Ground"]),
         data=effects,
         notes=[summary, *(notes or [])],

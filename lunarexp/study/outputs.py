@@ -53,35 +53,47 @@ def speeds_of(planned: list[PlannedRun]) -> list[str]:
     return list(names)
 
 
-def study_outputs(engine: Engine, study: StudyConfig, planned: list[PlannedRun],
-                  gait: bool = True) -> StudyOutputs:
+def study_outputs(
+    engine: Engine, study: StudyConfig, planned: list[PlannedRun], gait: bool = True
+) -> StudyOutputs:
     """The study's status and effects from what the database holds now."""
     record = read_record(engine, study, planned)
     with engine.connect() as conn:
         values = read_cell_values(conn, record.completed_cells(), gait=gait)
     effects, by_seed = compute_effects(values, contrasts(study), speeds_of(planned))
     status = status_table(study, record)
-    note = (f"Study '{study.name}', scale {study.scale}, {study.traversals} traversals per "
-            f"scenario; per-seed values are each policy's mean over its traversals "
-            "(effects_by_seed.csv). Read while the study runs, only completed runs and "
-            "evaluations count.")
-    return StudyOutputs(record=record, status=status, values=values, effects=effects,
-                        by_seed=by_seed, table=effects_table(effects, [note]))
+    note = (
+        f"Study '{study.name}', scale {study.scale}, {study.traversals} traversals per "
+        f"scenario; per-seed values are each policy's mean over its traversals "
+        "(effects_by_seed.csv). Read while the study runs, only completed runs and "
+        "evaluations count."
+    )
+    return StudyOutputs(
+        record=record,
+        status=status,
+        values=values,
+        effects=effects,
+        by_seed=by_seed,
+        table=effects_table(effects, [note]),
+    )
 
 
 def signs_table() -> ReportTable:
     """The report's soil-minus-rigid signs per metric and speed, with their source."""
     text = {1: "+", -1: "-", None: ""}
-    rows = [{"Metric": METRICS[m], "slow": text[s.slow], "fast": text[s.fast],
-             "Source": s.source} for m, s in REPORT_SIGNS.items()]
-    return ReportTable(name="report_signs",
-                       title="The report's soil - rigid signs (lunarexp/study/claims.py)",
-                       display=pd.DataFrame(rows).set_index("Metric"),
-                       data=pd.DataFrame(rows))
+    rows = [
+        {"Metric": METRICS[m], "slow": text[s.slow], "fast": text[s.fast], "Source": s.source}
+        for m, s in REPORT_SIGNS.items()
+    ]
+    return ReportTable(
+        name="report_signs",
+        title="The report's soil - rigid signs (lunarexp/study/claims.py)",
+        display=pd.DataFrame(rows).set_index("Metric"),
+        data=pd.DataFrame(rows),
+    )
 
 
-def write_outputs(out: Path, outputs: StudyOutputs, db_url: str, html: bool = False
-                  ) -> list[Path]:
+def write_outputs(out: Path, outputs: StudyOutputs, db_url: str, html: bool = False) -> list[Path]:
     """Write the study's files into ``out`` (created); returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     files = {
@@ -103,16 +115,19 @@ def write_outputs(out: Path, outputs: StudyOutputs, db_url: str, html: bool = Fa
 
 def study_page(outputs: StudyOutputs, db_url: str) -> str:
     """The study's page: status, effects and the report's signs, self-contained."""
-    sections = [("status", "Runs and evaluations", report_table_html(outputs.status)),
-                ("effects", "Effects", report_table_html(outputs.table)),
-                ("signs", "The report's signs", report_table_html(signs_table()))]
+    sections = [
+        ("status", "Runs and evaluations", report_table_html(outputs.status)),
+        ("effects", "Effects", report_table_html(outputs.table)),
+        ("signs", "The report's signs", report_table_html(signs_table())),
+    ]
     nav = "".join(f'<li><a href="#{i}">{esc(t)}</a></li>' for i, t, _ in sections)
     body = "".join(f'<section id="{i}"><h2>{esc(t)}</h2>{b}</section>' for i, t, b in sections)
     # The report page's style sheet and security policy: both pages look and behave alike.
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
         f"<title>lunarexp study</title><style>{_STYLE}</style></head><body>"
         f"<header><h1>lunarexp study</h1><p>Database <code>{esc(display_url(db_url))}</code>, "
         f"written {utc_now():%Y-%m-%d %H:%M} UTC.</p><nav><ol>{nav}</ol></nav></header>"
-        f"<main>{body}</main></body></html>\n")
+        f"<main>{body}</main></body></html>\n"
+    )

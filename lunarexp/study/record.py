@@ -43,29 +43,50 @@ def read_record(engine: Engine, study: StudyConfig, planned: list[PlannedRun]) -
     rows = []
     for item in planned:
         run = registry.find(item.config_hash)
-        rows.append({"arm": item.arm, "seed": item.seed, "config_hash": item.config_hash,
-                     "run_id": None if run is None else run.id,
-                     "status": "absent" if run is None else run.status,
-                     "home_ground": str(item.cfg.contact.name),
-                     "parent_run_id": None if run is None else run.parent_run_id})
-    runs = pd.DataFrame(rows, columns=["arm", "seed", "config_hash", "run_id", "status",
-                                       "home_ground", "parent_run_id"])
+        rows.append(
+            {
+                "arm": item.arm,
+                "seed": item.seed,
+                "config_hash": item.config_hash,
+                "run_id": None if run is None else run.id,
+                "status": "absent" if run is None else run.status,
+                "home_ground": str(item.cfg.contact.name),
+                "parent_run_id": None if run is None else run.parent_run_id,
+            }
+        )
+    runs = pd.DataFrame(
+        rows,
+        columns=["arm", "seed", "config_hash", "run_id", "status", "home_ground", "parent_run_id"],
+    )
     known = [int(i) for i in runs["run_id"].dropna()]
     with engine.connect() as conn:
         evaluations = policy_evaluations(conn, known)
     evaluated = set(study.evaluated_arms)
     cells = []
     for r in runs.itertuples(index=False):
-        grounds = [r.home_ground, *(g for g in study.grounds
-                                    if r.arm in evaluated and g != r.home_ground)]
+        grounds = [
+            r.home_ground,
+            *(g for g in study.grounds if r.arm in evaluated and g != r.home_ground),
+        ]
         for ground in grounds:
             found = _evaluation(evaluations, r.run_id, ground, ground == r.home_ground)
-            cells.append({"arm": r.arm, "seed": r.seed, "ground": ground, "run_id": r.run_id,
-                          "home": ground == r.home_ground,
-                          "evaluation_id": None if found is None else int(found["id"]),
-                          "status": "absent" if found is None else str(found["status"])})
-    return StudyRecord(runs=runs, cells=pd.DataFrame(
-        cells, columns=["arm", "seed", "ground", "run_id", "home", "evaluation_id", "status"]))
+            cells.append(
+                {
+                    "arm": r.arm,
+                    "seed": r.seed,
+                    "ground": ground,
+                    "run_id": r.run_id,
+                    "home": ground == r.home_ground,
+                    "evaluation_id": None if found is None else int(found["id"]),
+                    "status": "absent" if found is None else str(found["status"]),
+                }
+            )
+    return StudyRecord(
+        runs=runs,
+        cells=pd.DataFrame(
+            cells, columns=["arm", "seed", "ground", "run_id", "home", "evaluation_id", "status"]
+        ),
+    )
 
 
 def _evaluation(evaluations: pd.DataFrame, run_id, ground: str, home: bool):
@@ -76,8 +97,11 @@ def _evaluation(evaluations: pd.DataFrame, run_id, ground: str, home: bool):
     if home:
         match = mine[mine["home"]]
     else:
-        match = mine[~mine["home"] & (mine["contact"] == ground)
-                     & mine["overrides"].map(lambda o: list(o) == [f"contact={ground}"])]
+        match = mine[
+            ~mine["home"]
+            & (mine["contact"] == ground)
+            & mine["overrides"].map(lambda o: list(o) == [f"contact={ground}"])
+        ]
     return None if match.empty else match.iloc[-1]
 
 
@@ -88,16 +112,19 @@ def status_table(study: StudyConfig, record: StudyRecord) -> ReportTable:
         mine = runs[runs["arm"] == arm]
         arm_cells = cells[cells["arm"] == arm]
         done = int((arm_cells["status"] == "completed").sum())
-        rows.append({
-            "Arm": arm,
-            "What": study.arms[arm].about,
-            "Runs (seed: id status)": "; ".join(
-                f"{r.seed}: {'-' if pd.isna(r.run_id) else int(r.run_id)} {r.status}"
-                for r in mine.itertuples(index=False)),
-            "Runs completed": f"{int((mine['status'] == 'completed').sum())}/{len(mine)}",
-            "Evaluations completed": f"{done}/{len(arm_cells)}",
-            "Grounds": ", ".join(dict.fromkeys(arm_cells["ground"])),
-        })
+        rows.append(
+            {
+                "Arm": arm,
+                "What": study.arms[arm].about,
+                "Runs (seed: id status)": "; ".join(
+                    f"{r.seed}: {'-' if pd.isna(r.run_id) else int(r.run_id)} {r.status}"
+                    for r in mine.itertuples(index=False)
+                ),
+                "Runs completed": f"{int((mine['status'] == 'completed').sum())}/{len(mine)}",
+                "Evaluations completed": f"{done}/{len(arm_cells)}",
+                "Grounds": ", ".join(dict.fromkeys(arm_cells["ground"])),
+            }
+        )
     display = pd.DataFrame(rows)
     if len(display):
         display = display.set_index("Arm")
@@ -106,9 +133,10 @@ def status_table(study: StudyConfig, record: StudyRecord) -> ReportTable:
     return ReportTable(
         name="status",
         title=f"Study '{study.name}': {total_runs}/{len(runs)} runs and {total_cells}/"
-              f"{len(cells)} evaluations completed (scale {study.scale}, {study.traversals} "
-              "traversals per scenario)",
+        f"{len(cells)} evaluations completed (scale {study.scale}, {study.traversals} "
+        "traversals per scenario)",
         display=display,
-        data=pd.concat([runs.assign(kind="run"), cells.assign(kind="evaluation")],
-                       ignore_index=True),
+        data=pd.concat(
+            [runs.assign(kind="run"), cells.assign(kind="evaluation")], ignore_index=True
+        ),
     )

@@ -31,8 +31,9 @@ class StepResult:
     failures: list[str] = field(default_factory=list)
 
 
-def train(planned: list[PlannedRun], engine: Engine,
-          say: Callable[[str], None] = print) -> StepResult:
+def train(
+    planned: list[PlannedRun], engine: Engine, say: Callable[[str], None] = print
+) -> StepResult:
     """Run (or serve from the database) every planned run, in order."""
     result = StepResult()
     for item in planned:
@@ -54,8 +55,12 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0] if text else ''}"
 
 
-def evaluate(study: StudyConfig, planned: list[PlannedRun], engine: Engine,
-             say: Callable[[str], None] = print) -> StepResult:
+def evaluate(
+    study: StudyConfig,
+    planned: list[PlannedRun],
+    engine: Engine,
+    say: Callable[[str], None] = print,
+) -> StepResult:
     """Evaluate (or serve) every cell of the study whose run is completed: each evaluated
     arm's policy on each ground, with the single override ``contact=<ground>`` (on its
     own ground that is its home evaluation). Cells of runs not completed are reported as
@@ -77,12 +82,19 @@ def evaluate(study: StudyConfig, planned: list[PlannedRun], engine: Engine,
             continue
         if ground not in composed:
             # The ground's preset and this process's runtime (threads, progress bars).
-            composed[ground] = compose([f"scale={study.scale}", *study.run_overrides,
-                                        f"contact={ground}"], validate_config=False)
+            composed[ground] = compose(
+                [f"scale={study.scale}", *study.run_overrides, f"contact={ground}"],
+                validate_config=False,
+            )
         cfg = composed[ground]
         try:
-            ev = evaluate_stored_policy(engine, run.id, [f"contact={ground}"], composed=cfg,
-                                        progress=bool(cfg.runtime.progress))
+            ev = evaluate_stored_policy(
+                engine,
+                run.id,
+                [f"contact={ground}"],
+                composed=cfg,
+                progress=bool(cfg.runtime.progress),
+            )
         except Exception as exc:  # one failed evaluation must not stop the others
             result.failures.append(f"{arm} seed {seed} on {ground}: {_first_line(exc)}")
             say(f"{arm}, seed {seed} on {ground}: failed ({result.failures[-1]})")

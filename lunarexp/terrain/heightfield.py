@@ -76,8 +76,18 @@ class Terrain:
     environments and all difficulties.
     """
 
-    __slots__ = ("kind", "size_m", "rows", "cols", "nx", "ny", "dx_m", "dy_m", "_unit_m",
-                 "interior_half_m")
+    __slots__ = (
+        "kind",
+        "size_m",
+        "rows",
+        "cols",
+        "nx",
+        "ny",
+        "dx_m",
+        "dy_m",
+        "_unit_m",
+        "interior_half_m",
+    )
 
     def __init__(
         self,
@@ -100,8 +110,11 @@ class Terrain:
         set_(self, "rows", int(rows))
         set_(self, "cols", int(cols))
         # Half side of the central square that the edge fade leaves untouched.
-        set_(self, "interior_half_m",
-             0.5 * self.size_m if interior_half_m is None else float(interior_half_m))
+        set_(
+            self,
+            "interior_half_m",
+            0.5 * self.size_m if interior_half_m is None else float(interior_half_m),
+        )
         if kind == "perlin":
             unit = np.array(unit_heights_m, dtype=float)
             if unit.ndim != 2 or min(unit.shape) < 2:
@@ -175,8 +188,9 @@ class Terrain:
         fade_m = tile_m / 3.0 if edge_fade_m is None else float(edge_fade_m)
         w = edge_weight(y_m, size_m, flat_m, fade_m)  # the grid is square: same along x
         unit_m = float(terrain_cfg.max_height_m) * (scaled - scaled.min()) * w[:, None] * w[None, :]
-        return cls("perlin", size_m, rows, cols, unit_m,
-                   interior_half_m=0.5 * size_m - flat_m - fade_m)
+        return cls(
+            "perlin", size_m, rows, cols, unit_m, interior_half_m=0.5 * size_m - flat_m - fade_m
+        )
 
     # ------------------------------------------------------------------ tiles
     def _tile_rc(self, env_ids) -> tuple[np.ndarray, np.ndarray]:
@@ -252,8 +266,10 @@ class Terrain:
             ("y_plus", [0.0, half + 0.5 * ring], [half, 0.5 * ring]),
         ):
             spec.worldbody.add_geom(
-                name=f"{name}_edge_{side}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                pos=[*pos, -0.5 * BASE_M], size=[*size, 0.5 * BASE_M],
+                name=f"{name}_edge_{side}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[*pos, -0.5 * BASE_M],
+                size=[*size, 0.5 * BASE_M],
             )
         return field
 
@@ -311,8 +327,10 @@ def edge_weight(coord_m: np.ndarray, size_m: float, flat_m: float, fade_m: float
     15 / (8 fade_m)).
     """
     if not (flat_m >= 0.0 and fade_m > 0.0 and flat_m + fade_m < 0.5 * size_m):
-        raise ValueError(f"edge band must have flat_m >= 0, fade_m > 0 and flat_m + fade_m < "
-                         f"size_m / 2 = {0.5 * size_m}, got {flat_m}, {fade_m}")
+        raise ValueError(
+            f"edge band must have flat_m >= 0, fade_m > 0 and flat_m + fade_m < "
+            f"size_m / 2 = {0.5 * size_m}, got {flat_m}, {fade_m}"
+        )
     inside_m = 0.5 * size_m - np.abs(np.asarray(coord_m, dtype=float))
     return quintic_fade(np.clip((inside_m - flat_m) / fade_m, 0.0, 1.0))
 
@@ -323,9 +341,15 @@ def _query_triangulated(unit_m, size_m, dx_m, dy_m, x_m, y_m, difficulty):
     z_m = np.empty(shape)
     normal = np.empty(shape + (3,))
     _triangulated_kernel(
-        unit_m, 0.5 * size_m, 1.0 / dx_m, 1.0 / dy_m, difficulty,
-        np.ascontiguousarray(x_m).reshape(-1), np.ascontiguousarray(y_m).reshape(-1),
-        z_m.reshape(-1), normal.reshape(-1, 3),
+        unit_m,
+        0.5 * size_m,
+        1.0 / dx_m,
+        1.0 / dy_m,
+        difficulty,
+        np.ascontiguousarray(x_m).reshape(-1),
+        np.ascontiguousarray(y_m).reshape(-1),
+        z_m.reshape(-1),
+        normal.reshape(-1, 3),
     )
     return z_m, normal
 

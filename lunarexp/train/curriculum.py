@@ -66,28 +66,33 @@ def schedule_from_config(cfg) -> Schedule:
         # Checked here, where training plans, not in validation: an evaluation of such a
         # policy on soil keeps the run's curriculum and must stay a valid config.
         if is_granular(cfg):
-            raise ValueError("curriculum.soil_phase_on_rigid: only with rigid contact (a "
-                             "granular run is a soil phase already)")
+            raise ValueError(
+                "curriculum.soil_phase_on_rigid: only with rigid contact (a "
+                "granular run is a soil phase already)"
+            )
         if total <= 0 or transfer <= 0:
             raise ValueError(
                 "curriculum.soil_phase_on_rigid: the run starts from its twin's checkpoint, "
                 f"so it needs a transfer iteration > 0 (got {transfer}) and iterations > 0 "
-                f"(got {total})")
+                f"(got {total})"
+            )
     continues = option_value(cur.soft_count) == "continue_twin"
     start_iteration = transfer if soft and continues and total > 0 else 0
     if own is not None and start_iteration and total < start_iteration:
         raise ValueError(
             f"scale.soft_iterations = {total}: must be >= the transfer iteration "
             f"{start_iteration} with curriculum.soft_count continue_twin (the soil phase "
-            "counts on from the twin's iteration)")
+            "counts on from the twin's iteration)"
+        )
     return Schedule(
         total_iterations=total,
         smoothing_off=_scaled(cur.smoothing_off_iterations, factor),
         smoothing_ramp=max(_scaled(cur.smoothing_ramp_iterations, factor), 1),
         terrain_start=_scaled(start, factor) if perlin else None,
         terrain_update_every=max(_scaled(cur.terrain_update_every, factor), 1),
-        terrain_rate_per_iteration=(cur.terrain_difficulty_per_iteration / factor
-                                    if factor > 0 else 0.0),
+        terrain_rate_per_iteration=(
+            cur.terrain_difficulty_per_iteration / factor if factor > 0 else 0.0
+        ),
         transfer_iteration=transfer,
         start_iteration=start_iteration,
     )

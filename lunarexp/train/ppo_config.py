@@ -22,8 +22,10 @@ def rsl_rl_train_cfg(cfg) -> dict:
         "actor": {
             **model,
             "hidden_dims": [int(x) for x in p.actor_hidden_dims],
-            "distribution_cfg": {"class_name": "GaussianDistribution",
-                                 "init_std": float(p.init_std)},
+            "distribution_cfg": {
+                "class_name": "GaussianDistribution",
+                "init_std": float(p.init_std),
+            },
         },
         "critic": {**model, "hidden_dims": [int(x) for x in p.critic_hidden_dims]},
         "algorithm": {

@@ -44,10 +44,14 @@ class IterationRecord:
     def row(self) -> dict[str, Any]:
         """The columns of ``train_iterations`` (``terms`` and ``extra`` as plain dicts)."""
         return dict(
-            mean_reward=self.mean_reward, mean_episode_length=self.mean_episode_length,
-            steps_per_s=self.steps_per_s, iteration_time_s=self.iteration_time_s,
-            reward_curriculum=self.reward_curriculum, terrain_difficulty=self.terrain_difficulty,
-            terms=dict(self.terms), extra=dict(self.extra),
+            mean_reward=self.mean_reward,
+            mean_episode_length=self.mean_episode_length,
+            steps_per_s=self.steps_per_s,
+            iteration_time_s=self.iteration_time_s,
+            reward_curriculum=self.reward_curriculum,
+            terrain_difficulty=self.terrain_difficulty,
+            terms=dict(self.terms),
+            extra=dict(self.extra),
         )
 
 
@@ -102,8 +106,11 @@ class EpisodeStats:
     def terms(self) -> dict[str, float]:
         """Per-step means of the ``/reward/<term>`` scalars of this iteration."""
         n = max(self.steps, 1)
-        return {k.removeprefix("/reward/"): v / n for k, v in self.log_sums.items()
-                if k.startswith("/reward/")}
+        return {
+            k.removeprefix("/reward/"): v / n
+            for k, v in self.log_sums.items()
+            if k.startswith("/reward/")
+        }
 
     def total(self, key: str) -> float:
         return self.log_sums.get(key, 0.0)
@@ -117,12 +124,12 @@ class ProgressSink:
         self.bar = None
 
     def start(self, start_iteration: int, total_iterations: int) -> None:
-        self.bar = progress_bar(total_iterations, self.label, initial=start_iteration,
-                                unit="it")
+        self.bar = progress_bar(total_iterations, self.label, initial=start_iteration, unit="it")
 
     def record(self, rec: IterationRecord) -> None:
-        self.bar.set_postfix(reward=f"{rec.mean_reward:.2f}", steps_s=f"{rec.steps_per_s:.0f}",
-                             refresh=False)
+        self.bar.set_postfix(
+            reward=f"{rec.mean_reward:.2f}", steps_s=f"{rec.steps_per_s:.0f}", refresh=False
+        )
         self.bar.update(1)
 
     def close(self) -> None:

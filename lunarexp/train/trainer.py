@@ -39,8 +39,7 @@ from lunarexp.train.curriculum import (
 from lunarexp.train.ppo_config import rsl_rl_train_cfg
 from lunarexp.train.sinks import EpisodeStats, IterationRecord, ProgressSink, Sink, TensorBoardSink
 
-__all__ = ["NonFiniteError", "StopTraining", "TrainResult", "Trainer", "make_runner",
-           "set_threads"]
+__all__ = ["NonFiniteError", "StopTraining", "TrainResult", "Trainer", "make_runner", "set_threads"]
 
 
 class NonFiniteError(FloatingPointError):
@@ -78,8 +77,16 @@ class Trainer:
     iteration's :class:`IterationRecord` to ``sinks`` (the caller's, e.g. the database)
     after its own TensorBoard and progress sinks."""
 
-    def __init__(self, cfg, artifact_dir: str | Path, *, sinks: Sequence[Sink] = (),
-                 on_checkpoint=None, on_iteration=None, progress: bool | None = None):
+    def __init__(
+        self,
+        cfg,
+        artifact_dir: str | Path,
+        *,
+        sinks: Sequence[Sink] = (),
+        on_checkpoint=None,
+        on_iteration=None,
+        progress: bool | None = None,
+    ):
         """``on_checkpoint(iteration)`` runs after each checkpoint is saved;
         ``on_iteration(iteration, row)`` after each iteration is recorded and checkpointed
         (``row``: :meth:`IterationRecord.row`); it may raise :class:`StopTraining` to end
@@ -127,8 +134,9 @@ class Trainer:
                 sink.close()
             last = latest_checkpoint(self.dir)
             path = last[1] if last else self._save(runner, start, infos)
-            return TrainResult(start, path, 0.0, 0.0, runner.get_inference_policy(),
-                               env.total_mass_kg, start)
+            return TrainResult(
+                start, path, 0.0, 0.0, runner.get_inference_policy(), env.total_mass_kg, start
+            )
         t_start = time.time()
         it = start
         try:
@@ -161,8 +169,15 @@ class Trainer:
         wall = time.time() - t_start
         steps_done = (s.total_iterations - start) * int(cfg.ppo.num_steps_per_env) * env.num_envs
         path = self._save(runner, s.total_iterations, infos)
-        return TrainResult(s.total_iterations, path, wall, steps_done / max(wall, 1e-9),
-                           runner.get_inference_policy(), env.total_mass_kg, start)
+        return TrainResult(
+            s.total_iterations,
+            path,
+            wall,
+            steps_done / max(wall, 1e-9),
+            runner.get_inference_policy(),
+            env.total_mass_kg,
+            start,
+        )
 
     def iteration(self, env, alg, obs, stats: EpisodeStats, it: int):
         """Collect one rollout and update the policy as iteration ``it`` of the schedule
@@ -182,8 +197,9 @@ class Trainer:
                 actions = alg.act(obs)
                 obs, rewards, dones, extras = env.step(actions)
                 if check:
-                    _check_finite(it + 1, observations=obs["policy"], critic=obs["critic"],
-                                  rewards=rewards)
+                    _check_finite(
+                        it + 1, observations=obs["policy"], critic=obs["critic"], rewards=rewards
+                    )
                 alg.process_env_step(obs, rewards, dones, extras)
                 stats.step(rewards, dones, extras["log"])
             collect_s = time.time() - t0
@@ -201,17 +217,25 @@ class Trainer:
             **{f"loss_{k}": float(v) for k, v in losses.items()},
         }
         rec = IterationRecord(
-            iteration=it + 1, mean_reward=stats.mean_reward,
-            mean_episode_length=stats.mean_length, steps_per_s=n_steps * env.num_envs / dt,
-            iteration_time_s=dt, reward_curriculum=factor, terrain_difficulty=difficulty,
-            terms=stats.terms(), extra=extra,
+            iteration=it + 1,
+            mean_reward=stats.mean_reward,
+            mean_episode_length=stats.mean_length,
+            steps_per_s=n_steps * env.num_envs / dt,
+            iteration_time_s=dt,
+            reward_curriculum=factor,
+            terrain_difficulty=difficulty,
+            terms=stats.terms(),
+            extra=extra,
         )
         return obs, rec
 
     def _should_save(self, done_its: int) -> bool:
         s = self.schedule
-        return (done_its % int(self.cfg.ppo.save_interval) == 0
-                or done_its == s.transfer_iteration or done_its == s.total_iterations)
+        return (
+            done_its % int(self.cfg.ppo.save_interval) == 0
+            or done_its == s.transfer_iteration
+            or done_its == s.total_iterations
+        )
 
     def _save(self, runner, iteration: int, infos: dict) -> Path:
         path = save_checkpoint(runner, self.dir, iteration, infos)
@@ -223,5 +247,7 @@ class Trainer:
 def _check_finite(iteration: int, **tensors: torch.Tensor) -> None:
     for name, value in tensors.items():
         if not bool(torch.isfinite(value).all()):
-            raise NonFiniteError(f"iteration {iteration}: non-finite {name} "
-                                 f"({int((~torch.isfinite(value)).sum())} values)")
+            raise NonFiniteError(
+                f"iteration {iteration}: non-finite {name} "
+                f"({int((~torch.isfinite(value)).sum())} values)"
+            )

@@ -34,8 +34,12 @@ def export_best(db_url: str, study_name: str) -> Path:
         raise TuneError(f"study {study_name!r} was not created by lunarexp-tune")
     best = best_trial(study)
     space = parse_space(setup["space"], name=setup["space_name"])
-    settings = TuneSettings(db_url=db_url, study=study_name, overrides=tuple(setup["overrides"]),
-                            soft_contact=setup["soft_contact"])
+    settings = TuneSettings(
+        db_url=db_url,
+        study=study_name,
+        overrides=tuple(setup["overrides"]),
+        soft_contact=setup["soft_contact"],
+    )
     cfg = config.compose(run_overrides(settings, space))
     reward = config.to_container(cfg)["reward"]
     reward["name"] = f"tuned_{study_name}"
@@ -49,7 +53,8 @@ def export_best(db_url: str, study_name: str) -> Path:
         f"runs {a.get('run_id_rigid')} and {a.get('run_id_soft')} in {display_url(db_url)}),\n"
         f"# searched over tune/{space.name}.yaml around reward={space.base}; "
         f"written {time.strftime('%Y-%m-%d %H:%M')}.\n"
-        f"# Use: lunarexp --config-dir {export_dir(cfg)} reward=tuned_{study_name}\n")
+        f"# Use: lunarexp --config-dir {export_dir(cfg)} reward=tuned_{study_name}\n"
+    )
     path = export_dir(cfg) / "reward" / f"tuned_{study_name}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(header + yaml.safe_dump(reward, sort_keys=False))

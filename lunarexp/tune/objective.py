@@ -87,18 +87,25 @@ class Objective:
         if reporter.reported == 0:  # served from the database: replay its curve
             for i in range(1, len(rows) + 1):
                 reporter.report(i, rows[:i])
-        score_rigid = (evaluation_score(self.engine, rigid.id, s.fall_penalty, s.step_penalty)
-                       if s.objective == "evaluation" else convergence_score(rows, spec))
+        score_rigid = (
+            evaluation_score(self.engine, rigid.id, s.fall_penalty, s.step_penalty)
+            if s.objective == "evaluation"
+            else convergence_score(rows, spec)
+        )
         trial.set_user_attr("score_rigid", score_rigid)
         for k, v in eval_summary(self.engine, rigid.id).items():
             trial.set_user_attr(f"{k}_rigid", v)
 
         soft = run_experiment(soft_cfg, **labels)
         trial.set_user_attr("run_id_soft", soft.id)
-        score_soft = (evaluation_score(self.engine, soft.id, s.fall_penalty, s.step_penalty)
-                      if s.objective == "evaluation" else
-                      convergence_score(run_iterations(self.engine, soft.id),
-                                        score_spec(soft_cfg, s.tail_fraction, s.fall_penalty)))
+        score_soft = (
+            evaluation_score(self.engine, soft.id, s.fall_penalty, s.step_penalty)
+            if s.objective == "evaluation"
+            else convergence_score(
+                run_iterations(self.engine, soft.id),
+                score_spec(soft_cfg, s.tail_fraction, s.fall_penalty),
+            )
+        )
         trial.set_user_attr("score_soft", score_soft)
         for k, v in eval_summary(self.engine, soft.id).items():
             trial.set_user_attr(f"{k}_soft", v)
@@ -110,8 +117,7 @@ class Objective:
 class _Reporter:
     """``on_iteration`` of the rigid run: reports its running score, stops it if pruned."""
 
-    def __init__(self, trial: optuna.Trial, spec: ScoreSpec, settings: TuneSettings,
-                 enabled: bool):
+    def __init__(self, trial: optuna.Trial, spec: ScoreSpec, settings: TuneSettings, enabled: bool):
         self.trial = trial
         self.spec = spec
         self.settings = settings
@@ -131,6 +137,8 @@ class _Reporter:
         self.trial.report(value, iteration)
         if self.trial.should_prune():
             self.trial.set_user_attr("pruned_at_iteration", iteration)
-            raise StopTraining(f"pruned by optuna study {self.settings.study} trial "
-                               f"{self.trial.number} at iteration {iteration} "
-                               f"(running score {value:.3f})")
+            raise StopTraining(
+                f"pruned by optuna study {self.settings.study} trial "
+                f"{self.trial.number} at iteration {iteration} "
+                f"(running score {value:.3f})"
+            )

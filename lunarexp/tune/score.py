@@ -54,8 +54,9 @@ class IterationStats:
     @classmethod
     def from_row(cls, terms: Mapping[str, float] | None, extra: Mapping[str, Any] | None):
         extra = extra or {}
-        failures = (float(extra.get("terminations", 0.0))
-                    + float(extra.get("divergence_resets", 0.0)))
+        failures = float(extra.get("terminations", 0.0)) + float(
+            extra.get("divergence_resets", 0.0)
+        )
         return cls(terms=dict(terms or {}), failures=failures)
 
 
@@ -100,13 +101,16 @@ def convergence_score(rows: Sequence[IterationStats], spec: ScoreSpec) -> float:
 def run_iterations(engine: Engine, run_id: int) -> list[IterationStats]:
     """A run's training curve from ``train_iterations`` / ``train_reward_terms``."""
     with engine.connect() as conn:
-        its = conn.execute(select(TrainIteration.iteration, TrainIteration.extra)
-                           .where(TrainIteration.run_id == run_id)
-                           .order_by(TrainIteration.iteration)).all()
-        terms = conn.execute(select(TrainRewardTerm.iteration, TrainRewardTerm.term,
-                                    TrainRewardTerm.value)
-                             .where(TrainRewardTerm.run_id == run_id,
-                                    TrainRewardTerm.term.in_(TRACKING_TERMS))).all()
+        its = conn.execute(
+            select(TrainIteration.iteration, TrainIteration.extra)
+            .where(TrainIteration.run_id == run_id)
+            .order_by(TrainIteration.iteration)
+        ).all()
+        terms = conn.execute(
+            select(TrainRewardTerm.iteration, TrainRewardTerm.term, TrainRewardTerm.value).where(
+                TrainRewardTerm.run_id == run_id, TrainRewardTerm.term.in_(TRACKING_TERMS)
+            )
+        ).all()
     by_it: dict[int, dict[str, float]] = {}
     for it, term, value in terms:
         by_it.setdefault(it, {})[term] = float(value or 0.0)
@@ -127,13 +131,19 @@ def steps(gait: Mapping[str, Any] | None) -> bool:
     if not gait:
         return False
     duty, clearance = gait.get("duty_factor"), gait.get("swing_clearance_m")
-    return (duty is not None and clearance is not None and math.isfinite(duty)
-            and math.isfinite(clearance) and duty <= STEP_DUTY_MAX
-            and clearance >= STEP_CLEARANCE_MIN_M)
+    return (
+        duty is not None
+        and clearance is not None
+        and math.isfinite(duty)
+        and math.isfinite(clearance)
+        and duty <= STEP_DUTY_MAX
+        and clearance >= STEP_CLEARANCE_MIN_M
+    )
 
 
-def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5,
-                     step_penalty: float = 0.5) -> float:
+def evaluation_score(
+    engine: Engine, run_id: int, fall_penalty: float = 0.5, step_penalty: float = 0.5
+) -> float:
     """1 - tracking - fall_penalty x fell - step_penalty x shuffled, over the run's home
     evaluation traversals.
 
@@ -150,15 +160,22 @@ def evaluation_score(engine: Engine, run_id: int, fall_penalty: float = 0.5,
     from lunarexp.report.tables.gait import rollout_gait
 
     with engine.connect() as conn:
-        rows = conn.execute(select(Rollout.id, Rollout.scenario, Rollout.net_tracking_error,
-                                   Rollout.fell, Rollout.dt_s)
-                            .where(Rollout.run_id == run_id, home_rollout())).all()
+        rows = conn.execute(
+            select(
+                Rollout.id, Rollout.scenario, Rollout.net_tracking_error, Rollout.fell, Rollout.dt_s
+            ).where(Rollout.run_id == run_id, home_rollout())
+        ).all()
         if not rows:
-            raise TuneError(f"run {run_id} has no evaluation traversals: the 'evaluation' "
-                            "objective needs scale.eval_traversals > 0")
-        stepped = [step_penalty > 0 and dt_s is not None
-                   and steps(rollout_gait(foot_series(conn, rid), float(dt_s)))
-                   for rid, _, _, _, dt_s in rows]
+            raise TuneError(
+                f"run {run_id} has no evaluation traversals: the 'evaluation' "
+                "objective needs scale.eval_traversals > 0"
+            )
+        stepped = [
+            step_penalty > 0
+            and dt_s is not None
+            and steps(rollout_gait(foot_series(conn, rid), float(dt_s)))
+            for rid, _, _, _, dt_s in rows
+        ]
     by_scenario: dict[str, list[float]] = {}
     for _, scenario, err, _, _ in rows:
         by_scenario.setdefault(scenario, []).append(1.0 if err is None else min(1.0, err))
@@ -172,9 +189,11 @@ def eval_summary(engine: Engine, run_id: int) -> dict[str, float]:
     """Evaluation traversals of a run: fraction fallen, mean gross and net tracking error
     (traversals without one left out; studies before the net one lack that key)."""
     with engine.connect() as conn:
-        rows = conn.execute(select(Rollout.fell, Rollout.tracking_error,
-                                   Rollout.net_tracking_error)
-                            .where(Rollout.run_id == run_id, home_rollout())).all()
+        rows = conn.execute(
+            select(Rollout.fell, Rollout.tracking_error, Rollout.net_tracking_error).where(
+                Rollout.run_id == run_id, home_rollout()
+            )
+        ).all()
     if not rows:
         return {}
     out = {"eval_fell_fraction": sum(bool(r[0]) for r in rows) / len(rows)}

@@ -56,8 +56,10 @@ class SearchSpace:
 
     def sample(self, trial) -> dict[str, float]:
         """Signed weights by term, suggested on the Optuna ``trial``."""
-        return {r.term: r.sign * trial.suggest_float(r.param, r.low, r.high, log=True)
-                for r in self.ranges}
+        return {
+            r.term: r.sign * trial.suggest_float(r.param, r.low, r.high, log=True)
+            for r in self.ranges
+        }
 
     def weights(self, params: dict[str, float]) -> dict[str, float]:
         """Signed weights by term from a trial's ``params`` (magnitudes by parameter name)."""
@@ -65,9 +67,10 @@ class SearchSpace:
 
     def to_dict(self) -> dict[str, Any]:
         """The space as plain data (stored on the study to refuse a changed space)."""
-        return {"base": self.base,
-                "terms": {r.term: {"sign": r.sign, "low": r.low, "high": r.high}
-                          for r in self.ranges}}
+        return {
+            "base": self.base,
+            "terms": {r.term: {"sign": r.sign, "low": r.low, "high": r.high} for r in self.ranges},
+        }
 
 
 def weight_overrides(weights: dict[str, float]) -> list[str]:
@@ -97,8 +100,9 @@ def load_space(name_or_path: str = "report", conf_dir: Path | None = None) -> Se
     return parse_space(doc, name=path.stem, where=str(path), conf_dir=conf_dir)
 
 
-def parse_space(doc: dict[str, Any], *, name: str, where: str = "<space>",
-                conf_dir: Path | None = None) -> SearchSpace:
+def parse_space(
+    doc: dict[str, Any], *, name: str, where: str = "<space>", conf_dir: Path | None = None
+) -> SearchSpace:
     """Check a space given as data (see the module docstring)."""
     unknown_top = set(doc) - {"base", "terms"}
     if unknown_top:
@@ -126,7 +130,9 @@ def parse_space(doc: dict[str, Any], *, name: str, where: str = "<space>",
             raise SpaceError(f"{key}: need 0 < low < high (finite), got [{low}, {high}]")
         base_w = float(base_weights.get(term, 0.0))
         if base_w != 0.0 and math.copysign(1, base_w) != sign:
-            raise SpaceError(f"{key}.sign = {sign}: the base preset {base!r} has weight "
-                             f"{base_w}, of the other sign")
+            raise SpaceError(
+                f"{key}.sign = {sign}: the base preset {base!r} has weight "
+                f"{base_w}, of the other sign"
+            )
         ranges.append(WeightRange(term, int(sign), low, high))
     return SearchSpace(name=name, base=base, ranges=tuple(ranges))

@@ -43,8 +43,9 @@ def open_storage(db_url: str, heartbeat_s: int | None = 60) -> optuna.storages.R
     sqlite = make_url(db_url).get_backend_name() == "sqlite"
     # Optuna builds its engine from the URL and uses it at once (its tables, its version
     # check), before the set-up below can be installed: pysqlite's timeout covers those.
-    engine_kwargs = ({"connect_args": dict(SQLITE_CONNECT_ARGS)} if sqlite
-                     else {"pool_pre_ping": True})
+    engine_kwargs = (
+        {"connect_args": dict(SQLITE_CONNECT_ARGS)} if sqlite else {"pool_pre_ping": True}
+    )
     heartbeat = {}
     if heartbeat_s:
         heartbeat = {"heartbeat_interval": int(heartbeat_s), "grace_period": 2 * int(heartbeat_s)}
@@ -52,12 +53,12 @@ def open_storage(db_url: str, heartbeat_s: int | None = 60) -> optuna.storages.R
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         if heartbeat_s:
             heartbeat["heartbeat_stale_trial_callback"] = (
-                optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1))
+                optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
+            )
         with contextlib.ExitStack() as stack:
             if not sqlite:
                 stack.enter_context(_pg_setup_lock(db_url))
-            storage = optuna.storages.RDBStorage(db_url, engine_kwargs=engine_kwargs,
-                                                 **heartbeat)
+            storage = optuna.storages.RDBStorage(db_url, engine_kwargs=engine_kwargs, **heartbeat)
     if sqlite:
         configure_sqlite(storage.engine, write_lock_up_front=True)
     return storage

@@ -33,8 +33,10 @@ _OWNED_GROUPS = ("reward=", "contact=", "db.url=", "db=")
 def check_settings(settings: TuneSettings) -> SearchSpace:
     """Refuse overrides the tuner owns and bad names; returns the parsed space."""
     if not settings.study or set(settings.study) - _STUDY_NAME_CHARS:
-        raise TuneError(f"study name {settings.study!r}: use letters, digits, '_' and '-' only "
-                        "(it names the exported preset reward=tuned_<study>)")
+        raise TuneError(
+            f"study name {settings.study!r}: use letters, digits, '_' and '-' only "
+            "(it names the exported preset reward=tuned_<study>)"
+        )
     if settings.objective not in ("training", "evaluation"):
         raise TuneError(f"objective {settings.objective!r}: use training or evaluation")
     for name in ("fall_penalty", "step_penalty"):
@@ -46,7 +48,8 @@ def check_settings(settings: TuneSettings) -> SearchSpace:
         if key.startswith(_OWNED_GROUPS) or key.startswith("reward.weights."):
             raise TuneError(
                 f"override {ov!r}: the tuner sets the reward preset (the space's base), the "
-                f"weights, the contact presets (--soft-contact) and db.url (--db) itself")
+                f"weights, the contact presets (--soft-contact) and db.url (--db) itself"
+            )
     return load_space(settings.space)
 
 
@@ -56,32 +59,49 @@ def run_overrides(settings: TuneSettings, space: SearchSpace, workers: int = 1) 
     (``results_dir`` = the file's folder), not under the working directory."""
     user_keys = {ov.lstrip("+~").split("=", 1)[0] for ov in settings.overrides}
     threads = max(1, (os.cpu_count() or 1) // max(1, workers))
-    defaults = {"runtime.torch_threads": threads, "runtime.sim_threads": threads,
-                "runtime.progress": "false"}
+    defaults = {
+        "runtime.torch_threads": threads,
+        "runtime.sim_threads": threads,
+        "runtime.progress": "false",
+    }
     folder = results_folder(settings.db_url)
-    beside_db = ([quoted_override("results_dir", str(folder))]
-                 if folder is not None and "results_dir" not in user_keys else [])
-    return ([f"reward={space.base}", f"contact={settings.soft_contact}",
-             quoted_override("db.url", settings.db_url), *beside_db]
-            + [f"{k}={v}" for k, v in defaults.items() if k not in user_keys]
-            + list(settings.overrides))
+    beside_db = (
+        [quoted_override("results_dir", str(folder))]
+        if folder is not None and "results_dir" not in user_keys
+        else []
+    )
+    return (
+        [
+            f"reward={space.base}",
+            f"contact={settings.soft_contact}",
+            quoted_override("db.url", settings.db_url),
+            *beside_db,
+        ]
+        + [f"{k}={v}" for k, v in defaults.items() if k not in user_keys]
+        + list(settings.overrides)
+    )
 
 
 def _setup(settings: TuneSettings, space: SearchSpace) -> dict[str, Any]:
     cfg = compose(run_overrides(settings, space))
-    return {"config_hash": config_hash(cfg), "space": space.to_dict(), "space_name": space.name,
-            "soft_contact": settings.soft_contact, "multi_objective": settings.multi_objective,
-            "objective": settings.objective, "fall_penalty": settings.fall_penalty,
-            "step_penalty": settings.step_penalty if settings.objective == "evaluation" else 0.0,
-            "overrides": list(settings.overrides)}
+    return {
+        "config_hash": config_hash(cfg),
+        "space": space.to_dict(),
+        "space_name": space.name,
+        "soft_contact": settings.soft_contact,
+        "multi_objective": settings.multi_objective,
+        "objective": settings.objective,
+        "fall_penalty": settings.fall_penalty,
+        "step_penalty": settings.step_penalty if settings.objective == "evaluation" else 0.0,
+        "overrides": list(settings.overrides),
+    }
 
 
 def _directions(settings: TuneSettings) -> list[str]:
     return ["maximize", "maximize"] if settings.multi_objective else ["maximize"]
 
 
-def make_sampler(settings: TuneSettings, worker: int,
-                 n_done: int) -> optuna.samplers.BaseSampler:
+def make_sampler(settings: TuneSettings, worker: int, n_done: int) -> optuna.samplers.BaseSampler:
     """TPE with a constant liar (parallel workers do not all sample near the same point).
 
     The seed mixes in the worker and the trials already in the study: a resumed study with
@@ -100,8 +120,9 @@ def make_pruner(settings: TuneSettings) -> optuna.pruners.BasePruner:
     if settings.pruner == "none" or settings.multi_objective:
         return optuna.pruners.NopPruner()
     if settings.pruner == "median":
-        return optuna.pruners.MedianPruner(n_startup_trials=settings.n_startup_trials,
-                                           n_warmup_steps=settings.n_warmup_steps)
+        return optuna.pruners.MedianPruner(
+            n_startup_trials=settings.n_startup_trials, n_warmup_steps=settings.n_warmup_steps
+        )
     raise TuneError(f"pruner {settings.pruner!r}: use median or none")
 
 
@@ -110,8 +131,12 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
     space = check_settings(settings)
     setup = _setup(settings, space)
     storage = open_storage(settings.db_url, settings.heartbeat_s)
-    study = optuna.create_study(storage=storage, study_name=settings.study,
-                                directions=_directions(settings), load_if_exists=True)
+    study = optuna.create_study(
+        storage=storage,
+        study_name=settings.study,
+        directions=_directions(settings),
+        load_if_exists=True,
+    )
     stored = study.user_attrs.get(SETUP_ATTR)
     if stored is None:
         study.set_user_attr(SETUP_ATTR, setup)
@@ -119,24 +144,38 @@ def create_or_load(settings: TuneSettings) -> optuna.Study:
     # Studies made before these were recorded scored their training curves, charged 0.5
     # per fall and nothing for shuffling.
     stored = {"objective": "training", "fall_penalty": 0.5, "step_penalty": 0.0, **stored}
-    changed = [k for k in ("config_hash", "space", "soft_contact", "multi_objective",
-                           "objective", "fall_penalty", "step_penalty")
-               if stored.get(k) != setup[k]]
+    changed = [
+        k
+        for k in (
+            "config_hash",
+            "space",
+            "soft_contact",
+            "multi_objective",
+            "objective",
+            "fall_penalty",
+            "step_penalty",
+        )
+        if stored.get(k) != setup[k]
+    ]
     if changed:
-        raise TuneError(f"study {settings.study!r} exists with another {', '.join(changed)} "
-                        "(its trials would not compare with new ones); resume it with its "
-                        "original options or start a new --study")
+        raise TuneError(
+            f"study {settings.study!r} exists with another {', '.join(changed)} "
+            "(its trials would not compare with new ones); resume it with its "
+            "original options or start a new --study"
+        )
     return study
 
 
 def load_study(db_url: str, study_name: str) -> optuna.Study:
     """An existing study, to read (no heartbeat); TuneError when there is none."""
     try:
-        return optuna.load_study(study_name=study_name,
-                                 storage=open_storage(db_url, heartbeat_s=None))
+        return optuna.load_study(
+            study_name=study_name, storage=open_storage(db_url, heartbeat_s=None)
+        )
     except KeyError as exc:
-        raise TuneError(f"no study {study_name!r} in "
-                        f"{make_url(db_url).render_as_string(hide_password=True)}") from exc
+        raise TuneError(
+            f"no study {study_name!r} in {make_url(db_url).render_as_string(hide_password=True)}"
+        ) from exc
 
 
 BASE_TRIAL_ATTR = "base_weights"
@@ -152,8 +191,10 @@ def base_params(settings: TuneSettings, space: SearchSpace) -> dict[str, float]:
     for r in space.ranges:
         w = float(weights.get(r.term, 0.0))
         if w * r.sign <= 0 or not r.low <= abs(w) <= r.high:
-            raise TuneError(f"--enqueue-base: the composed weight of {r.term} is {w}, outside "
-                            f"the space {space.name!r}'s range {r.sign:+d} x [{r.low}, {r.high}]")
+            raise TuneError(
+                f"--enqueue-base: the composed weight of {r.term} is {w}, outside "
+                f"the space {space.name!r}'s range {r.sign:+d} x [{r.low}, {r.high}]"
+            )
         params[r.param] = abs(w)
     return params
 
@@ -185,8 +226,10 @@ def enqueue_trials_of(study: optuna.Study, settings: TuneSettings, source: str) 
     mine, theirs = study.user_attrs.get(SETUP_ATTR, {}), other.user_attrs.get(SETUP_ATTR, {})
     for key in ("config_hash", "space", "soft_contact"):
         if mine.get(key) != theirs.get(key):
-            raise TuneError(f"--enqueue-trials-of {source}: that study was run with another "
-                            f"{key}, so its runs are not this study's to score")
+            raise TuneError(
+                f"--enqueue-trials-of {source}: that study was run with another "
+                f"{key}, so its runs are not this study's to score"
+            )
     have = [trial_params(t) for t in study.get_trials(deepcopy=False)]
     queued = 0
     for t in other.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):

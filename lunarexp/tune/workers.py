@@ -40,8 +40,9 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, worker: int | None = 
     """One line for a finished trial: number, state, scores, best so far."""
     who = "" if worker is None else f"worker {worker} "
     a = trial.user_attrs
-    scores = ", ".join(f"{k.removeprefix('score_')} {a[k]:.3f}"
-                       for k in ("score_rigid", "score_soft") if k in a)
+    scores = ", ".join(
+        f"{k.removeprefix('score_')} {a[k]:.3f}" for k in ("score_rigid", "score_soft") if k in a
+    )
     if trial.state == TrialState.COMPLETE:
         values = "/".join(f"{v:.3f}" for v in trial.values)
         what = f"score {values} ({scores})"
@@ -61,8 +62,14 @@ def best_line(study: optuna.Study) -> str:
     return f"trial {best.number}, worst case {worst_case(best):.3f}"
 
 
-def work(settings: TuneSettings, n_trials: int, *, worker: int = 0, workers: int = 1,
-         pruner: optuna.pruners.BasePruner | None = None) -> None:
+def work(
+    settings: TuneSettings,
+    n_trials: int,
+    *,
+    worker: int = 0,
+    workers: int = 1,
+    pruner: optuna.pruners.BasePruner | None = None,
+) -> None:
     """Run ``n_trials`` trials of the (existing) study in this process.
 
     A trial that raises is recorded FAIL and the next one starts; RunInterrupted (SIGTERM,
@@ -71,9 +78,12 @@ def work(settings: TuneSettings, n_trials: int, *, worker: int = 0, workers: int
     space = load_space(settings.space)
     storage = open_storage(settings.db_url, settings.heartbeat_s)
     n_done = len(optuna.load_study(study_name=settings.study, storage=storage).trials)
-    study = optuna.load_study(study_name=settings.study, storage=storage,
-                              sampler=make_sampler(settings, worker, n_done),
-                              pruner=pruner or make_pruner(settings))
+    study = optuna.load_study(
+        study_name=settings.study,
+        storage=storage,
+        sampler=make_sampler(settings, worker, n_done),
+        pruner=pruner or make_pruner(settings),
+    )
     objective = Objective(settings, space, run_overrides(settings, space, workers))
     label = worker if workers > 1 else None
 
@@ -86,8 +96,9 @@ def work(settings: TuneSettings, n_trials: int, *, worker: int = 0, workers: int
             study.optimize(objective, n_trials=1, callbacks=[on_finished], gc_after_trial=True)
         except Exception:  # not RunInterrupted (a KeyboardInterrupt): that stops the worker
             number = objective.last_trial_number
-            trial = next((t for t in reversed(study.get_trials(deepcopy=False))
-                          if t.number == number), None)
+            trial = next(
+                (t for t in reversed(study.get_trials(deepcopy=False)) if t.number == number), None
+            )
             if trial is None:  # failed before a trial existed (storage): not a trial's fault
                 raise
             print(progress_line(study, trial, label), flush=True)
@@ -104,8 +115,13 @@ def shares(n_trials: int, workers: int) -> list[int]:
     return [n_trials // workers + (k < n_trials % workers) for k in range(workers)]
 
 
-def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
-              pruner: optuna.pruners.BasePruner | None = None) -> optuna.Study:
+def run_study(
+    settings: TuneSettings,
+    n_trials: int,
+    workers: int = 1,
+    *,
+    pruner: optuna.pruners.BasePruner | None = None,
+) -> optuna.Study:
     """Create or resume the study, then run ``n_trials`` more trials on ``workers``
     processes (1: in this process; more: spawned processes sharing the storage). A
     ``pruner`` object replaces the settings' pruner and runs in this process.
@@ -124,9 +140,14 @@ def run_study(settings: TuneSettings, n_trials: int, workers: int = 1, *,
         return study
     ctx = multiprocessing.get_context("spawn")
     split = shares(n_trials, workers)
-    procs = [ctx.Process(target=_worker_main, args=(asdict(settings), n, k, len(split)),
-                         name=f"lunarexp-tune-{k}")
-             for k, n in enumerate(split)]
+    procs = [
+        ctx.Process(
+            target=_worker_main,
+            args=(asdict(settings), n, k, len(split)),
+            name=f"lunarexp-tune-{k}",
+        )
+        for k, n in enumerate(split)
+    ]
     for p in procs:
         p.start()
     try:

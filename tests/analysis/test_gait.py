@@ -249,16 +249,18 @@ def test_classifier_tolerates_touchdown_jitter():
     rng = np.random.default_rng(0)
     jitter = rng.integers(-2, 3, size=(4, 40))
     contact = footfalls(GAITS["trot"], n_t=1000, period=50, stance=30, jitter=jitter)
-    gait = classify_gait(phase_offsets(contact), duty_factor(contact),
-                         coherence=phase_coherence(contact))
+    gait = classify_gait(
+        phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)
+    )
     assert gait == "trot"
 
 
 def test_random_footfalls_are_irregular():
     rng = np.random.default_rng(1)
     contact = np.repeat(rng.random((50, 4)) < 0.6, 10, axis=0)
-    gait = classify_gait(phase_offsets(contact), duty_factor(contact),
-                         coherence=phase_coherence(contact))
+    gait = classify_gait(
+        phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)
+    )
     assert gait == "irregular"
 
 
@@ -266,8 +268,9 @@ def test_feet_at_different_frequencies_are_incoherent():
     contact = footfalls(GAITS["trot"])
     contact[:, 3] = footfalls([0.0], period=36, stance=20)[:, 0]  # rr at 1.39 Hz
     assert phase_coherence(contact)[3] < 0.8
-    gait = classify_gait(phase_offsets(contact), duty_factor(contact),
-                         coherence=phase_coherence(contact))
+    gait = classify_gait(
+        phase_offsets(contact), duty_factor(contact), coherence=phase_coherence(contact)
+    )
     assert gait == "irregular"
 
 

@@ -83,8 +83,9 @@ def test_distributions_by_contact_model(tmp_path):
     df = pd.DataFrame(
         {
             "contact": ["rigid"] * 100 + ["soft"] * 100,
-            "mcot": np.concatenate([rng.normal(0.485, 0.0256, 100),
-                                    rng.normal(0.475, 0.0209, 100)]),
+            "mcot": np.concatenate(
+                [rng.normal(0.485, 0.0256, 100), rng.normal(0.475, 0.0209, 100)]
+            ),
         }
     )
     df.loc[3, "mcot"] = np.nan

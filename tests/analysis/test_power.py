@@ -26,8 +26,14 @@ WINDING_PER_TAU_SQ = 3 * 0.748 * I_PER_TAU**2
 
 def test_dt50m_matches_report_motor_table():
     assert DT50M == MotorParams(
-        eta_gear=0.95, eta_motor=0.92, r_s_ohm=0.748, gear_ratio=18,
-        k_tau_nm_per_a=0.105, alpha=0.0, beta=0.0, p_elec_w=0.748,
+        eta_gear=0.95,
+        eta_motor=0.92,
+        r_s_ohm=0.748,
+        gear_ratio=18,
+        k_tau_nm_per_a=0.105,
+        alpha=0.0,
+        beta=0.0,
+        p_elec_w=0.748,
     )
     with pytest.raises(dataclasses.FrozenInstanceError):
         DT50M.p_elec_w = 0.0

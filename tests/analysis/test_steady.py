@@ -12,7 +12,7 @@ def trace(touchdowns, n_steps, stance_steps=2):
     """One foot, (T, 1): stance for ``stance_steps`` samples from each touchdown step."""
     c = np.zeros((n_steps, 1), dtype=bool)
     for td in touchdowns:
-        c[td:td + stance_steps, 0] = True
+        c[td : td + stance_steps, 0] = True
     return c
 
 
@@ -55,8 +55,9 @@ def test_skip_gives_way_so_that_a_full_window_fits():
 
 
 def test_a_trace_shorter_than_the_window_is_shown_whole():
-    window = steady_window([np.ones((10, 4), dtype=bool), np.ones((50, 4), dtype=bool)], DT,
-                           window_s=2.0)
+    window = steady_window(
+        [np.ones((10, 4), dtype=bool), np.ones((50, 4), dtype=bool)], DT, window_s=2.0
+    )
     assert (window.start_step, window.stop_step) == (0, 10)
 
 

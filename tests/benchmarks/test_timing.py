@@ -18,8 +18,11 @@ from timing import interleaved, median_iqr  # noqa: E402
 
 def test_cases_run_interleaved_and_the_warmup_round_is_dropped():
     calls = []
-    t = interleaved({"a": lambda: calls.append("a") or 1.0, "b": lambda: calls.append("b") or 2.0},
-                    rounds=3, warmup_rounds=1)
+    t = interleaved(
+        {"a": lambda: calls.append("a") or 1.0, "b": lambda: calls.append("b") or 2.0},
+        rounds=3,
+        warmup_rounds=1,
+    )
     assert calls == ["a", "b"] * 4
     np.testing.assert_array_equal(t["a"], [1.0, 1.0, 1.0])
     np.testing.assert_array_equal(t["b"], [2.0, 2.0, 2.0])
@@ -38,9 +41,25 @@ def test_a_case_returning_something_else_than_seconds_is_refused():
 @pytest.mark.slow
 def test_env_benchmark_prints_medians_with_their_iqr():
     proc = subprocess.run(
-        [sys.executable, str(BENCH / "env_step.py"), "--num-envs", "4", "--rounds", "2",
-         "--steps", "2", "--soft-steps", "1", "--settle-steps", "2"],
-        capture_output=True, text=True, timeout=300, check=True)
+        [
+            sys.executable,
+            str(BENCH / "env_step.py"),
+            "--num-envs",
+            "4",
+            "--rounds",
+            "2",
+            "--steps",
+            "2",
+            "--soft-steps",
+            "1",
+            "--settle-steps",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     for key in ("bare_substeps_per_s", "rigid_overhead", "soft_substep_over_rigid", "rft_share"):
         assert out[key] > 0 and out[f"{key}_iqr"] >= 0, key

@@ -87,8 +87,12 @@ def test_unknown_key_is_refused_by_hydra():
 def test_config_hash_is_stable_and_ignores_run_irrelevant_keys():
     base = config_hash(compose([]))
     assert config_hash(compose([])) == base
-    for override in ("db.url=sqlite:///elsewhere.db", "runtime.sim_threads=1",
-                     "runtime.progress=false", "results_dir=/tmp/other_results"):
+    for override in (
+        "db.url=sqlite:///elsewhere.db",
+        "runtime.sim_threads=1",
+        "runtime.progress=false",
+        "results_dir=/tmp/other_results",
+    ):
         assert config_hash(compose([override])) == base, override
 
 
@@ -138,7 +142,10 @@ def test_medium_is_quick_with_a_longer_soil_phase_and_the_reports_evaluation_sam
     quick = OmegaConf.to_container(compose(["scale=quick", "contact=soft"]))
     assert {k for k in medium if medium[k] != quick[k]} == {"scale"}
     assert {k for k in medium["scale"] if medium["scale"][k] != quick["scale"][k]} == {
-        "name", "eval_traversals", "soft_iterations"}
+        "name",
+        "eval_traversals",
+        "soft_iterations",
+    }
     assert "scale.soft_iterations" in _GRANULAR_ONLY_KEYS
     assert medium["scale"]["eval_traversals"] == 100
     assert (medium["scale"]["soft_iterations"], medium["scale"]["iterations"]) == (1200, 600)

@@ -13,9 +13,12 @@ from lunarexp.contact.soft import RFT3DContact, RFTContact
 
 
 def test_each_preset_gets_its_model_and_only_the_soil_model_is_granular():
-    for preset, cls, granular in (("rigid", RigidContact, False), ("soft", RFTContact, True),
-                                  ("soft_report", RFTContact, True),
-                                  ("rft3d", RFT3DContact, True)):
+    for preset, cls, granular in (
+        ("rigid", RigidContact, False),
+        ("soft", RFTContact, True),
+        ("soft_report", RFTContact, True),
+        ("rft3d", RFT3DContact, True),
+    ):
         cfg = compose([f"contact={preset}"])
         model = make_contact(cfg, num_envs=3)
         assert type(model) is cls and is_granular(cfg) is granular

@@ -42,9 +42,20 @@ def follow(depths_m, zeta=ZETA, params=PARAMS):
     force, torque, depth = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(1)
     fz = np.zeros(len(z))
     for i in range(len(z)):
-        state.wrenches(PACKED, np.array([[0.0, 0.0, z[i]]]), np.eye(3)[None],
-                       np.array([[0.0, 0.0, vz[i]]]), np.zeros((1, 3)), np.zeros((1, 3)),
-                       np.array([[0.0, 0.0, 1.0]]), np.array([zeta]), params, force, torque, depth)
+        state.wrenches(
+            PACKED,
+            np.array([[0.0, 0.0, z[i]]]),
+            np.eye(3)[None],
+            np.array([[0.0, 0.0, vz[i]]]),
+            np.zeros((1, 3)),
+            np.zeros((1, 3)),
+            np.array([[0.0, 0.0, 1.0]]),
+            np.array([zeta]),
+            params,
+            force,
+            torque,
+            depth,
+        )
         assert np.all(np.abs(force[0, :2]) < F32_REL * max(abs(force[0, 2]), 1.0))  # symmetric
         fz[i] = force[0, 2]
     return fz, vz
@@ -70,8 +81,8 @@ def test_slow_press_slips_at_the_intrusion_force_and_slow_pull_out_is_never_push
     # there on the dome (flat top above the surface) has no leading face: exactly 0.
     f_turn = fz[n - 1]
     unload_steps = int(np.ceil(f_turn / PARAMS.stick_stiffness_n_m / (0.02 * DT))) + 1
-    assert np.all(np.diff(fz[n - 1:]) <= 1e-12)
-    assert np.all(fz[n + unload_steps:] == 0.0)
+    assert np.all(np.diff(fz[n - 1 :]) <= 1e-12)
+    assert np.all(fz[n + unload_steps :] == 0.0)
     # The work the soil gives back is at most the spring's energy at the turn, F^2 / (2 k).
     returned_j = np.sum(fz[n:] * vz[n:] * DT)
     assert 0.0 <= returned_j <= f_turn**2 / (2 * PARAMS.stick_stiffness_n_m) * 1.05
@@ -94,7 +105,7 @@ def test_pure_rft_setting_gives_a_resting_foot_no_support():
     # v_static = 0 turns the rest state off: the foot held still 20 mm deep has no force.
     depths = np.concatenate([ramp(0.0, 0.02, 0.1), np.full(50, 0.02)])
     fz, _ = follow(depths, params=RFTParams(v_static_m_s=0.0))
-    assert fz[len(depths) - 40:].max() == 0.0
+    assert fz[len(depths) - 40 :].max() == 0.0
     fz_rest, _ = follow(depths)
     assert fz_rest[-1] > 0.0  # the rest state holds it
 
@@ -106,11 +117,13 @@ def test_normal_probe_is_rft_for_a_translation_along_the_soil_normal():
     pos, rot, v, w, point, normal, zeta = _random_states(48, np.random.default_rng(8))
     sign = np.resize([1.0, -1.0, 0.0], 48)
     probe = np.zeros((48, 3))
-    got = rft_foot_wrenches(*FACES, pos, rot, v, w, point, normal, zeta, normal_sign=sign,
-                            normal_force_out=probe)
+    got = rft_foot_wrenches(
+        *FACES, pos, rot, v, w, point, normal, zeta, normal_sign=sign, normal_force_out=probe
+    )
     along = -sign[:, None] * normal
-    ref = rft_foot_wrenches_numpy(*FACES, pos, rot, along, np.zeros((48, 3)), point, normal,
-                                  zeta)[0]
+    ref = rft_foot_wrenches_numpy(*FACES, pos, rot, along, np.zeros((48, 3)), point, normal, zeta)[
+        0
+    ]
     assert np.count_nonzero(probe[:, 0]) > 16
     assert np.all(probe[sign == 0.0] == 0.0)
     scale = np.linalg.norm(ref, axis=1, keepdims=True)

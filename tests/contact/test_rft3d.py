@@ -51,18 +51,34 @@ def one_foot(pos, vel, omega=(0.0, 0.0, 0.0), rot=None, xi=XI, params=None):
     """3D-RFT wrench on the hemisphere foot at pos (m), translating at vel, spinning at omega,
     rotation rot (default upright) over flat soil at z = 0."""
     rot = np.eye(3) if rot is None else rot
-    return rft3d_foot_wrenches(*FACES, np.array([pos], float), rot[None], np.array([vel], float),
-                               np.array([omega], float), np.zeros((1, 3)), UP, np.array([xi]),
-                               RFTParams() if params is None else params)
+    return rft3d_foot_wrenches(
+        *FACES,
+        np.array([pos], float),
+        rot[None],
+        np.array([vel], float),
+        np.array([omega], float),
+        np.zeros((1, 3)),
+        UP,
+        np.array([xi]),
+        RFTParams() if params is None else params,
+    )
 
 
 def one_face(normal, velocity, area_m2=1e-4, depth_m=0.01, xi=1.0):
     """Force on a single face of unit outward normal at the foot origin, depth_m deep,
     translated at ``velocity``."""
-    return rft3d_foot_wrenches(np.zeros((1, 3)), np.array([normal], float), np.array([area_m2]),
-                               np.array([[0.0, 0.0, -depth_m]]), np.eye(3)[None],
-                               np.array([velocity], float), np.zeros((1, 3)), np.zeros((1, 3)),
-                               UP, np.array([xi]))[0][0]
+    return rft3d_foot_wrenches(
+        np.zeros((1, 3)),
+        np.array([normal], float),
+        np.array([area_m2]),
+        np.array([[0.0, 0.0, -depth_m]]),
+        np.eye(3)[None],
+        np.array([velocity], float),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        UP,
+        np.array([xi]),
+    )[0][0]
 
 
 def test_media_scale_is_the_papers_relation_for_the_lunar_simulant():
@@ -139,9 +155,12 @@ def test_in_plane_3d_rft_follows_lis_planar_fit_to_a_sixth_of_the_intrusion_stre
     # stress itself is 0.43); the largest differences are a vertical plate's drag (0.22
     # against Li's 0.37) and plates pulled up.
     s = np.array([0.0, 0.0, 1.0])
-    diff = [np.linalg.norm(_unit_stress3d_numpy(n, v, s, 1e-6) / A_DOWN
-                           - _unit_stress_numpy(n, v, s, 1e-6))
-            for n, v in _in_plane_pairs()]
+    diff = [
+        np.linalg.norm(
+            _unit_stress3d_numpy(n, v, s, 1e-6) / A_DOWN - _unit_stress_numpy(n, v, s, 1e-6)
+        )
+        for n, v in _in_plane_pairs()
+    ]
     assert np.sqrt(np.mean(np.square(diff))) < 0.18
     # Li's hand-checked leading entries: pushed down it lifts, pulled up it holds down, a
     # vertical plate's drag opposes the motion.
@@ -159,10 +178,18 @@ def test_a_face_turned_out_of_the_plane_of_motion_gets_the_side_stress_f1_n_thet
     f1, _, _ = fitted_f(0.0, 0.64, 0.6)
     got = one_face(n, [0.2, 0.0, 0.0])
     assert got[1] == pytest.approx(f1 * 0.48 * 0.01 * 1e-4, rel=F32_REL)
-    planar = rft_foot_wrenches(np.zeros((1, 3)), n[None], np.array([1e-4]),
-                               np.array([[0.0, 0.0, -0.01]]), np.eye(3)[None],
-                               np.array([[0.2, 0.0, 0.0]]), np.zeros((1, 3)), np.zeros((1, 3)),
-                               UP, np.ones(1))[0][0]
+    planar = rft_foot_wrenches(
+        np.zeros((1, 3)),
+        n[None],
+        np.array([1e-4]),
+        np.array([[0.0, 0.0, -0.01]]),
+        np.eye(3)[None],
+        np.array([[0.2, 0.0, 0.0]]),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        UP,
+        np.ones(1),
+    )[0][0]
     assert planar[1] == 0.0 and got[1] != 0.0
 
 
@@ -211,12 +238,13 @@ def test_wrench_rotates_with_the_foot_under_yaw():
         assert np.linalg.norm(force) > 0
         for psi in (0.7, -2.1, np.pi):
             rz = rotmat_from_quat_wxyz(_yaw_quat(psi))
-            f2, t2, _ = one_foot(rz @ pos, rz @ v, rz @ w,
-                                 rotmat_from_quat_wxyz(_quat_mul(_yaw_quat(psi), quat)))
-            np.testing.assert_allclose(f2[0], rz @ force[0],
-                                       atol=F32_REL * np.linalg.norm(force))
-            np.testing.assert_allclose(t2[0], rz @ torque[0],
-                                       atol=F32_REL * np.linalg.norm(force) * R)
+            f2, t2, _ = one_foot(
+                rz @ pos, rz @ v, rz @ w, rotmat_from_quat_wxyz(_quat_mul(_yaw_quat(psi), quat))
+            )
+            np.testing.assert_allclose(f2[0], rz @ force[0], atol=F32_REL * np.linalg.norm(force))
+            np.testing.assert_allclose(
+                t2[0], rz @ torque[0], atol=F32_REL * np.linalg.norm(force) * R
+            )
 
 
 def vertical_stress(u):
@@ -240,8 +268,7 @@ def cap_lift_n(xi, depth_m, layer_m=np.inf):
 
 @pytest.mark.parametrize("depth_over_r", [0.25, 0.5, 0.75, 1.0, 1.3])
 @pytest.mark.parametrize("speed_m_s", [0.001, 0.2])
-def test_vertical_lift_matches_the_cap_integral_of_the_models_own_stress(depth_over_r,
-                                                                          speed_m_s):
+def test_vertical_lift_matches_the_cap_integral_of_the_models_own_stress(depth_over_r, speed_m_s):
     d = depth_over_r * R
     force, _, _ = one_foot([0.0, 0.0, R - d], [0.0, 0.0, -speed_m_s])
     # The quadrature error bound of Li's model (test_rft_wrench): the band the surface cuts,
@@ -286,24 +313,29 @@ def test_kernel_matches_the_angle_form_numpy_reference_on_random_states():
     state = _random_states(48, np.random.default_rng(4))
     got = rft3d_foot_wrenches(*FACES, *state, RFTParams(max_force_n=np.inf))
     assert np.count_nonzero(got[2]) > 24
-    _assert_wrenches_agree(got, rft3d_foot_wrenches_numpy(*FACES, *state,
-                                                          RFTParams(max_force_n=np.inf)))
-    _assert_wrenches_agree(rft3d_foot_wrenches(*FACES, *state),
-                           rft3d_foot_wrenches_numpy(*FACES, *state))
+    _assert_wrenches_agree(
+        got, rft3d_foot_wrenches_numpy(*FACES, *state, RFTParams(max_force_n=np.inf))
+    )
+    _assert_wrenches_agree(
+        rft3d_foot_wrenches(*FACES, *state), rft3d_foot_wrenches_numpy(*FACES, *state)
+    )
 
 
 def test_normal_probe_is_3d_rft_for_a_translation_along_the_soil_normal():
     pos, rot, v, w, point, normal, xi = _random_states(48, np.random.default_rng(8))
     sign = np.resize([1.0, -1.0, 0.0], 48)
     probe = np.zeros((48, 3))
-    got = rft3d_foot_wrenches(*FACES, pos, rot, v, w, point, normal, xi, normal_sign=sign,
-                              normal_force_out=probe)
-    ref = rft3d_foot_wrenches_numpy(*FACES, pos, rot, -sign[:, None] * normal,
-                                    np.zeros((48, 3)), point, normal, xi)[0]
+    got = rft3d_foot_wrenches(
+        *FACES, pos, rot, v, w, point, normal, xi, normal_sign=sign, normal_force_out=probe
+    )
+    ref = rft3d_foot_wrenches_numpy(
+        *FACES, pos, rot, -sign[:, None] * normal, np.zeros((48, 3)), point, normal, xi
+    )[0]
     assert np.count_nonzero(probe[:, 0]) > 16 and np.all(probe[sign == 0.0] == 0.0)
     assert np.all(np.abs(probe - ref) <= F32_REL * np.linalg.norm(ref, axis=1, keepdims=True))
-    for a, b in zip(got, rft3d_foot_wrenches(*FACES, pos, rot, v, w, point, normal, xi),
-                    strict=True):
+    for a, b in zip(
+        got, rft3d_foot_wrenches(*FACES, pos, rot, v, w, point, normal, xi), strict=True
+    ):
         assert np.array_equal(a, b)
 
 
@@ -322,14 +354,25 @@ def test_kernel_gives_identical_results_with_one_thread():
 
 @pytest.mark.parametrize(
     "tilt_deg, v0",
-    [(0.0, (0.0, 0.0, 0.0)), (20.0, (0.0, 0.0, 0.0)), (0.0, (0.4, 0.2, 0.0)),
-     (20.0, (0.3, -0.3, 0.0))],
+    [
+        (0.0, (0.0, 0.0, 0.0)),
+        (20.0, (0.0, 0.0, 0.0)),
+        (0.0, (0.4, 0.2, 0.0)),
+        (20.0, (0.3, -0.3, 0.0)),
+    ],
 )
 def test_dropped_foot_never_gains_mechanical_energy(tilt_deg, v0):
     # As for Li's model (test_rft_mujoco), with the rest state on 3D-RFT's yield forces.
     dt = 1 / 800
-    trace = drop(XI, dt, seconds=2.0, height_m=0.05, v0=v0, tilt_deg=tilt_deg,
-                 kernel=rft3d_foot_wrenches_packed)
+    trace = drop(
+        XI,
+        dt,
+        seconds=2.0,
+        height_m=0.05,
+        v0=v0,
+        tilt_deg=tilt_deg,
+        kernel=rft3d_foot_wrenches_packed,
+    )
     energy = trace[:, 2]
     v_impact = np.sqrt(2 * G_MOON * 0.05 + np.dot(v0, v0))
     tol = 0.5 * dt * trace[:, 1].max() * v_impact

@@ -39,23 +39,40 @@ def thin_plate(normal, n_side=8, side_m=SIDE_M):
 def plate_force(faces, velocity, kernel=rft3d_foot_wrenches, scale=XI):
     """Force (N) on the plate ``faces`` with its centre DEPTH_M below flat soil at z = 0,
     translating at ``velocity`` (m/s), upright (body frame = world frame)."""
-    return kernel(*faces, np.array([[0.0, 0.0, -DEPTH_M]]), np.eye(3)[None],
-                  np.array([velocity], float), np.zeros((1, 3)), np.zeros((1, 3)), UP,
-                  np.array([scale]), RFTParams(max_force_n=np.inf))[0][0]
+    return kernel(
+        *faces,
+        np.array([[0.0, 0.0, -DEPTH_M]]),
+        np.eye(3)[None],
+        np.array([velocity], float),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        UP,
+        np.array([scale]),
+        RFTParams(max_force_n=np.inf),
+    )[0][0]
 
 
 def x3_cubics(x3):
     """(f1, f2, f3) at x1 = x2 = 0 (a vertical element moving horizontally): only the
     monomials of x3 alone survive."""
-    return tuple(sum(c[k] * x3 ** p for p, k in enumerate(X3_ONLY)) for c in (C1, C2, C3))
+    return tuple(sum(c[k] * x3**p for p, k in enumerate(X3_ONLY)) for c in (C1, C2, C3))
 
 
-@pytest.mark.parametrize("beta_deg, gamma_deg", [
-    (0.0, 90.0), (0.0, 30.0), (30.0, 0.0), (45.0, 60.0), (60.0, -20.0), (-30.0, 45.0),
-    (-60.0, 80.0),
-])
+@pytest.mark.parametrize(
+    "beta_deg, gamma_deg",
+    [
+        (0.0, 90.0),
+        (0.0, 30.0),
+        (30.0, 0.0),
+        (45.0, 60.0),
+        (60.0, -20.0),
+        (-30.0, 45.0),
+        (-60.0, 80.0),
+    ],
+)
 def test_a_plate_moving_in_its_vertical_plane_gets_the_planar_stress_on_area_times_depth(
-        beta_deg, gamma_deg):
+    beta_deg, gamma_deg
+):
     # The soil-facing normal n' = (sin b, 0, -cos b) and the motion v = (cos g, 0, -sin g)
     # share the x-z plane (psi = 0 for b > 0, pi for b < 0): the stress is the planar one,
     # alpha_r along x and alpha_z along z, uniform over the plate, and depth is linear over
@@ -71,7 +88,8 @@ def test_a_plate_moving_in_its_vertical_plane_gets_the_planar_stress_on_area_tim
     np.testing.assert_allclose(got, expected, atol=F32_REL * np.linalg.norm(expected))
     if beta_deg == 0.0 and gamma_deg == 90.0:
         assert got[2] == pytest.approx(
-            -(C1.sum() + C2.sum() + C3.sum()) * XI * SIDE_M**2 * DEPTH_M, rel=F32_REL)
+            -(C1.sum() + C2.sum() + C3.sum()) * XI * SIDE_M**2 * DEPTH_M, rel=F32_REL
+        )
 
 
 @pytest.mark.parametrize("psi_deg", [0.0, 30.0, 60.0, 80.0])
@@ -92,23 +110,33 @@ def test_a_vertical_plate_dragged_out_of_its_plane_gets_the_x3_cubics(psi_deg):
     assert got[0] < 0.0 and got[2] > 0.0  # drag opposes the motion; the plate is lifted
     li_x, li_z = generic_alpha(np.pi / 2, 0.0)
     li = plate_force(faces, [0.1, 0.0, 0.0], kernel=rft_foot_wrenches, scale=1.0)
-    np.testing.assert_allclose(li, SIDE_M**2 * DEPTH_M * np.cos(p) * np.array([-li_x, 0.0, li_z]),
-                               atol=F32_REL * SIDE_M**2 * DEPTH_M)
+    np.testing.assert_allclose(
+        li,
+        SIDE_M**2 * DEPTH_M * np.cos(p) * np.array([-li_x, 0.0, li_z]),
+        atol=F32_REL * SIDE_M**2 * DEPTH_M,
+    )
 
 
-@pytest.mark.parametrize("beta_deg, psi_deg, gamma_deg",
-                         [(50.0, 35.0, 20.0), (80.0, 60.0, 0.0), (30.0, 120.0, 70.0)])
+@pytest.mark.parametrize(
+    "beta_deg, psi_deg, gamma_deg", [(50.0, 35.0, 20.0), (80.0, 60.0, 0.0), (30.0, 120.0, 70.0)]
+)
 def test_mirroring_a_plate_about_the_plane_of_motion_flips_only_its_side_force(
-        beta_deg, psi_deg, gamma_deg):
+    beta_deg, psi_deg, gamma_deg
+):
     # Reflection y -> -y maps the plate at azimuth +p to the one at -p and leaves the motion
     # (in the x-z plane), the soil and every depth as they are. The invariants x1, x2 and
     # x3 (which holds cos p) do not change, so the reflected plate gets the reflected force:
     # the same drag and lift, the opposite side force. Independent of the coefficients.
     b, p, g = np.deg2rad([beta_deg, psi_deg, gamma_deg])
     velocity = 0.1 * np.array([np.cos(g), 0.0, -np.sin(g)])
-    forces = [plate_force(thin_plate([np.sin(b) * np.cos(q), np.sin(b) * np.sin(q), -np.cos(b)]),
-                          velocity) for q in (p, -p)]
+    forces = [
+        plate_force(
+            thin_plate([np.sin(b) * np.cos(q), np.sin(b) * np.sin(q), -np.cos(b)]), velocity
+        )
+        for q in (p, -p)
+    ]
     scale = np.linalg.norm(forces[0])
     assert scale > 0.0 and abs(forces[0][1]) > 0.01 * scale
-    np.testing.assert_allclose(forces[1], forces[0] * np.array([1.0, -1.0, 1.0]),
-                               atol=F32_REL * scale)
+    np.testing.assert_allclose(
+        forces[1], forces[0] * np.array([1.0, -1.0, 1.0]), atol=F32_REL * scale
+    )

@@ -47,10 +47,18 @@ def _kernel_face_force(normal, velocity, area_m2, depth_m, xi_n):
     """The kernel's force (N) on one face at the foot origin, depth_m below flat soil of
     unbounded depth, with no force cap (the published cases have neither)."""
     return rft3d_foot_wrenches(
-        np.zeros((1, 3)), np.array([normal], float), np.array([area_m2]),
-        np.array([[0.0, 0.0, -depth_m]]), np.eye(3)[None], np.array([velocity], float),
-        np.zeros((1, 3)), np.zeros((1, 3)), UP, np.array([xi_n]),
-        RFTParams(soil_depth_m=10.0, max_force_n=np.inf))[0][0]
+        np.zeros((1, 3)),
+        np.array([normal], float),
+        np.array([area_m2]),
+        np.array([[0.0, 0.0, -depth_m]]),
+        np.eye(3)[None],
+        np.array([velocity], float),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        UP,
+        np.array([xi_n]),
+        RFTParams(soil_depth_m=10.0, max_force_n=np.inf),
+    )[0][0]
 
 
 def test_straight_down_plate_factor_is_minus_the_published_coefficient_sum():
@@ -70,10 +78,10 @@ def test_angle_form_reproduces_the_published_plate_factors(angles_deg, expected)
     np.testing.assert_allclose(np.array(got, float), expected, atol=6e-6)
 
 
-@pytest.mark.parametrize("angles_deg, expected",
-                         [case for case in PUBLISHED_ALPHA if case[0] != (0.0, 0.0, 0.0)])
-def test_kernel_on_one_leading_face_reproduces_the_published_plate_factors(angles_deg,
-                                                                            expected):
+@pytest.mark.parametrize(
+    "angles_deg, expected", [case for case in PUBLISHED_ALPHA if case[0] != (0.0, 0.0, 0.0)]
+)
+def test_kernel_on_one_leading_face_reproduces_the_published_plate_factors(angles_deg, expected):
     # The leading face of the plate: the element normal itself when the plate intrudes
     # (n . v > 0), the plate's upper side (outward normal -n) when it is withdrawn. (A
     # horizontal plate sliding has no leading face, n . v = 0, so the kernel gives it
@@ -102,8 +110,7 @@ def test_oblique_triangle_matches_the_published_solver_case_after_the_friction_c
     normal = np.array([np.sqrt(3.0) / 4.0, 0.75, -0.5])
     velocity = 0.1 * np.array([np.sqrt(3.0) / 2.0, 0.0, -0.5])
     raw = _kernel_face_force(normal, velocity, 1.5e-4, 0.1, 1e5)
-    np.testing.assert_allclose(raw, np.array([-0.38127, -0.17423, 0.37244]) * 1.5,
-                               atol=2e-5)
+    np.testing.assert_allclose(raw, np.array([-0.38127, -0.17423, 0.37244]) * 1.5, atol=2e-5)
     reference = _unit_stress3d_numpy(normal, velocity / 0.1, S, 1e-6) * 1e5 * 0.1 * 1.5e-4
     capped = cap_by_surface_friction(reference, normal, 0.4)
     np.testing.assert_allclose(capped, [-0.48721, -0.35327, 0.49414], atol=6e-6)

@@ -41,8 +41,9 @@ def test_generic_alpha_is_pi_periodic_in_beta():
     rng = np.random.default_rng(1)
     beta, gamma = rng.uniform(-PI, PI, 200), rng.uniform(-PI, PI, 200)
     for k in (-2, 1, 3):
-        np.testing.assert_allclose(generic_alpha(beta + k * PI, gamma), generic_alpha(beta, gamma),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            generic_alpha(beta + k * PI, gamma), generic_alpha(beta, gamma), atol=1e-12
+        )
 
 
 def test_generic_alpha_mirror_flips_alpha_x_only():

@@ -51,9 +51,20 @@ def _upright_foot(depth_m, sign):
     one = np.zeros((1, 3))
     probe = np.zeros((1, 3))
     force, torque, _ = call_foot_kernel(
-        PRESSURE_KERNEL, FACES, pos, np.eye(3)[None], one, one, one, np.array([[0, 0, 1.0]]),
-        "scale_n_m3", SCALE_N_M3, RFTParams(max_force_n=np.inf), normal_sign=np.array([sign]),
-        normal_force_out=probe)
+        PRESSURE_KERNEL,
+        FACES,
+        pos,
+        np.eye(3)[None],
+        one,
+        one,
+        one,
+        np.array([[0, 0, 1.0]]),
+        "scale_n_m3",
+        SCALE_N_M3,
+        RFTParams(max_force_n=np.inf),
+        normal_sign=np.array([sign]),
+        normal_force_out=probe,
+    )
     return force[0], torque[0], probe[0]
 
 

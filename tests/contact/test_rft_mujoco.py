@@ -26,9 +26,17 @@ def sphere_cap_lift_n(zeta, depth):
     F = 2 pi zeta R^2 int_{u0}^1 (d - R + R u)(0.128 + 0.872 u^2) du, u0 = max(1 - d/R, 0)."""
     u0 = max(1 - depth / R, 0.0)
     a = depth - R
-    return 2 * np.pi * zeta * R**2 * (
-        a * 0.128 * (1 - u0) + R * 0.128 * (1 - u0**2) / 2
-        + a * 0.872 * (1 - u0**3) / 3 + R * 0.872 * (1 - u0**4) / 4
+    return (
+        2
+        * np.pi
+        * zeta
+        * R**2
+        * (
+            a * 0.128 * (1 - u0)
+            + R * 0.128 * (1 - u0**2) / 2
+            + a * 0.872 * (1 - u0**3) / 3
+            + R * 0.872 * (1 - u0**4) / 4
+        )
     )
 
 
@@ -61,8 +69,15 @@ def plastic_resting_depth_m(zeta, height_m=0.0):
     return d_stop - (sphere_cap_lift_n(zeta, d_stop) - LOAD_N) / STIFFNESS_N_M
 
 
-def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0,
-         kernel=rft_foot_wrenches_packed):
+def drop(
+    zeta,
+    dt,
+    seconds,
+    height_m=0.0,
+    v0=(0.0, 0.0, 0.0),
+    tilt_deg=0.0,
+    kernel=rft_foot_wrenches_packed,
+):
     """Release the foot with its lowest point height_m above the soil plane through the
     origin (normal tilted by tilt_deg about x), on the granular model ``kernel`` (Li's RFT;
     the 3D-RFT tests pass theirs). The body's CoM is put at the foot origin so
@@ -95,14 +110,28 @@ def drop(zeta, dt, seconds, height_m=0.0, v0=(0.0, 0.0, 0.0), tilt_deg=0.0,
     for i in range(n):
         mujoco.mju_quat2Mat(rot[0].reshape(9), data.qpos[3:7])
         omega_w = rot[0] @ data.qvel[3:6]  # free joint: angular velocity in the body frame
-        rest.wrenches(PACKED, data.qpos[None, :3], rot, data.qvel[None, :3], omega_w[None],
-                      point, normal, zeta_a, RFTParams(), force, torque, depth)
+        rest.wrenches(
+            PACKED,
+            data.qpos[None, :3],
+            rot,
+            data.qvel[None, :3],
+            omega_w[None],
+            point,
+            normal,
+            zeta_a,
+            RFTParams(),
+            force,
+            torque,
+            depth,
+        )
         data.xfrc_applied[1, :3] = force[0]
         data.xfrc_applied[1, 3:] = torque[0]
         lowest = data.qpos[:3] + rot[0] @ np.array([0, 0, -R])
-        energy = (0.5 * MASS_KG * data.qvel[:3] @ data.qvel[:3]
-                  + 0.5 * INERTIA * data.qvel[3:6] @ data.qvel[3:6]
-                  + MASS_KG * G_MOON * data.qpos[2])
+        energy = (
+            0.5 * MASS_KG * data.qvel[:3] @ data.qvel[:3]
+            + 0.5 * INERTIA * data.qvel[3:6] @ data.qvel[3:6]
+            + MASS_KG * G_MOON * data.qpos[2]
+        )
         out[i] = (-(lowest @ normal[0]), np.linalg.norm(force[0]), energy)
         mujoco.mj_step(model, data)
     return out
@@ -160,11 +189,22 @@ def settle_then_push(zeta, share_of_drag, dt=1 / 800):
         t = i * dt
         pos = np.array([[0.0, 0.0, R]]) + data.qpos
         if i == int(round(2.0 / dt)):
-            probe = rft_foot_wrenches(*FACES, pos, np.eye(3)[None], np.array([[1.0, 0.0, 0.0]]),
-                                      np.zeros((1, 3)), *soil)[0]
+            probe = rft_foot_wrenches(
+                *FACES, pos, np.eye(3)[None], np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)), *soil
+            )[0]
             push_n, x_start = -share_of_drag * probe[0, 0], data.qpos[0]
-        rest.wrenches(PACKED, pos, np.eye(3)[None], data.qvel[None, :], np.zeros((1, 3)), *soil,
-                      RFTParams(), force, torque, depth)
+        rest.wrenches(
+            PACKED,
+            pos,
+            np.eye(3)[None],
+            data.qvel[None, :],
+            np.zeros((1, 3)),
+            *soil,
+            RFTParams(),
+            force,
+            torque,
+            depth,
+        )
         data.xfrc_applied[1, :3] = force[0] + [push_n * min(max(t - 2.0, 0.0) / 0.25, 1.0), 0, 0]
         mujoco.mj_step(model, data)
     return data.qpos[0] - x_start, push_n
@@ -194,8 +234,12 @@ def test_drop_converges_in_the_time_step():
 
 @pytest.mark.parametrize(
     "tilt_deg, v0",
-    [(0.0, (0.0, 0.0, 0.0)), (20.0, (0.0, 0.0, 0.0)), (0.0, (0.4, 0.2, 0.0)),
-     (20.0, (0.3, -0.3, 0.0))],
+    [
+        (0.0, (0.0, 0.0, 0.0)),
+        (20.0, (0.0, 0.0, 0.0)),
+        (0.0, (0.4, 0.2, 0.0)),
+        (20.0, (0.3, -0.3, 0.0)),
+    ],
 )
 def test_dropped_foot_never_gains_mechanical_energy(tilt_deg, v0):
     dt = 1 / 800

@@ -63,11 +63,20 @@ def _waterline_band_height_m(depth_m):
 
 def test_force_is_exactly_zero_above_the_soil():
     for z in (R + 1e-6, 0.001, 0.5):  # lowest point above the surface
-        force, torque = wrench_on_flat_ground(MESH, [0.1, -0.2, z + R], IDENTITY, [0.3, 0, -1.0],
-                                              [1, 2, 3], 2e7)
+        force, torque = wrench_on_flat_ground(
+            MESH, [0.1, -0.2, z + R], IDENTITY, [0.3, 0, -1.0], [1, 2, 3], 2e7
+        )
         assert np.all(force == 0.0) and np.all(torque == 0.0)
-    out = rft_foot_wrenches(*FACES, np.array([[0, 0, 1.0]]), np.eye(3)[None], np.zeros((1, 3)),
-                            np.zeros((1, 3)), np.zeros((1, 3)), np.array([[0, 0, 1.0]]), np.ones(1))
+    out = rft_foot_wrenches(
+        *FACES,
+        np.array([[0, 0, 1.0]]),
+        np.eye(3)[None],
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        np.zeros((1, 3)),
+        np.array([[0, 0, 1.0]]),
+        np.ones(1),
+    )
     assert np.all(out[0] == 0.0) and out[2][0] == 0.0
 
 
@@ -105,8 +114,14 @@ def _yaw_quat(psi):
 def _quat_mul(a, b):
     w1, x1, y1, z1 = a
     w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
 
 
 def test_wrench_rotates_with_the_foot_under_yaw():
@@ -120,8 +135,9 @@ def test_wrench_rotates_with_the_foot_under_yaw():
         assert np.linalg.norm(force) > 0
         for psi in (0.7, -2.1, np.pi):
             rz = rotmat_from_quat_wxyz(_yaw_quat(psi))
-            f2, t2 = wrench_on_flat_ground(MESH, rz @ pos, _quat_mul(_yaw_quat(psi), quat),
-                                           rz @ v, rz @ w, 1e6)
+            f2, t2 = wrench_on_flat_ground(
+                MESH, rz @ pos, _quat_mul(_yaw_quat(psi), quat), rz @ v, rz @ w, 1e6
+            )
             np.testing.assert_allclose(f2, rz @ force, atol=F32_REL * np.linalg.norm(force))
             np.testing.assert_allclose(t2, rz @ torque, atol=F32_REL * np.linalg.norm(force) * R)
 
@@ -148,8 +164,9 @@ def test_kernel_matches_numpy_reference_on_random_states():
     ref = rft_foot_wrenches_numpy(*FACES, *state, params)
     assert np.count_nonzero(got[2]) > 16  # most feet in contact
     _assert_wrenches_agree(got, ref)
-    _assert_wrenches_agree(rft_foot_wrenches(*FACES, *state),
-                           rft_foot_wrenches_numpy(*FACES, *state))
+    _assert_wrenches_agree(
+        rft_foot_wrenches(*FACES, *state), rft_foot_wrenches_numpy(*FACES, *state)
+    )
 
 
 def _assert_wrenches_agree(got, ref):
@@ -218,9 +235,16 @@ def test_press_along_the_soil_normal_rotates_with_soil_and_foot(seed):
     one = np.ones(1)
 
     def press(rot):
-        return rft_foot_wrenches(*FACES, pos_up @ rot.T, rot[None],
-                                 np.array([[0, 0, -0.2]]) @ rot.T, np.zeros((1, 3)),
-                                 np.zeros((1, 3)), rot[None, :, 2], 1e6 * one)
+        return rft_foot_wrenches(
+            *FACES,
+            pos_up @ rot.T,
+            rot[None],
+            np.array([[0, 0, -0.2]]) @ rot.T,
+            np.zeros((1, 3)),
+            np.zeros((1, 3)),
+            rot[None, :, 2],
+            1e6 * one,
+        )
 
     f_up, t_up, _ = press(np.eye(3))
     f_q, t_q, _ = press(q)
@@ -244,8 +268,11 @@ def test_kernel_gives_identical_results_in_another_process():
     here = np.concatenate([a.ravel() for a in rft_foot_wrenches(*FACES, *state)])
     with tempfile.TemporaryDirectory() as tmp:
         np.savez(Path(tmp) / "state.npz", *state)
-        subprocess.run([sys.executable, "-c", code, str(Path(tmp) / "state.npz"),
-                        str(Path(tmp) / "out.npy")], check=True, timeout=300)
+        subprocess.run(
+            [sys.executable, "-c", code, str(Path(tmp) / "state.npz"), str(Path(tmp) / "out.npy")],
+            check=True,
+            timeout=300,
+        )
         there = np.load(Path(tmp) / "out.npy")
     assert np.array_equal(here, there)
 
@@ -260,12 +287,17 @@ def test_face_velocity_is_omega_cross_r(omega_y):
     r x omega would swap the two. Torque about the origin: r x F."""
     length_m, area_m2, depth_m, zeta = 0.05, 1e-4, 0.01, 2.0e5
     force, torque, _ = rft_foot_wrenches(
-        np.array([[length_m, 0.0, 0.0]]), np.array([[0.0, 0.0, -1.0]]), np.array([area_m2]),
-        np.array([[0.0, 0.0, -depth_m]]), np.eye(3)[None], np.zeros((1, 3)),
-        np.array([[0.0, omega_y, 0.0]]), np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]),
+        np.array([[length_m, 0.0, 0.0]]),
+        np.array([[0.0, 0.0, -1.0]]),
+        np.array([area_m2]),
+        np.array([[0.0, 0.0, -depth_m]]),
+        np.eye(3)[None],
+        np.zeros((1, 3)),
+        np.array([[0.0, omega_y, 0.0]]),
+        np.zeros((1, 3)),
+        np.array([[0.0, 0.0, 1.0]]),
         np.array([zeta]),
     )
     lift_n = zeta * depth_m * area_m2 if omega_y > 0 else 0.0
     np.testing.assert_allclose(force[0], [0.0, 0.0, lift_n], rtol=F32_REL, atol=1e-12)
-    np.testing.assert_allclose(torque[0], [0.0, -length_m * lift_n, 0.0], rtol=F32_REL,
-                               atol=1e-12)
+    np.testing.assert_allclose(torque[0], [0.0, -length_m * lift_n, 0.0], rtol=F32_REL, atol=1e-12)

@@ -56,8 +56,7 @@ def _create_v4_schema(conn: Connection, *, version: int = 4, without: tuple[str,
     """Create the version-4 tables (minus the tables named in ``without``) in ``conn``'s
     transaction and record ``version`` in ``schema_info``."""
     dialect = conn.dialect.name
-    tables = [t for t in Base.metadata.sorted_tables
-              if t.name not in ("evaluations", *without)]
+    tables = [t for t in Base.metadata.sorted_tables if t.name not in ("evaluations", *without)]
     for table in tables:
         if table.name == "rollouts":
             conn.execute(text(V4_ROLLOUTS.format(id=_ID[dialect], time=_TIME[dialect])))

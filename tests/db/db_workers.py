@@ -56,13 +56,22 @@ def write(url: str, run_id: str, iterations: str, rollouts: str, steps: str, sta
     wait_until(float(start_at))
     for i in range(int(iterations)):
         write_iteration(
-            engine, int(run_id), i, mean_reward=float(i), mean_episode_length=1.0,
-            steps_per_s=1.0, iteration_time_s=1.0, reward_curriculum=0.5,
-            terrain_difficulty=0.0, terms={"track": 1.0, "energy": -0.1}, extra={"lr": 1e-3},
+            engine,
+            int(run_id),
+            i,
+            mean_reward=float(i),
+            mean_episode_length=1.0,
+            steps_per_s=1.0,
+            iteration_time_s=1.0,
+            reward_curriculum=0.5,
+            terrain_difficulty=0.0,
+            terms={"track": 1.0, "energy": -0.1},
+            extra={"lr": 1e-3},
         )
         if i < int(rollouts):
             store_rollout(
-                engine, {"run_id": int(run_id), "scenario": "slow", "index": i},
+                engine,
+                {"run_id": int(run_id), "scenario": "slow", "index": i},
                 joint_arrays(int(steps), seed=i),
             )
     say(done=True)

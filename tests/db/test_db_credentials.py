@@ -19,16 +19,21 @@ BARE = "postgresql+psycopg://alice@db.example:5432/lunarexp"
 def test_a_url_splits_into_the_url_without_its_password_and_the_decoded_password():
     assert split_password(URL) == (BARE, "S3cret@x")
     assert split_password(BARE) == (BARE, None)
-    assert split_password("sqlite:///results/lunarexp.db") == ("sqlite:///results/lunarexp.db",
-                                                              None)
+    assert split_password("sqlite:///results/lunarexp.db") == (
+        "sqlite:///results/lunarexp.db",
+        None,
+    )
     assert split_password("not a url") == ("not a url", None)
 
 
-@pytest.mark.parametrize("argv, expected", [
-    (["contact=soft", f"db.url={URL}"], ["contact=soft", f"db.url={BARE}"]),
-    (["--db", URL, "--run", "1"], ["--db", BARE, "--run", "1"]),
-    ([f"--db={URL}"], [f"--db={BARE}"]),
-])
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["contact=soft", f"db.url={URL}"], ["contact=soft", f"db.url={BARE}"]),
+        (["--db", URL, "--run", "1"], ["--db", BARE, "--run", "1"]),
+        ([f"--db={URL}"], [f"--db={BARE}"]),
+    ],
+)
 def test_command_line_passwords_move_to_pgpassword(monkeypatch, argv, expected):
     monkeypatch.delenv(PASSWORD_ENV, raising=False)
     assert move_passwords_to_env(argv) == expected

@@ -24,21 +24,24 @@ EVAL_CONFIG = {"contact": {"name": "soft"}}
 @pytest.fixture
 def run_id(engine, tmp_path):
     registry = RunRegistry(engine)
-    run = registry.resolve(RUN_HASH, {"contact": {"name": "rigid"}}, "rigid", 0, False,
-                           tmp_path / "artifacts").run
+    run = registry.resolve(
+        RUN_HASH, {"contact": {"name": "rigid"}}, "rigid", 0, False, tmp_path / "artifacts"
+    ).run
     registry.complete(run.id)
     return run.id
 
 
 def resolve(registry, run_id, force=False):
-    return registry.resolve(run_id, EVAL_HASH, EVAL_CONFIG, "soft", ["contact=soft"],
-                            force=force)
+    return registry.resolve(run_id, EVAL_HASH, EVAL_CONFIG, "soft", ["contact=soft"], force=force)
 
 
 def write_rollouts(engine, run_id, evaluation_id, n=2):
     for i in range(n):
-        store_rollout(engine, {"run_id": run_id, "evaluation_id": evaluation_id,
-                               "scenario": "slow", "index": i}, joint_arrays(5))
+        store_rollout(
+            engine,
+            {"run_id": run_id, "evaluation_id": evaluation_id, "scenario": "slow", "index": i},
+            joint_arrays(5),
+        )
 
 
 def count(engine, table, *where):
@@ -86,8 +89,11 @@ def test_a_killed_evaluators_partial_rollouts_are_deleted_when_it_is_redone(engi
     evaluation_id = resolve(dead, run_id).evaluation.id
     write_rollouts(engine, run_id, evaluation_id)
     with engine.begin() as conn:
-        conn.execute(update(Evaluation).where(Evaluation.id == evaluation_id)
-                     .values(heartbeat_at=utc_now() - timedelta(seconds=600)))
+        conn.execute(
+            update(Evaluation)
+            .where(Evaluation.id == evaluation_id)
+            .values(heartbeat_at=utc_now() - timedelta(seconds=600))
+        )
     registry = EvaluationRegistry(engine, stale_after_s=120)
     redo = resolve(registry, run_id)
     assert (redo.action, redo.evaluation.id) == ("resume", evaluation_id)

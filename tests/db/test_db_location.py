@@ -17,12 +17,15 @@ def test_two_databases_of_one_name_under_one_results_dir_get_two_run_folders(tmp
     assert first.name.startswith("lunarexp-") and second.name.startswith("lunarexp-")
 
 
-def test_a_database_keeps_its_folder_whether_its_path_is_relative_or_absolute(tmp_path,
-                                                                             monkeypatch):
+def test_a_database_keeps_its_folder_whether_its_path_is_relative_or_absolute(
+    tmp_path, monkeypatch
+):
     monkeypatch.chdir(tmp_path)
-    assert database_key("sqlite:///results/lunarexp.db") == \
-        database_key(f"sqlite:///{tmp_path}/results/lunarexp.db") == \
-        database_key(f"sqlite:///{tmp_path}/results/../results/lunarexp.db")
+    assert (
+        database_key("sqlite:///results/lunarexp.db")
+        == database_key(f"sqlite:///{tmp_path}/results/lunarexp.db")
+        == database_key(f"sqlite:///{tmp_path}/results/../results/lunarexp.db")
+    )
 
 
 def test_a_server_database_keys_on_host_and_name_not_on_user_driver_or_password():

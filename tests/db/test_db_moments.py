@@ -13,9 +13,11 @@ from lunarexp.db.writes import delete_rollouts
 
 
 def new_run(engine, tmp_path, name):
-    return RunRegistry(engine).resolve(
-        name.ljust(64, "0"), {"name": name}, "rigid", 0, False, tmp_path / "art"
-    ).run.id
+    return (
+        RunRegistry(engine)
+        .resolve(name.ljust(64, "0"), {"name": name}, "rigid", 0, False, tmp_path / "art")
+        .run.id
+    )
 
 
 def random_samples(rng, steps=50, joints=12, physics=False):
@@ -27,8 +29,9 @@ def random_samples(rng, steps=50, joints=12, physics=False):
     samples = {
         "step": np.repeat(rng.permutation(steps), joints),
         "joint": np.tile(np.array([f"j{i:02d}" for i in range(joints)], dtype=object), steps),
-        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * (joints // 3), dtype=object),
-                              steps),
+        "joint_kind": np.tile(
+            np.array(["yaw", "pitch", "knee"] * (joints // 3), dtype=object), steps
+        ),
         "torque_nm": rng.normal(0.3, 2.0, n),
         "qdot_rad_s": rng.normal(0.0, 1.0, n),
         "power_mech_w": rng.normal(0.5, 3.0, n),
@@ -38,8 +41,14 @@ def random_samples(rng, steps=50, joints=12, physics=False):
         samples["torque_abs_mean_nm"] = rng.gamma(2.0, 0.6, n)
         samples["torque_sq_mean_nm2"] = samples["torque_abs_mean_nm"] ** 2 + rng.gamma(1.0, 0.3, n)
         samples["torque_abs_max_nm"] = samples["torque_abs_mean_nm"] + rng.gamma(1.0, 1.0, n)
-    for name in ("torque_nm", "power_mech_w", "power_loss_w", "torque_abs_mean_nm",
-                 "torque_sq_mean_nm2", "torque_abs_max_nm"):
+    for name in (
+        "torque_nm",
+        "power_mech_w",
+        "power_loss_w",
+        "torque_abs_mean_nm",
+        "torque_sq_mean_nm2",
+        "torque_abs_max_nm",
+    ):
         if name in samples:
             samples[name][rng.random(n) < 0.05] = np.nan
     samples["power_mech_w"][samples["step"] == 7] = np.nan
@@ -47,15 +56,18 @@ def random_samples(rng, steps=50, joints=12, physics=False):
 
 
 def moments_by_rollout(conn, sql):
-    return {row["rollout_id"]: {k: row[k] for k in MOMENT_COLUMNS}
-            for row in conn.execute(text(sql)).mappings()}
+    return {
+        row["rollout_id"]: {k: row[k] for k in MOMENT_COLUMNS}
+        for row in conn.execute(text(sql)).mappings()
+    }
 
 
 def assert_moments_equal(got, expected):
     """Equal to 1e-9 relative, NULL exactly where expected is NULL."""
     assert [k for k, v in got.items() if v is None] == [k for k, v in expected.items() if v is None]
     assert {k: v for k, v in got.items() if v is not None} == pytest.approx(
-        {k: v for k, v in expected.items() if v is not None}, rel=1e-9)
+        {k: v for k, v in expected.items() if v is not None}, rel=1e-9
+    )
 
 
 def test_moments_written_with_a_rollout_equal_sql_over_its_samples(engine, tmp_path):
@@ -82,7 +94,8 @@ def test_abs_torque_moments_use_the_interval_means_and_fall_back_to_step_end(eng
     # |tau| 1.5, tau^2 2.25, peak 1.5.
     run_id = new_run(engine, tmp_path, "t")
     samples = {
-        "step": np.array([0, 1]), "joint": np.array(["j", "j"], dtype=object),
+        "step": np.array([0, 1]),
+        "joint": np.array(["j", "j"], dtype=object),
         "joint_kind": np.array(["yaw", "yaw"], dtype=object),
         "torque_nm": np.array([0.5, -1.5]),
         "torque_abs_mean_nm": np.array([2.0, np.nan]),
@@ -101,8 +114,11 @@ def test_abs_torque_moments_use_the_interval_means_and_fall_back_to_step_end(eng
 
 def test_rollout_without_joint_samples_has_no_moments_row(engine, tmp_path):
     run_id = new_run(engine, tmp_path, "e")
-    empty = {"step": np.zeros(0, dtype=int), "joint": np.zeros(0, dtype=object),
-             "joint_kind": np.zeros(0, dtype=object)}
+    empty = {
+        "step": np.zeros(0, dtype=int),
+        "joint": np.zeros(0, dtype=object),
+        "joint_kind": np.zeros(0, dtype=object),
+    }
     store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": 0}, empty)
     with engine.connect() as conn:
         assert conn.execute(select(func.count()).select_from(RolloutMoments)).scalar_one() == 0
@@ -112,16 +128,27 @@ def test_deleting_rollouts_or_run_results_deletes_their_moments(engine, tmp_path
     rng = np.random.default_rng(2)
     runs = [new_run(engine, tmp_path, name) for name in "abc"]
     for run_id in runs:
-        store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": 0},
-                      random_samples(rng, 5))
+        store_rollout(
+            engine, {"run_id": run_id, "scenario": "slow", "index": 0}, random_samples(rng, 5)
+        )
     with begin_write(engine) as conn:
         delete_rollouts(conn, runs[0])
         delete_run_results(conn, runs[1])
     with engine.connect() as conn:
-        left = conn.execute(
-            text("SELECT ro.run_id FROM rollout_moments m JOIN rollouts ro ON ro.id = m.rollout_id")
-        ).scalars().all()
-        orphans = conn.execute(text(
-            "SELECT count(*) FROM rollout_moments m WHERE NOT EXISTS "
-            "(SELECT 1 FROM rollouts ro WHERE ro.id = m.rollout_id)")).scalar_one()
+        left = (
+            conn.execute(
+                text(
+                    "SELECT ro.run_id FROM rollout_moments m "
+                    "JOIN rollouts ro ON ro.id = m.rollout_id"
+                )
+            )
+            .scalars()
+            .all()
+        )
+        orphans = conn.execute(
+            text(
+                "SELECT count(*) FROM rollout_moments m WHERE NOT EXISTS "
+                "(SELECT 1 FROM rollouts ro WHERE ro.id = m.rollout_id)"
+            )
+        ).scalar_one()
     assert (left, orphans) == ([runs[2]], 0)

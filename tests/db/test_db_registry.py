@@ -74,9 +74,19 @@ def test_completed_run_is_cached_without_change(engine, tmp_path):
 def test_force_rerun_deletes_results_and_reclaims(engine, tmp_path):
     registry = RunRegistry(engine)
     run_id = resolve(registry, tmp_path).run.id
-    write_iteration(engine, run_id, 0, mean_reward=1.0, mean_episode_length=1.0,
-                    steps_per_s=1.0, iteration_time_s=1.0, reward_curriculum=1.0,
-                    terrain_difficulty=0.0, terms={"a": 1.0}, extra={})
+    write_iteration(
+        engine,
+        run_id,
+        0,
+        mean_reward=1.0,
+        mean_episode_length=1.0,
+        steps_per_s=1.0,
+        iteration_time_s=1.0,
+        reward_curriculum=1.0,
+        terrain_difficulty=0.0,
+        terms={"a": 1.0},
+        extra={},
+    )
     store_rollout(engine, {"run_id": run_id, "scenario": "slow", "index": 0}, joint_arrays(5))
     registry.set_checkpoint(run_id, 0)
     registry.complete(run_id)

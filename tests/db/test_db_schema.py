@@ -122,8 +122,15 @@ def test_bad_url_error_names_the_url(url):
 
 def test_metadata_tables_are_the_documented_interface():
     assert set(Base.metadata.tables) == {
-        "schema_info", "runs", "train_iterations", "train_reward_terms",
-        "rollouts", "joint_samples", "foot_samples", "rollout_moments", "evaluations",
+        "schema_info",
+        "runs",
+        "train_iterations",
+        "train_reward_terms",
+        "rollouts",
+        "joint_samples",
+        "foot_samples",
+        "rollout_moments",
+        "evaluations",
     }
     assert "index" in Base.metadata.tables["rollouts"].c
 
@@ -138,8 +145,10 @@ def _version_1_database(db_url, create_v4_schema):
         "step": np.repeat(np.arange(40), 12),
         "joint": np.tile(np.array([f"j{i:02d}" for i in range(12)], dtype=object), 40),
         "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object), 40),
-        **{name: rng.normal(0.5, 1.0, n)
-           for name in ("torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w")},
+        **{
+            name: rng.normal(0.5, 1.0, n)
+            for name in ("torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w")
+        },
     }
     for name in ("torque_nm", "power_mech_w", "power_loss_w"):
         samples[name][rng.random(n) < 0.05] = np.nan
@@ -149,17 +158,38 @@ def _version_1_database(db_url, create_v4_schema):
         for table, columns in _V4_COLUMNS.items():  # added in version 4
             for name, _ in columns:
                 conn.execute(text(f"ALTER TABLE {table} DROP COLUMN {name}"))
-        run_id = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
-            "config_hash": "v1".ljust(64, "0"), "contact": "rigid", "seed": 0,
-            "status": "completed", "config": {"contact": {"physics_hz": 400.0}}}]).scalar_one()
-        ids = [conn.execute(text("INSERT INTO rollouts (run_id, scenario, \"index\", created_at) "
-                                 "VALUES (:r, 'slow', :i, CURRENT_TIMESTAMP) RETURNING id"),
-                            {"r": run_id, "i": i}).scalar_one()
-               for i in range(2)]
-        v1_columns = tuple(c for c in JOINT_SAMPLE_COLUMNS
-                           if c[0] not in dict(_V4_COLUMNS["joint_samples"]))
-        bulk_insert(conn, "joint_samples", ids[0], v1_columns,
-                    sample_matrix(samples, v1_columns, "joint_samples"))
+        run_id = conn.execute(
+            insert(Run.__table__).returning(Run.__table__.c.id),
+            [
+                {
+                    "config_hash": "v1".ljust(64, "0"),
+                    "contact": "rigid",
+                    "seed": 0,
+                    "status": "completed",
+                    "config": {"contact": {"physics_hz": 400.0}},
+                }
+            ],
+        ).scalar_one()
+        ids = [
+            conn.execute(
+                text(
+                    'INSERT INTO rollouts (run_id, scenario, "index", created_at) '
+                    "VALUES (:r, 'slow', :i, CURRENT_TIMESTAMP) RETURNING id"
+                ),
+                {"r": run_id, "i": i},
+            ).scalar_one()
+            for i in range(2)
+        ]
+        v1_columns = tuple(
+            c for c in JOINT_SAMPLE_COLUMNS if c[0] not in dict(_V4_COLUMNS["joint_samples"])
+        )
+        bulk_insert(
+            conn,
+            "joint_samples",
+            ids[0],
+            v1_columns,
+            sample_matrix(samples, v1_columns, "joint_samples"),
+        )
     return engine, ids, samples
 
 
@@ -172,7 +202,8 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url, cr
         assert conn.execute(select(SchemaInfo.version)).scalar_one() == SCHEMA_VERSION
         got = conn.execute(select(RolloutMoments.__table__)).mappings().all()
     assert [row["rollout_id"] for row in got] == [with_samples], (
-        f"one row per rollout with joint samples; {without_samples} has none")
+        f"one row per rollout with joint samples; {without_samples} has none"
+    )
     expected = sample_moments(samples)
     assert {k: got[0][k] for k in MOMENT_COLUMNS} == pytest.approx(expected, rel=1e-9)
     assert expected["abs_torque_n"] < 480, "the NaN samples are not counted"
@@ -187,15 +218,19 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url, cr
 
 
 def test_version_1_database_migrates_through_7_leaving_unrecorded_columns_null(
-        db_url, create_v4_schema):
+    db_url, create_v4_schema
+):
     engine, ids, _ = _version_1_database(db_url, create_v4_schema)
     assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
     assert "start_x_m" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
     assert init_db(engine) == SCHEMA_VERSION == 7
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
-        rows = conn.execute(select(rollouts.diverged, rollouts.start_x_m, rollouts.friction,
-                                   rollouts.power_sampling).order_by(rollouts.id)).all()
+        rows = conn.execute(
+            select(
+                rollouts.diverged, rollouts.start_x_m, rollouts.friction, rollouts.power_sampling
+            ).order_by(rollouts.id)
+        ).all()
         assert [tuple(r) for r in rows] == [(None, None, None, None)] * 2
         samples = conn.execute(text("SELECT COUNT(*), COUNT(torque_abs_max_nm) FROM joint_samples"))
         assert tuple(samples.one()) == (480, 0)
@@ -217,46 +252,80 @@ def _version_4_database(db_url, create_v4_schema):
     runs = Run.__table__
     with engine.begin() as conn:
         create_v4_schema(conn)
-        run_ids = [conn.execute(insert(runs).returning(runs.c.id), [{
-            "config_hash": f"v4-{k}".ljust(64, "0"), "contact": contact, "seed": 0,
-            "status": status, "config": {"seed": 0, "contact": {"name": contact}},
-            "code_version": f"c{k}"}]).scalar_one()
+        run_ids = [
+            conn.execute(
+                insert(runs).returning(runs.c.id),
+                [
+                    {
+                        "config_hash": f"v4-{k}".ljust(64, "0"),
+                        "contact": contact,
+                        "seed": 0,
+                        "status": status,
+                        "config": {"seed": 0, "contact": {"name": contact}},
+                        "code_version": f"c{k}",
+                    }
+                ],
+            ).scalar_one()
             for k, (contact, status) in enumerate(
-                [("rigid", "completed"), ("soft", "failed"), ("rigid", "completed")])]
-        rollout_ids = [conn.execute(text(
-            'INSERT INTO rollouts (run_id, scenario, "index", created_at) '
-            "VALUES (:r, 'slow', :i, :t) RETURNING id"),
-            {"r": run_ids[r], "i": i, "t": f"2024-01-0{1 + r + i} 00:00:00"}).scalar_one()
-            for r, i in ((0, 0), (0, 1), (1, 0))]
-        samples = {"step": np.arange(10), "joint": np.full(10, "j00", dtype=object),
-                   "joint_kind": np.full(10, "yaw", dtype=object)}
-        bulk_insert(conn, "joint_samples", rollout_ids[0], JOINT_SAMPLE_COLUMNS,
-                    sample_matrix(samples, JOINT_SAMPLE_COLUMNS, "joint_samples"))
+                [("rigid", "completed"), ("soft", "failed"), ("rigid", "completed")]
+            )
+        ]
+        rollout_ids = [
+            conn.execute(
+                text(
+                    'INSERT INTO rollouts (run_id, scenario, "index", created_at) '
+                    "VALUES (:r, 'slow', :i, :t) RETURNING id"
+                ),
+                {"r": run_ids[r], "i": i, "t": f"2024-01-0{1 + r + i} 00:00:00"},
+            ).scalar_one()
+            for r, i in ((0, 0), (0, 1), (1, 0))
+        ]
+        samples = {
+            "step": np.arange(10),
+            "joint": np.full(10, "j00", dtype=object),
+            "joint_kind": np.full(10, "yaw", dtype=object),
+        }
+        bulk_insert(
+            conn,
+            "joint_samples",
+            rollout_ids[0],
+            JOINT_SAMPLE_COLUMNS,
+            sample_matrix(samples, JOINT_SAMPLE_COLUMNS, "joint_samples"),
+        )
     return engine, run_ids, rollout_ids
 
 
 def test_version_4_database_migrates_to_5_with_a_home_evaluation_per_run_with_rollouts(
-        db_url, create_v4_schema):
+    db_url, create_v4_schema
+):
     engine, (done, failed, empty), (r0, r1, r2) = _version_4_database(db_url, create_v4_schema)
     assert init_db(engine) == SCHEMA_VERSION == 7
     evaluations = Evaluation.__table__.c
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
-        got = conn.execute(select(Evaluation.__table__).order_by(evaluations.policy_run_id)
-                           ).mappings().all()
+        got = (
+            conn.execute(select(Evaluation.__table__).order_by(evaluations.policy_run_id))
+            .mappings()
+            .all()
+        )
         owner = dict(conn.execute(select(rollouts.id, rollouts.evaluation_id)).all())
-        samples = conn.execute(text("SELECT COUNT(*) FROM joint_samples WHERE rollout_id = :r"),
-                               {"r": r0}).scalar_one()
+        samples = conn.execute(
+            text("SELECT COUNT(*) FROM joint_samples WHERE rollout_id = :r"), {"r": r0}
+        ).scalar_one()
     assert [e["policy_run_id"] for e in got] == [done, failed], "none for a run without rollouts"
     home_done, home_failed = got
     assert home_done["home"] and home_failed["home"]
     assert home_done["eval_config_hash"] == "v4-0".ljust(64, "0"), "the run's own config hash"
     assert home_done["eval_config"] == {"seed": 0, "contact": {"name": "rigid"}}
     assert (home_done["contact"], home_done["status"], home_done["error"]) == (
-        "rigid", "completed", None)
+        "rigid",
+        "completed",
+        None,
+    )
     assert home_done["overrides"] == [] and home_done["code_version"] == "c0"
     assert home_done["started_at"].day == 1 and home_done["finished_at"].day == 2, (
-        "the times of its first and last rollout")
+        "the times of its first and last rollout"
+    )
     assert home_failed["status"] == "failed" and "failed" in home_failed["error"]
     assert owner == {r0: home_done["id"], r1: home_done["id"], r2: home_failed["id"]}
     assert samples == 10, "rebuilding rollouts (SQLite) keeps the samples that point at it"
@@ -273,16 +342,40 @@ def test_migrated_rollouts_are_unique_per_evaluation_not_per_run(db_url, create_
     engine, (done, _, _), _ = _version_4_database(db_url, create_v4_schema)
     init_db(engine)
     with engine.begin() as conn:
-        other = conn.execute(insert(Evaluation.__table__).returning(Evaluation.__table__.c.id), [{
-            "policy_run_id": done, "eval_config": {}, "eval_config_hash": "x" * 64,
-            "contact": "soft", "home": False, "status": "running"}]).scalar_one()
-        conn.execute(insert(Rollout.__table__), [{
-            "run_id": done, "scenario": "slow", "index": 0, "evaluation_id": other}])
+        other = conn.execute(
+            insert(Evaluation.__table__).returning(Evaluation.__table__.c.id),
+            [
+                {
+                    "policy_run_id": done,
+                    "eval_config": {},
+                    "eval_config_hash": "x" * 64,
+                    "contact": "soft",
+                    "home": False,
+                    "status": "running",
+                }
+            ],
+        ).scalar_one()
+        conn.execute(
+            insert(Rollout.__table__),
+            [{"run_id": done, "scenario": "slow", "index": 0, "evaluation_id": other}],
+        )
     with pytest.raises(IntegrityError), engine.begin() as conn:
-        conn.execute(insert(Rollout.__table__), [{
-            "run_id": done, "scenario": "slow", "index": 0, "evaluation_id": other}])
+        conn.execute(
+            insert(Rollout.__table__),
+            [{"run_id": done, "scenario": "slow", "index": 0, "evaluation_id": other}],
+        )
     with pytest.raises(IntegrityError), engine.begin() as conn:
-        conn.execute(insert(Evaluation.__table__), [{
-            "policy_run_id": done, "eval_config": {}, "eval_config_hash": "y" * 64,
-            "contact": "soft", "home": True, "status": "running"}])
+        conn.execute(
+            insert(Evaluation.__table__),
+            [
+                {
+                    "policy_run_id": done,
+                    "eval_config": {},
+                    "eval_config_hash": "y" * 64,
+                    "contact": "soft",
+                    "home": True,
+                    "status": "running",
+                }
+            ],
+        )
     engine.dispose()

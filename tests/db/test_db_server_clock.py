@@ -54,7 +54,8 @@ def test_a_live_owner_with_a_skewed_clock_is_waited_for(engine, tmp_path, monkey
 
 
 def test_a_host_whose_clock_runs_ahead_does_not_declare_live_runs_dead(
-        engine, tmp_path, monkeypatch):
+    engine, tmp_path, monkeypatch
+):
     other = RunRegistry(engine, host="node-17.cluster", pid=4242)
     run_id = resolve(other, tmp_path).run.id
     skew_host_clock(monkeypatch, SKEW)

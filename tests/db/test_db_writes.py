@@ -30,15 +30,27 @@ from db_workers import joint_arrays
 
 
 def new_run(engine, tmp_path, name="a"):
-    return RunRegistry(engine).resolve(
-        name.ljust(64, "0"), {"name": name}, "rigid", 0, False, tmp_path / "art"
-    ).run.id
+    return (
+        RunRegistry(engine)
+        .resolve(name.ljust(64, "0"), {"name": name}, "rigid", 0, False, tmp_path / "art")
+        .run.id
+    )
 
 
 def iteration(engine, run_id, i, reward, terms):
-    write_iteration(engine, run_id, i, mean_reward=reward, mean_episode_length=100.0,
-                    steps_per_s=5e4, iteration_time_s=0.8, reward_curriculum=0.25,
-                    terrain_difficulty=0.1, terms=terms, extra={"lr": 1e-3})
+    write_iteration(
+        engine,
+        run_id,
+        i,
+        mean_reward=reward,
+        mean_episode_length=100.0,
+        steps_per_s=5e4,
+        iteration_time_s=0.8,
+        reward_curriculum=0.25,
+        terrain_difficulty=0.1,
+        terms=terms,
+        extra={"lr": 1e-3},
+    )
 
 
 def rows(engine, sql, **params):
@@ -63,7 +75,11 @@ def test_delete_iterations_after_checkpoint_keeps_earlier_ones(engine, tmp_path)
         iteration(engine, run_id, i, float(i), {"track": 1.0})
     delete_iterations_after(engine, run_id, 3)
     assert rows(engine, "SELECT iteration FROM train_iterations ORDER BY 1") == [
-        (0,), (1,), (2,), (3,)]
+        (0,),
+        (1,),
+        (2,),
+        (3,),
+    ]
     assert rows(engine, "SELECT count(*) FROM train_reward_terms") == [(4,)]
 
 
@@ -77,27 +93,45 @@ def test_store_rollout_round_trips_values(engine, tmp_path):
         "contact": np.array([True, False, True, True, False, False]),
         "normal_force_n": np.linspace(0.0, 50.0, 6),
         "slip_speed_m_s": np.zeros(6),
-        "foot_x_m": np.arange(6.0), "foot_y_m": -np.arange(6.0), "foot_z_m": np.full(6, 0.02),
+        "foot_x_m": np.arange(6.0),
+        "foot_y_m": -np.arange(6.0),
+        "foot_z_m": np.full(6, 0.02),
     }
-    rollout = {"run_id": run_id, "scenario": "fast", "index": 2, "eval_seed": 9,
-               "cmd_vx_m_s": 0.5, "dt_s": 0.02, "mcot": 1.25, "fell": False}
+    rollout = {
+        "run_id": run_id,
+        "scenario": "fast",
+        "index": 2,
+        "eval_seed": 9,
+        "cmd_vx_m_s": 0.5,
+        "dt_s": 0.02,
+        "mcot": 1.25,
+        "fell": False,
+    }
     rollout_id = store_rollout(engine, rollout, joints, foot)
 
     got = rows(engine, 'SELECT scenario, "index", eval_seed, cmd_vx_m_s, fell FROM rollouts')
     assert got == [("fast", 2, 9, 0.5, False)]
-    stored = rows(engine, "SELECT rollout_id, step, joint, joint_kind, torque_nm, qdot_rad_s, "
-                  "power_mech_w, power_loss_w FROM joint_samples ORDER BY step, joint")
+    stored = rows(
+        engine,
+        "SELECT rollout_id, step, joint, joint_kind, torque_nm, qdot_rad_s, "
+        "power_mech_w, power_loss_w FROM joint_samples ORDER BY step, joint",
+    )
     assert len(stored) == 3600 and {r[0] for r in stored} == {rollout_id}
     order = np.lexsort((joints["joint"], joints["step"]))
-    for column, name in enumerate(["step", "joint", "joint_kind", "torque_nm", "qdot_rad_s",
-                                   "power_mech_w", "power_loss_w"], start=1):
+    for column, name in enumerate(
+        ["step", "joint", "joint_kind", "torque_nm", "qdot_rad_s", "power_mech_w", "power_loss_w"],
+        start=1,
+    ):
         expected = joints[name][order].tolist()
         if name == "torque_nm":
             assert stored[5][column] is None, "NaN is stored as NULL"
             expected[5] = None
         assert [r[column] for r in stored] == expected, name
-    feet = rows(engine, "SELECT step, foot, contact, normal_force_n, sinkage_m, foot_x_m "
-                "FROM foot_samples ORDER BY step, foot")
+    feet = rows(
+        engine,
+        "SELECT step, foot, contact, normal_force_n, sinkage_m, foot_x_m "
+        "FROM foot_samples ORDER BY step, foot",
+    )
     assert feet[1] == (0, "FR", False, 10.0, None, 1.0)
     assert [f[2] for f in feet] == foot["contact"].tolist()
 
@@ -122,20 +156,25 @@ def test_duplicate_rollout_leaves_no_samples_behind(engine, tmp_path):
 
 def test_store_rollouts_gives_each_rollout_its_own_rows_in_one_transaction(engine, tmp_path):
     run_id = new_run(engine, tmp_path)
-    batch = [({"run_id": run_id, "scenario": "slow", "index": i}, joint_arrays(steps), None)
-             for i, steps in enumerate([3, 5, 2])]
+    batch = [
+        ({"run_id": run_id, "scenario": "slow", "index": i}, joint_arrays(steps), None)
+        for i, steps in enumerate([3, 5, 2])
+    ]
     ids = store_rollouts(engine, batch)
     assert rows(engine, 'SELECT id, "index" FROM rollouts ORDER BY id') == list(
-        zip(ids, range(3), strict=True))
+        zip(ids, range(3), strict=True)
+    )
     # 12 joints a step; one moments row per rollout, counting its own samples only
-    assert rows(engine, "SELECT rollout_id, count(*) FROM joint_samples GROUP BY rollout_id "
-                "ORDER BY rollout_id") == list(zip(ids, [36, 60, 24], strict=True))
-    assert rows(engine, "SELECT rollout_id, abs_torque_n FROM rollout_moments "
-                "ORDER BY rollout_id") == list(zip(ids, [36, 60, 24], strict=True))
+    assert rows(
+        engine,
+        "SELECT rollout_id, count(*) FROM joint_samples GROUP BY rollout_id ORDER BY rollout_id",
+    ) == list(zip(ids, [36, 60, 24], strict=True))
+    assert rows(
+        engine, "SELECT rollout_id, abs_torque_n FROM rollout_moments ORDER BY rollout_id"
+    ) == list(zip(ids, [36, 60, 24], strict=True))
 
     # A rollout key already stored fails the whole call: the new ones before it go too.
-    again = [({"run_id": run_id, "scenario": "fast", "index": 0}, joint_arrays(4), None),
-             batch[1]]
+    again = [({"run_id": run_id, "scenario": "fast", "index": 0}, joint_arrays(4), None), batch[1]]
     with pytest.raises(IntegrityError):
         store_rollouts(engine, again)
     assert rows(engine, "SELECT count(*) FROM rollouts") == [(3,)]
@@ -147,8 +186,13 @@ def _write_activity(db_url: str, engine) -> bool:
     if db_url.startswith("sqlite"):
         wal = Path(db_url.removeprefix("sqlite:///") + "-wal")
         return wal.exists() and wal.stat().st_size > 4_000_000  # pages spilled mid-insert
-    return bool(rows(engine, "SELECT count(*) FROM pg_stat_activity "
-                     "WHERE state = 'active' AND query LIKE 'COPY joint_samples%'")[0][0])
+    return bool(
+        rows(
+            engine,
+            "SELECT count(*) FROM pg_stat_activity "
+            "WHERE state = 'active' AND query LIKE 'COPY joint_samples%'",
+        )[0][0]
+    )
 
 
 def test_rollout_killed_mid_write_leaves_nothing(engine, tmp_path, db_url):
@@ -178,8 +222,10 @@ def test_concurrent_writer_processes_lose_nothing(engine, tmp_path, db_url):
         assert read_message(worker) == {"done": True}
         assert worker.wait() == 0, worker.stderr.read()
     with engine.connect() as conn:
+
         def count(table):
             return conn.execute(select(func.count()).select_from(table)).scalar_one()
+
         assert count(TrainIteration) == 4 * iterations
         assert count(TrainRewardTerm) == 4 * iterations * 2
         assert count(Rollout) == 4 * rollouts

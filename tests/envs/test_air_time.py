@@ -27,8 +27,9 @@ def test_air_time_at_touchdown_counts_the_steps_of_the_swing():
     env._physics_step = scripted
     for _ in forces:
         env.step(torch.zeros(1, 12))
-        seen.append((env.last_snapshot.foot_touchdown[0, 0],
-                     env.last_snapshot.foot_air_time_s[0, 0]))
+        seen.append(
+            (env.last_snapshot.foot_touchdown[0, 0], env.last_snapshot.foot_air_time_s[0, 0])
+        )
     touchdowns = [t for t, _ in seen]
     assert touchdowns == [False, False, False, False, True, False]
     np.testing.assert_allclose([a for _, a in seen], [0, dt, 2 * dt, 3 * dt, 4 * dt, 0], atol=1e-12)

@@ -66,8 +66,9 @@ def test_without_a_ramp_the_command_is_the_target_from_the_reset():
 
 
 def test_the_evaluation_records_and_measures_against_the_ramped_command():
-    cfg = compose(["runtime.sim_threads=1", "scale.eval_duration_scale=0.02",
-                   "env.command_ramp_s=0.5"])
+    cfg = compose(
+        ["runtime.sim_threads=1", "scale.eval_duration_scale=0.02", "env.command_ramp_s=0.5"]
+    )
     scenario = cfg.eval.scenarios[0]  # slow: 0.2 m/s for 50 s x 0.02 = 1 s = 50 steps
     tr = run_scenario(cfg, STAND, scenario, n=2, seed=5)
     speed = np.linalg.norm(tr.commands[:, :2], axis=1)

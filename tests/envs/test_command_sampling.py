@@ -16,8 +16,14 @@ N = 40_000  # binomial standard error of a share near 0.25: 0.002
 
 
 def _env(*overrides: str):
-    return compose(["env.cmd_vx_range=[-0.5,0.5]", "env.cmd_vy_range=[-0.5,0.5]",
-                    "env.cmd_yaw_rate_range=[-0.5,0.5]", *overrides]).env
+    return compose(
+        [
+            "env.cmd_vx_range=[-0.5,0.5]",
+            "env.cmd_vy_range=[-0.5,0.5]",
+            "env.cmd_yaw_rate_range=[-0.5,0.5]",
+            *overrides,
+        ]
+    ).env
 
 
 def _speeds(commands: np.ndarray) -> np.ndarray:
@@ -66,8 +72,9 @@ def test_an_asymmetric_box_cannot_hold_the_disc():
 def test_a_share_of_speed_draws_mixes_the_two_distributions_by_their_areas():
     # Slower than 0.25 m/s: half the draws from the disc (0.25 / 0.5 of them) and half from
     # the box (pi 0.25^2 of its unit area): 0.5 x 0.5 + 0.5 x 0.196 = 0.348.
-    cmds = sample_commands(_env("env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5"), N,
-                           np.random.default_rng(0))
+    cmds = sample_commands(
+        _env("env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5"), N, np.random.default_rng(0)
+    )
     speed = _speeds(cmds)
     assert abs(np.mean(speed < 0.25) - (0.25 + 0.5 * math.pi * 0.25**2)) < 0.01
     # Only box draws reach the square's corners beyond the disc: pi/4 of the box is inside
@@ -104,19 +111,25 @@ def test_a_share_without_a_speed_is_refused():
 def test_without_the_speed_draw_the_stream_is_the_box_alone():
     speed = _env("env.cmd_speed_max_m_s=0.5", "env.cmd_speed_share=0.5")
     rng, ref = np.random.default_rng(3), np.random.default_rng(3)
-    np.testing.assert_array_equal(sample_commands(speed, 500, rng, speed_draw=False),
-                                  sample_commands(_env(), 500, ref))
+    np.testing.assert_array_equal(
+        sample_commands(speed, 500, rng, speed_draw=False), sample_commands(_env(), 500, ref)
+    )
     assert rng.uniform() == ref.uniform()
 
 
 def test_soil_only_speed_draws_reach_the_soft_env_and_not_the_rigid_one():
     from lunarexp.envs.quadruped_env import QuadrupedEnv
 
-    speed = ["runtime.sim_threads=1", "env.cmd_vx_range=[-0.5,0.5]",
-             "env.cmd_vy_range=[-0.5,0.5]", "env.cmd_speed_max_m_s=0.5"]
+    speed = [
+        "runtime.sim_threads=1",
+        "env.cmd_vx_range=[-0.5,0.5]",
+        "env.cmd_vy_range=[-0.5,0.5]",
+        "env.cmd_speed_max_m_s=0.5",
+    ]
     for contact, draws in (("rigid", False), ("soft", True)):
-        only = QuadrupedEnv(compose([*speed, f"contact={contact}", "env.cmd_speed_soil_only=true"]),
-                            num_envs=1)
+        only = QuadrupedEnv(
+            compose([*speed, f"contact={contact}", "env.cmd_speed_soil_only=true"]), num_envs=1
+        )
         both = QuadrupedEnv(compose([*speed, f"contact={contact}"]), num_envs=1)
         assert (only.command.speed_draw, both.command.speed_draw) == (draws, True), contact
 

@@ -14,8 +14,12 @@ N = 3
 
 
 def rollout(contact, seed, steps):
-    env = make_env(env_cfg(f"contact={contact}", "terrain=perlin_gentle"), num_envs=N,
-                   seed=seed, terrain_difficulty=0.5)
+    env = make_env(
+        env_cfg(f"contact={contact}", "terrain=perlin_gentle"),
+        num_envs=N,
+        seed=seed,
+        terrain_difficulty=0.5,
+    )
     actions = np.random.default_rng(123).normal(0.0, 0.5, size=(steps, N, 12))
     obs = [env.get_observations()["policy"].clone()]
     for a in actions:

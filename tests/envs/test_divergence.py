@@ -15,8 +15,12 @@ N = 4
 
 @pytest.mark.parametrize("contact, steps", [("rigid", 300), ("soft", 200)])
 def test_large_random_actions_keep_observations_finite(contact, steps):
-    env = make_env(env_cfg(f"contact={contact}", "terrain=perlin_gentle"), num_envs=N, seed=0,
-                   terrain_difficulty=0.5)
+    env = make_env(
+        env_cfg(f"contact={contact}", "terrain=perlin_gentle"),
+        num_envs=N,
+        seed=0,
+        terrain_difficulty=0.5,
+    )
     rng = np.random.default_rng(0)
     for _ in range(steps):
         a = torch.as_tensor(rng.normal(0.0, 5.0, size=(N, 12)), dtype=torch.float32)

@@ -28,8 +28,9 @@ def test_rigid_foot_force_is_the_mean_of_the_substep_readings_when_measuring():
         for _ in range(manual.substeps):
             manual.batch.step(nstep=1, stage=mujoco.mjtStage.mjSTAGE_VEL)
             readings.append(manual.sensordata[:, manual.info.sensor_foot_touch].copy())
-        np.testing.assert_allclose(measured.foot_normal_force_n, np.mean(readings, axis=0),
-                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            measured.foot_normal_force_n, np.mean(readings, axis=0), rtol=1e-12, atol=1e-12
+        )
 
 
 def test_standing_robot_mean_foot_forces_carry_its_lunar_weight():

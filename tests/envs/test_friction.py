@@ -17,8 +17,14 @@ from .conftest import env_cfg
 
 def report_friction(mapping):
     # Report: mu_s ~ U[0.3, 1.0]; mu_d = max(f mu_s, 0.1), f ~ U[0.3, 1.1].
-    return OmegaConf.create(dict(static_range=[0.3, 1.0], dynamic_factor_range=[0.3, 1.1],
-                                 dynamic_min=0.1, mapping=mapping))
+    return OmegaConf.create(
+        dict(
+            static_range=[0.3, 1.0],
+            dynamic_factor_range=[0.3, 1.1],
+            dynamic_min=0.1,
+            mapping=mapping,
+        )
+    )
 
 
 def test_mappings_share_the_draws_and_follow_the_reports_formulas():
@@ -49,8 +55,7 @@ def test_rigid_env_feet_use_their_sampled_friction_in_contact():
     for i in (0, 7, 15):
         data = env.batch.get_data(i)
         contacts = [c for c in data.contact[: data.ncon] if ground in c.geom]
-        assert len(contacts) == 4 and all(set(c.geom.tolist()) - {ground} <= feet
-                                          for c in contacts)
+        assert len(contacts) == 4 and all(set(c.geom.tolist()) - {ground} <= feet for c in contacts)
         for c in contacts:
             assert c.friction[0] == pytest.approx(env.friction[i], rel=1e-12)
 

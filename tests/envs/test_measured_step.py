@@ -24,8 +24,7 @@ def substep_loop(view, substeps: int, measure: bool) -> ContactStep:
 def test_one_call_measured_step_reads_what_a_substep_loop_reads():
     # Random actions on the evaluation's rough terrain: feet slip, lift and land.
     cfg = env_cfg("contact=rigid", "terrain=perlin_gentle")
-    one_call, looped = (make_env(cfg, num_envs=3, seed=4, terrain_difficulty=0.3)
-                        for _ in range(2))
+    one_call, looped = (make_env(cfg, num_envs=3, seed=4, terrain_difficulty=0.3) for _ in range(2))
     looped.contact.step = substep_loop  # an instance attribute: called as (view, ...)
     for env in (one_call, looped):
         env.measure_physics_rate = env.record_steps = True

@@ -20,13 +20,25 @@ from .conftest import env_cfg
 
 N = 2
 # policy slots
-HIST, ANGVEL, GRAV, CMD, Q, QDOT, ACT = (slice(0, 21), slice(21, 24), slice(24, 27),
-                                         slice(27, 30), slice(30, 42), slice(42, 54),
-                                         slice(54, 66))
+HIST, ANGVEL, GRAV, CMD, Q, QDOT, ACT = (
+    slice(0, 21),
+    slice(21, 24),
+    slice(24, 27),
+    slice(27, 30),
+    slice(30, 42),
+    slice(42, 54),
+    slice(54, 66),
+)
 # critic slots
 C_LINVEL, C_ANGVEL, C_GRAV, C_CMD, C_Q, C_QDOT, C_ACT = (
-    slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 24), slice(24, 36),
-    slice(36, 48))
+    slice(0, 3),
+    slice(3, 6),
+    slice(6, 9),
+    slice(9, 12),
+    slice(12, 24),
+    slice(24, 36),
+    slice(36, 48),
+)
 
 
 @pytest.fixture
@@ -99,8 +111,9 @@ def test_rolled_base_projects_gravity_into_its_frame(env):
     _write_state_instead_of_physics(env, rolled)
     obs, _, _, _ = env.step(torch.zeros(N, 12))
     # R_x(theta)^T (0, 0, -1) = (0, -sin theta, -cos theta)
-    np.testing.assert_allclose(obs["policy"][:, GRAV],
-                               [[0, -math.sin(theta), -math.cos(theta)]] * N, atol=1e-6)
+    np.testing.assert_allclose(
+        obs["policy"][:, GRAV], [[0, -math.sin(theta), -math.cos(theta)]] * N, atol=1e-6
+    )
 
 
 def test_command_slot_is_half_the_command(env):
@@ -122,8 +135,10 @@ def test_joint_slots_equal_joint_qpos_qvel_and_action_slot_the_action(env):
     _write_state_instead_of_physics(env, joints)
     action = torch.linspace(-1.0, 1.0, 12).repeat(N, 1)
     obs, _, _, _ = env.step(action)
-    for slot_q, slot_qd, slot_a, group in ((Q, QDOT, ACT, "policy"),
-                                           (C_Q, C_QDOT, C_ACT, "critic")):
+    for slot_q, slot_qd, slot_a, group in (
+        (Q, QDOT, ACT, "policy"),
+        (C_Q, C_QDOT, C_ACT, "critic"),
+    ):
         np.testing.assert_allclose(obs[group][:, slot_q], np.tile(q, (N, 1)), atol=1e-6)
         np.testing.assert_allclose(obs[group][:, slot_qd], np.tile(qd, (N, 1)), atol=1e-6)
         np.testing.assert_allclose(obs[group][:, slot_a], action.numpy(), atol=1e-6)
@@ -155,13 +170,17 @@ def test_angular_velocity_history_holds_the_seven_previous_steps_oldest_first(en
         np.testing.assert_allclose(policy[:, ANGVEL], np.tile(omega(t), (N, 1)), atol=1e-7)
         # report: [omega(t - 7 dt) ... omega(t - dt)]; before the reset there was rest (0)
         expected = np.concatenate([omega(max(t - 7 + j, 0)) for j in range(7)])
-        np.testing.assert_allclose(policy[:, HIST], np.tile(expected, (N, 1)), atol=1e-7,
-                                   err_msg=f"step {t}")
+        np.testing.assert_allclose(
+            policy[:, HIST], np.tile(expected, (N, 1)), atol=1e-7, err_msg=f"step {t}"
+        )
 
 
 def test_gait_clock_appends_sin_and_cos_of_its_phase_to_both_observations():
-    env = make_env(env_cfg("+reward.weights.gait_phase=1.0",
-                           "+reward.params.gait_phase.frequency_hz=1.25"), num_envs=N, seed=0)
+    env = make_env(
+        env_cfg("+reward.weights.gait_phase=1.0", "+reward.params.gait_phase.frequency_hz=1.25"),
+        num_envs=N,
+        seed=0,
+    )
     obs = env.get_observations()
     assert obs["policy"].shape == (N, 68) and obs["critic"].shape == (N, 50)
     # Phase 0 at reset: sin 0, cos 1.
@@ -173,14 +192,21 @@ def test_gait_clock_appends_sin_and_cos_of_its_phase_to_both_observations():
     np.testing.assert_allclose(obs["policy"][:, 66:].numpy(), [[1.0, 0.0]] * N, atol=1e-6)
     np.testing.assert_allclose(obs["critic"][:, 48:].numpy(), [[1.0, 0.0]] * N, atol=1e-6)
     env.reset_idx(np.array([0]))
-    np.testing.assert_allclose(env.get_observations()["policy"][0, 66:].numpy(), [0.0, 1.0],
-                               atol=1e-7)
+    np.testing.assert_allclose(
+        env.get_observations()["policy"][0, 66:].numpy(), [0.0, 1.0], atol=1e-7
+    )
 
 
 def test_gait_clock_frequency_rises_with_the_commanded_speed():
-    env = make_env(env_cfg("+reward.weights.gait_phase=1.0",
-                           "+reward.params.gait_phase.frequency_hz=1.0",
-                           "+reward.params.gait_phase.hz_per_m_s=2.5"), num_envs=N, seed=0)
+    env = make_env(
+        env_cfg(
+            "+reward.weights.gait_phase=1.0",
+            "+reward.params.gait_phase.frequency_hz=1.0",
+            "+reward.params.gait_phase.hz_per_m_s=2.5",
+        ),
+        num_envs=N,
+        seed=0,
+    )
     # Env 0 commanded (0.3, 0.4) m/s (0.5 m/s planar, yaw rate not counted): 1 + 2.5 x 0.5
     # = 2.25 Hz; the others stand: 1 Hz. 10 steps of 0.02 s: phases 0.45 and 0.2.
     commands = np.zeros((N, 3))

@@ -69,8 +69,9 @@ def walk(terrain: str, *overrides: str, contact: str = "rigid", seconds: float =
     """The scripted trot from fixed start poses; fails if any episode ends."""
     cfg = env_cfg(f"contact={contact}", f"terrain={terrain}", *overrides)
     n = len(START_XY_M)
-    env = make_env(cfg, num_envs=n, seed=0,
-                   terrain_difficulty=PERLIN_DIFFICULTY if terrain != "flat" else None)
+    env = make_env(
+        cfg, num_envs=n, seed=0, terrain_difficulty=PERLIN_DIFFICULTY if terrain != "flat" else None
+    )
     env.max_episode_length = 10**6
     env.set_start_poses(START_XY_M, START_YAW_RAD)
     if contact == "rigid":
@@ -100,10 +101,13 @@ def test_the_fast_physics_preset_walks_the_scripted_trot_as_the_report_settings_
     np.testing.assert_allclose(fast.power_mech_w, report.power_mech_w, rtol=0.03)
 
 
-@pytest.mark.parametrize("contact,terrain,seconds", [
-    ("rigid", "flat", 5.0), ("rigid", "perlin_gentle", 5.0), ("soft", "flat", 2.0)])
+@pytest.mark.parametrize(
+    "contact,terrain,seconds",
+    [("rigid", "flat", 5.0), ("rigid", "perlin_gentle", 5.0), ("soft", "flat", 2.0)],
+)
 def test_feet_only_collisions_are_the_same_simulation_while_the_episode_runs(
-        contact, terrain, seconds):
+    contact, terrain, seconds
+):
     # While no base, thigh or shank geom is at or below the surface (else the episode ends)
     # those geoms have no contacts, so MuJoCo resolves the same foot contacts in the same
     # order: the same computation, step for step.
@@ -120,8 +124,11 @@ RAISED_Q = np.array([0.0, 1.2, -0.4])  # legs raised above the base: the base la
 def termination_step(contact: str, collide: str, steps: int = 30) -> int | None:
     """Control step (1-based) at which a robot released level, base bottom DROP_M above the
     surface it stands on and legs held raised, ends its episode."""
-    env = make_env(env_cfg(f"contact={contact}", "terrain=flat", f"physics.collide={collide}"),
-                   num_envs=1, seed=0)
+    env = make_env(
+        env_cfg(f"contact={contact}", "terrain=flat", f"physics.collide={collide}"),
+        num_envs=1,
+        seed=0,
+    )
     env.max_episode_length = 10**6
     env.set_start_poses(np.zeros((1, 2)), np.zeros(1))
     env.reset()
@@ -130,8 +137,9 @@ def termination_step(contact: str, collide: str, steps: int = 30) -> int | None:
     env.qpos[0, env.info.qpos_joints] = q
     env.ctrl[0] = q
     env.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
-    action = torch.as_tensor((q - env.info.default_q) / float(env.cfg.env.action_scale),
-                             dtype=torch.float32)[None]
+    action = torch.as_tensor(
+        (q - env.info.default_q) / float(env.cfg.env.action_scale), dtype=torch.float32
+    )[None]
     for t in range(1, steps + 1):
         _, _, done, extras = env.step(action)
         if bool(done[0]):

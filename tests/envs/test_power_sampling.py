@@ -74,10 +74,13 @@ class Reference:
                 mujoco.mj_fwdVelocity(m, d)
                 mujoco.mj_sensorVel(m, d)
         power, torque = np.array(power), np.array(torque)
-        return {"power_mech_w": np.maximum(power, 0.0).mean(0), "power_net_w": power.mean(0),
-                "torque_abs_mean_nm": np.abs(torque).mean(0),
-                "torque_sq_mean_nm2": (torque**2).mean(0),
-                "torque_abs_max_nm": np.abs(torque).max(0)}
+        return {
+            "power_mech_w": np.maximum(power, 0.0).mean(0),
+            "power_net_w": power.mean(0),
+            "torque_abs_mean_nm": np.abs(torque).mean(0),
+            "torque_sq_mean_nm2": (torque**2).mean(0),
+            "torque_abs_max_nm": np.abs(torque).max(0),
+        }
 
     def _apply_rft(self) -> None:
         env, d, info = self.env, self.d, self.env.info
@@ -85,10 +88,10 @@ class Reference:
         rot = d.site_xmat[info.foot_sites].reshape(1, 4, 3, 3)
         linvel = d.sensordata[info.sensor_foot_linvel][None]
         angvel = d.sensordata[info.sensor_foot_angvel][None]
-        ground_z, ground_n = env.terrain.height_and_normal(pos[..., 0], pos[..., 1],
-                                                          env.difficulty)
-        wrench, _ = self.rft.wrenches(pos, rot, linvel, angvel, ground_z, ground_n,
-                                      env.contact.zeta[:1])
+        ground_z, ground_n = env.terrain.height_and_normal(pos[..., 0], pos[..., 1], env.difficulty)
+        wrench, _ = self.rft.wrenches(
+            pos, rot, linvel, angvel, ground_z, ground_n, env.contact.zeta[:1]
+        )
         d.xfrc_applied[info.foot_bodies] = wrench[0]
 
 
@@ -114,8 +117,9 @@ def test_interval_means_match_a_substep_integration_of_a_scripted_trot(contact):
     # The plain MjData follows the batch to ~1e-9 rad, not bit for bit (contact solver
     # warm starts), hence 1e-4 relative / 1e-4 W or N m absolute (the means are ~1 W, 1 N m).
     for k in JOINT_MEAN_COLUMNS:
-        np.testing.assert_allclose(np.array(got[k]), np.array(want[k]), rtol=1e-4, atol=1e-4,
-                                   err_msg=k)
+        np.testing.assert_allclose(
+            np.array(got[k]), np.array(want[k]), rtol=1e-4, atol=1e-4, err_msg=k
+        )
     mean_mech_w = 12 * np.mean(want["power_mech_w"])  # per robot
     assert mean_mech_w > 1.0, "the scripted trot does work"
     # The report's reading: one sample per 20 ms step of a 1.5 Hz gait misses the power

@@ -37,8 +37,9 @@ SOIL_M = 0.12  # soil_depth_m of conf/contact/soft.yaml
 def cap_force_n(depth_m: float, zeta: float) -> float:
     theta_max = math.acos(1.0 - min(depth_m, R) / R)
     theta = np.linspace(0.0, theta_max, 20001)
-    integrand = (depth_m - R * (1 - np.cos(theta))) * (0.564 + 0.436 * np.cos(2 * theta)) \
-        * np.sin(theta)
+    integrand = (
+        (depth_m - R * (1 - np.cos(theta))) * (0.564 + 0.436 * np.cos(2 * theta)) * np.sin(theta)
+    )
     return zeta * 2 * math.pi * R**2 * np.trapezoid(integrand, theta)
 
 
@@ -133,8 +134,13 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
     The physics substeps are driven directly (``_physics_step``), as the collapsing robot
     would otherwise be terminated and reset by ``step``.
     """
-    env = make_env(env_cfg(f"contact={contact}", "terrain=flat", "robot.kp_nm_rad=1e-9",
-                           "robot.kd_nm_s_rad=0"), num_envs=2, seed=0)
+    env = make_env(
+        env_cfg(
+            f"contact={contact}", "terrain=flat", "robot.kp_nm_rad=1e-9", "robot.kd_nm_s_rad=0"
+        ),
+        num_envs=2,
+        seed=0,
+    )
     tilt = math.radians(20.0)
     env.batch.expand("opt.gravity")[1] = [1.62 * math.sin(tilt), 0.0, -1.62 * math.cos(tilt)]
     env.qpos[:, 2] += 0.045  # spawn is 5 mm above the surface: drop from 5 cm
@@ -150,7 +156,8 @@ def test_passive_robot_dropped_on_flat_and_20_degree_slope_never_gains_energy(co
             nonlocal rft_work_j
             wrench, depth = kernel(pos, rot, linvel, angvel, ground_z, ground_n, zeta)
             power = np.einsum("nki,nki->n", wrench[..., :3], linvel) + np.einsum(
-                "nki,nki->n", wrench[..., 3:], angvel)
+                "nki,nki->n", wrench[..., 3:], angvel
+            )
             rft_work_j = rft_work_j + power * dt
             assert (rft_work_j <= 1e-3).all(), "the soil returned more work than it absorbed"
             return wrench, depth
@@ -179,8 +186,9 @@ def test_environment_applies_the_single_foot_wrench():
     from lunarexp.contact.rft import wrench_on_flat_ground
 
     # v_static = 0: no rest state, so every foot gets the kernel's wrench for its motion.
-    env = make_env(env_cfg("contact=soft", "terrain=flat", "contact.v_static_m_s=0"),
-                   num_envs=3, seed=4)
+    env = make_env(
+        env_cfg("contact=soft", "terrain=flat", "contact.v_static_m_s=0"), num_envs=3, seed=4
+    )
     rng = np.random.default_rng(0)
     for _ in range(6):  # walk the joints about so the feet move, tilt and sink unevenly
         env.step(torch.as_tensor(rng.uniform(-1, 1, (3, env.num_actions)), dtype=torch.float32))
@@ -202,8 +210,15 @@ def test_environment_applies_the_single_foot_wrench():
         for k in range(4):
             mujoco.mju_mat2Quat(quat, rot[i, k].ravel())
             force, torque = wrench_on_flat_ground(
-                env.contact.mesh, pos[i, k], quat, linvel[i, k], angvel[i, k], env.contact.zeta[i],
-                soil_surface_z=SOIL_M, params=env.contact.params)
+                env.contact.mesh,
+                pos[i, k],
+                quat,
+                linvel[i, k],
+                angvel[i, k],
+                env.contact.zeta[i],
+                soil_surface_z=SOIL_M,
+                params=env.contact.params,
+            )
             scale = max(np.linalg.norm(force), 1e-9)
             np.testing.assert_allclose(wrench[i, k, :3], force, atol=5e-5 * scale)
             np.testing.assert_allclose(wrench[i, k, 3:], torque, atol=5e-5 * scale * R)
@@ -215,8 +230,11 @@ def test_the_soil_kernel_runs_on_the_configured_simulation_threads(threads):
     # (0: every thread numba has). The fixture above has set numba to 1 thread.
     import numba
 
-    env = make_env(compose([f"runtime.sim_threads={threads}", "contact=soft", "terrain=flat"]),
-                   num_envs=2, seed=0)
+    env = make_env(
+        compose([f"runtime.sim_threads={threads}", "contact=soft", "terrain=flat"]),
+        num_envs=2,
+        seed=0,
+    )
     env.step(torch.zeros(2, 12))
     available = numba.config.NUMBA_NUM_THREADS
     assert numba.get_num_threads() == (min(threads, available) if threads else available)

@@ -18,14 +18,17 @@ from lunarexp.envs import make_env
 from .conftest import env_cfg
 
 STAND_STEPS, PUSH_STEPS = 75, 150  # 1.5 s to settle, 3 s pushed (50 Hz control)
-FRICTION_0_3 = ("contact.friction.static_range=[0.3,0.3]",
-                "contact.friction.dynamic_factor_range=[1.0,1.0]")
+FRICTION_0_3 = (
+    "contact.friction.static_range=[0.3,0.3]",
+    "contact.friction.dynamic_factor_range=[1.0,1.0]",
+)
 
 
 def drift_m_s(contact: str, *overrides: str) -> float:
     """Mean base speed along the push over the push's last 1.5 s."""
-    env = make_env(env_cfg(f"contact={contact}", "terrain=flat", *FRICTION_0_3, *overrides),
-                   num_envs=1, seed=0)
+    env = make_env(
+        env_cfg(f"contact={contact}", "terrain=flat", *FRICTION_0_3, *overrides), num_envs=1, seed=0
+    )
     zero = torch.zeros(1, env.num_actions)
     for _ in range(STAND_STEPS):
         env.step(zero)

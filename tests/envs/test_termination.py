@@ -25,10 +25,12 @@ def rot_x(angle_rad):
 
 def plane(slope):
     """Ground z = slope x: height and unit normal (-slope, 0, 1) / sqrt(1 + slope^2)."""
+
     def ground_under(xy):
         normal = np.zeros(xy.shape[:-1] + (3,))
         normal[..., 0], normal[..., 2] = -slope, 1.0
         return slope * xy[..., 0], normal / math.hypot(1.0, slope)
+
     return ground_under
 
 
@@ -42,11 +44,16 @@ def test_gaps_of_a_tilted_box_and_of_capsules_over_flat_ground_are_their_lowest_
     # Box of half sizes (0.15, 0.15, 0.05) rolled 30 deg, centre 0.2 m up: its lowest corner
     # is 0.15 sin 30 + 0.05 cos 30 = 0.1183 m below the centre. Capsules of radius 0.012 and
     # half length 0.1 at 0.05 m: lying flat, 0.05 - 0.012 = 0.038; standing, 0.05 - 0.112.
-    g = gaps([BOX, CAPSULE, CAPSULE], [[0.15, 0.15, 0.05], [0.012, 0.1, 0], [0.012, 0.1, 0]],
-             [[0, 0, 0.2], [1, 0, 0.05], [2, 0, 0.05]],
-             [rot_x(math.radians(30)), rot_x(math.pi / 2), np.eye(3)], plane(0.0))
-    np.testing.assert_allclose(g, [0.2 - 0.075 - 0.05 * math.cos(math.radians(30)), 0.038, -0.062],
-                               atol=1e-12)
+    g = gaps(
+        [BOX, CAPSULE, CAPSULE],
+        [[0.15, 0.15, 0.05], [0.012, 0.1, 0], [0.012, 0.1, 0]],
+        [[0, 0, 0.2], [1, 0, 0.05], [2, 0, 0.05]],
+        [rot_x(math.radians(30)), rot_x(math.pi / 2), np.eye(3)],
+        plane(0.0),
+    )
+    np.testing.assert_allclose(
+        g, [0.2 - 0.075 - 0.05 * math.cos(math.radians(30)), 0.038, -0.062], atol=1e-12
+    )
 
 
 def test_gap_is_the_normal_distance_to_the_sloped_surface_less_the_soil_offset():
@@ -79,8 +86,9 @@ def dropped_env(contact):
     env.qpos[0, env.info.qpos_joints] = q
     env.ctrl[0] = q
     env.batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
-    action = torch.as_tensor((q - env.info.default_q) / float(env.cfg.env.action_scale),
-                             dtype=torch.float32)[None]
+    action = torch.as_tensor(
+        (q - env.info.default_q) / float(env.cfg.env.action_scale), dtype=torch.float32
+    )[None]
     return env, action
 
 

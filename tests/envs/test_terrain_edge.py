@@ -18,15 +18,28 @@ PAST_XY = np.array([[12.4, 0.0], [-20.0, 3.0], [5.0, 30.0], [-1.0, -45.0], [40.0
 
 
 def test_past_the_border_mujoco_and_the_height_query_both_give_flat_ground_at_zero():
-    env = make_env(env_cfg("contact=rigid", "terrain=perlin_gentle"), num_envs=1, seed=0,
-                   terrain_difficulty=0.75)
+    env = make_env(
+        env_cfg("contact=rigid", "terrain=perlin_gentle"),
+        num_envs=1,
+        seed=0,
+        terrain_difficulty=0.75,
+    )
     data = mujoco.MjData(env.model)
     mujoco.mj_forward(env.model, data)
     geom = np.zeros(1, np.int32)
     for x, y in PAST_XY:
         normal = np.zeros(3)
-        dist = mujoco.mj_ray(env.model, data, np.array([x, y, 5.0]), np.array([0.0, 0.0, -1.0]),
-                             None, 1, env.model.body("base").id, geom, normal)
+        dist = mujoco.mj_ray(
+            env.model,
+            data,
+            np.array([x, y, 5.0]),
+            np.array([0.0, 0.0, -1.0]),
+            None,
+            1,
+            env.model.body("base").id,
+            geom,
+            normal,
+        )
         assert geom[0] in env.info.ground_geoms  # a ground geom is there (none used to be)
         assert 5.0 - dist == pytest.approx(0.0, abs=1e-9)
         np.testing.assert_allclose(normal, [0.0, 0.0, 1.0], atol=1e-12)
@@ -43,8 +56,12 @@ def test_past_the_border_mujoco_and_the_height_query_both_give_flat_ground_at_ze
 def stand(contact, terrain, start_xy, yaw, steps=75):
     """Base heights after standing ``steps`` control steps (zero actions) at the start poses;
     fails if any episode ends."""
-    env = make_env(env_cfg(f"contact={contact}", f"terrain={terrain}"), num_envs=len(yaw),
-                   seed=0, terrain_difficulty=0.75)
+    env = make_env(
+        env_cfg(f"contact={contact}", f"terrain={terrain}"),
+        num_envs=len(yaw),
+        seed=0,
+        terrain_difficulty=0.75,
+    )
     env.set_start_poses(start_xy, yaw)
     env.reset()
     for _ in range(steps):

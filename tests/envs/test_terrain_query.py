@@ -34,8 +34,17 @@ def _ray_heights_on_model(model, xy):
         geomid = np.array([-1], dtype=np.int32)
         normal = np.zeros(3)
         # Exclude nothing but the robot's bodies by only accepting hits on the terrain geom.
-        dist = mujoco.mj_ray(model, data, np.array([x, y, z_top]), np.array([0.0, 0.0, -1.0]),
-                             None, True, robot_root, geomid, normal)
+        dist = mujoco.mj_ray(
+            model,
+            data,
+            np.array([x, y, z_top]),
+            np.array([0.0, 0.0, -1.0]),
+            None,
+            True,
+            robot_root,
+            geomid,
+            normal,
+        )
         heights.append(z_top - dist if geomid[0] == ground else np.nan)
         normals.append(normal)
     return np.array(heights), np.array(normals)

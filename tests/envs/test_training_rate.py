@@ -29,16 +29,20 @@ def test_the_default_trains_at_the_evaluation_rate_and_keeps_earlier_hashes():
     assert make_training_env(env_cfg("contact=rigid", "terrain=flat"), num_envs=1).substeps == 8
     same = compose(["contact=rigid", "physics.train_rate_fraction=1.0"])
     assert config_hash(same) == config_hash(cfg)
-    assert config_hash(compose(["contact=rigid", "physics.train_rate_fraction=0.5"])) \
-        != config_hash(cfg)
+    assert config_hash(
+        compose(["contact=rigid", "physics.train_rate_fraction=0.5"])
+    ) != config_hash(cfg)
 
 
-@pytest.mark.parametrize(("fraction", "message"), [
-    ("0", r"physics.train_rate_fraction = 0.0: must be in \(0, 1\]"),
-    ("1.5", r"physics.train_rate_fraction = 1.5: must be in \(0, 1\]"),
-    # 0.3 x 400 Hz = 120 Hz: 2.4 control steps' worth of substeps.
-    ("0.3", r"trains at 120 Hz, not a whole multiple of env.control_hz = 50"),
-])
+@pytest.mark.parametrize(
+    ("fraction", "message"),
+    [
+        ("0", r"physics.train_rate_fraction = 0.0: must be in \(0, 1\]"),
+        ("1.5", r"physics.train_rate_fraction = 1.5: must be in \(0, 1\]"),
+        # 0.3 x 400 Hz = 120 Hz: 2.4 control steps' worth of substeps.
+        ("0.3", r"trains at 120 Hz, not a whole multiple of env.control_hz = 50"),
+    ],
+)
 def test_a_training_rate_that_is_no_whole_number_of_substeps_is_refused(fraction, message):
     with pytest.raises(ConfigError, match=message):
         compose(["contact=rigid", f"physics.train_rate_fraction={fraction}"])

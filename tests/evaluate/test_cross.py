@@ -28,8 +28,9 @@ def test_a_group_override_brings_its_whole_preset_and_keeps_the_rest_of_the_run(
 
 
 def test_a_value_override_changes_that_value_only(run_cfg):
-    ecfg = evaluation_config(run_cfg, ["contact.zeta=2e6", "eval.friction=0.6",
-                                       "scale.eval_traversals=3"])
+    ecfg = evaluation_config(
+        run_cfg, ["contact.zeta=2e6", "eval.friction=0.6", "scale.eval_traversals=3"]
+    )
     assert (ecfg.contact.zeta, ecfg.eval.friction, ecfg.scale.eval_traversals) == (2e6, 0.6, 3)
     assert ecfg.contact.name == "soft" and ecfg.scale.iterations == run_cfg.scale.iterations
 
@@ -39,14 +40,17 @@ def test_run_irrelevant_overrides_leave_the_hash_alone(run_cfg):
     assert config_hash(ecfg) == config_hash(run_cfg)
 
 
-@pytest.mark.parametrize("override, key", [
-    ("robot.thigh_m=0.26", "robot.thigh_m"),
-    ("robot.kp_nm_rad=60", "robot.kp_nm_rad"),
-    ("robot.default_q=[0.0,0.5,-1.8]", "robot.default_q"),
-    ("env.control_hz=100", "env.control_hz"),
-    ("env.action_scale=0.5", "env.action_scale"),
-    ("env.policy_sees_base_linvel=false", "env.policy_sees_base_linvel"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("robot.thigh_m=0.26", "robot.thigh_m"),
+        ("robot.kp_nm_rad=60", "robot.kp_nm_rad"),
+        ("robot.default_q=[0.0,0.5,-1.8]", "robot.default_q"),
+        ("env.control_hz=100", "env.control_hz"),
+        ("env.action_scale=0.5", "env.action_scale"),
+        ("env.policy_sees_base_linvel=false", "env.policy_sees_base_linvel"),
+    ],
+)
 def test_an_override_of_the_policys_interface_is_refused_naming_the_key(run_cfg, override, key):
     assert key.split(".")[0] in POLICY_INTERFACE or key in POLICY_INTERFACE
     with pytest.raises(InputError, match=rf"^{key}=.*an evaluation may not change"):
@@ -57,10 +61,16 @@ def test_the_same_robot_preset_is_not_a_change(run_cfg):
     evaluation_config(run_cfg, ["robot=magnecko_like"])
 
 
-@pytest.mark.parametrize("override", ["ppo.learning_rate=1e-3", "reward.weights.lin_vel_z=-2",
-                                      "reward.weights.gait_phase=0",
-                                      "curriculum.soft_count=from_zero",
-                                      "physics.train_rate_fraction=0.5"])
+@pytest.mark.parametrize(
+    "override",
+    [
+        "ppo.learning_rate=1e-3",
+        "reward.weights.lin_vel_z=-2",
+        "reward.weights.gait_phase=0",
+        "curriculum.soft_count=from_zero",
+        "physics.train_rate_fraction=0.5",
+    ],
+)
 def test_a_training_only_override_is_refused(run_cfg, override):
     with pytest.raises(InputError, match="an evaluation keeps the run's"):
         evaluation_config(run_cfg, [override])

@@ -32,8 +32,10 @@ def euler_path(commands, duration_s, start_xy, start_yaw, dt_s=1e-3):
     for k in range(steps):
         psi = start_yaw + commands[:, 2] * (k + 0.5) * dt_s
         c, s = np.cos(psi), np.sin(psi)
-        xy += dt_s * np.stack([c * commands[:, 0] - s * commands[:, 1],
-                               s * commands[:, 0] + c * commands[:, 1]], axis=-1)
+        xy += dt_s * np.stack(
+            [c * commands[:, 0] - s * commands[:, 1], s * commands[:, 0] + c * commands[:, 1]],
+            axis=-1,
+        )
         path.append(xy.copy())
     return np.stack(path, axis=1)
 
@@ -46,8 +48,9 @@ def test_commanded_path_is_the_integrated_body_frame_command():
     fine = euler_path(commands, 25.0, start, yaw)[:, ::1000]
     np.testing.assert_allclose(analytic, fine, atol=1e-6)
     # A pure turn: radius |v| / |w| = 4 m, a quarter circle in 10 pi s ends 4 m ahead, 4 m left.
-    quarter = commanded_path_xy(np.array([[0.2, 0.0, 0.05]]), 10 * math.pi, np.zeros((1, 2)),
-                                np.zeros(1), samples=2)
+    quarter = commanded_path_xy(
+        np.array([[0.2, 0.0, 0.05]]), 10 * math.pi, np.zeros((1, 2)), np.zeros(1), samples=2
+    )
     np.testing.assert_allclose(quarter[0, -1], [4.0, 4.0], atol=1e-12)
 
 
@@ -94,8 +97,11 @@ def test_rigid_and_soft_traversals_with_the_same_index_start_alike():
         np.testing.assert_allclose(yaw, env.start_yaw_rad, atol=1e-12)
         # Spawned 5 mm above the surface it stands on (soil surface 5 cm up in soft).
         ground_z, _ = env.ground_under(env.start_xy_m)
-        np.testing.assert_allclose(env.base_pos_w[:, 2] - ground_z - env.soil_offset_m,
-                                   env.info.stand_height_m + 0.005, atol=1e-12)
+        np.testing.assert_allclose(
+            env.base_pos_w[:, 2] - ground_z - env.soil_offset_m,
+            env.info.stand_height_m + 0.005,
+            atol=1e-12,
+        )
     # Rigid feet slide at eval.friction = 0.3, as soft's ground under the soil does.
     np.testing.assert_array_equal(rigid.friction, 0.3)
     np.testing.assert_array_equal(soft.friction, 0.3)
@@ -112,11 +118,21 @@ def test_randomised_evaluation_friction_is_drawn_from_the_evaluation_seed():
 
 
 def test_rollouts_hold_each_traversals_start_pose_and_friction(tmp_path):
-    cfg = compose(["runtime.sim_threads=1", "contact=rigid", "scale.eval_traversals=2",
-                   "scale.eval_duration_scale=0.004", "eval.store_foot_samples=false"])
+    cfg = compose(
+        [
+            "runtime.sim_threads=1",
+            "contact=rigid",
+            "scale.eval_traversals=2",
+            "scale.eval_duration_scale=0.004",
+            "eval.store_foot_samples=false",
+        ]
+    )
     engine = open_db(f"sqlite:///{tmp_path / 'lunarexp.db'}")
-    run_id = RunRegistry(engine).resolve("a" * 64, {"name": "a"}, "rigid", 0, False,
-                                         tmp_path / "art").run.id
+    run_id = (
+        RunRegistry(engine)
+        .resolve("a" * 64, {"name": "a"}, "rigid", 0, False, tmp_path / "art")
+        .run.id
+    )
     policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
     evaluate_run(cfg, policy, engine, run_id, mass_kg=13.5, progress=False)
     with Session(engine) as session:

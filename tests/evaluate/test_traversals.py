@@ -59,8 +59,13 @@ def test_physics_rate_columns_feed_the_energy_and_step_end_stays_an_option():
     policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
     traces, cfgs = {}, {}
     for sampling in ("physics", "step_end"):
-        cfgs[sampling] = cfg = compose(["runtime.sim_threads=1", "scale.eval_duration_scale=0.01",
-                                        f"eval.power_sampling={sampling}"])
+        cfgs[sampling] = cfg = compose(
+            [
+                "runtime.sim_threads=1",
+                "scale.eval_duration_scale=0.01",
+                f"eval.power_sampling={sampling}",
+            ]
+        )
         traces[sampling] = run_scenario(cfg, policy, cfg.eval.scenarios[0], n=2, seed=5)
     phys, end = traces["physics"], traces["step_end"]
     np.testing.assert_array_equal(phys.torque_nm, end.torque_nm)  # one trajectory, two readings
@@ -70,14 +75,18 @@ def test_physics_rate_columns_feed_the_energy_and_step_end_stays_an_option():
     np.testing.assert_allclose(end.joint_means["power_net_w"], end.torque_nm * end.qdot_rad_s)
     # Each substep's |tau| is at most the peak and its mean square at least the squared mean.
     assert (phys.joint_means["torque_abs_max_nm"] >= phys.joint_means["torque_abs_mean_nm"]).all()
-    assert (phys.joint_means["torque_sq_mean_nm2"]
-            >= phys.joint_means["torque_abs_mean_nm"] ** 2 * (1 - 1e-12)).all()
+    assert (
+        phys.joint_means["torque_sq_mean_nm2"]
+        >= phys.joint_means["torque_abs_mean_nm"] ** 2 * (1 - 1e-12)
+    ).all()
     metrics, joints, feet, steps = _rollout_rows(cfgs["physics"], phys, 0, mass_kg=13.5)
     # E_mech = sum over steps and joints of the interval-mean P_mech x dt (rectangle rule).
     assert metrics["mech_energy_j"] == pytest.approx(
-        phys.joint_means["power_mech_w"][0, :steps].sum() * phys.dt_s)
-    np.testing.assert_array_equal(joints["torque_abs_max_nm"],
-                                  phys.joint_means["torque_abs_max_nm"][0, :steps].ravel())
+        phys.joint_means["power_mech_w"][0, :steps].sum() * phys.dt_s
+    )
+    np.testing.assert_array_equal(
+        joints["torque_abs_max_nm"], phys.joint_means["torque_abs_max_nm"][0, :steps].ravel()
+    )
     assert not feet["bottomed"].any() and metrics["bottomed_fraction"] == 0.0  # rigid ground
 
 
@@ -95,11 +104,13 @@ def test_distance_is_the_low_passed_path_and_the_raw_length_is_kept():
     assert steps == 250
     k2 = (2 * np.pi * 1.5 * 0.01 / 0.2) ** 2
     assert metrics["path_length_m"] == pytest.approx(
-        1.0 * (1 + k2 / 4 - 3 * k2**2 / 64 + 5 * k2**3 / 256), rel=1e-3)
+        1.0 * (1 + k2 / 4 - 3 * k2**2 / 64 + 5 * k2**3 / 256), rel=1e-3
+    )
     assert metrics["distance_m"] == pytest.approx(1.0, rel=0.01)
     commanded_m = np.hypot(*tr.commands[0, :2]) * 5.0  # the side command adds to the path
     assert metrics["net_tracking_error"] == pytest.approx(
-        abs(metrics["distance_m"] - commanded_m) / commanded_m)
+        abs(metrics["distance_m"] - commanded_m) / commanded_m
+    )
 
 
 def test_stored_stance_is_the_stance_rule_on_the_recorded_force():

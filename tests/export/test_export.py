@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 import torch
 
-TINY = ["contact=rigid", "scale.num_envs=4", "scale.iterations=1", "ppo.num_steps_per_env=4",
-        "scale.eval_traversals=1", "scale.eval_duration_scale=0.02", "runtime.progress=false"]
+TINY = [
+    "contact=rigid",
+    "scale.num_envs=4",
+    "scale.iterations=1",
+    "ppo.num_steps_per_env=4",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "runtime.progress=false",
+]
 
 
 @pytest.fixture(scope="module")
@@ -24,8 +31,9 @@ def trained(tmp_path_factory):
     url = f"sqlite:///{root}/runs.db"
     engine = open_db(url)
     try:
-        run = run_experiment(compose([f"db.url={url}", f"results_dir={root}/results", *TINY]),
-                             engine=engine)
+        run = run_experiment(
+            compose([f"db.url={url}", f"results_dir={root}/results", *TINY]), engine=engine
+        )
         actor, _ = load_actor(load_run(engine, run.id))
     finally:
         engine.dispose()
@@ -117,8 +125,9 @@ def test_onnx_export_takes_the_actors_own_observation_width(tmp_path):
     onnxruntime = pytest.importorskip("onnxruntime")
     from lunarexp.export import export_actor
 
-    session = onnxruntime.InferenceSession(str(export_actor(_ClockActor(), tmp_path / "c.onnx",
-                                                            "onnx")))
+    session = onnxruntime.InferenceSession(
+        str(export_actor(_ClockActor(), tmp_path / "c.onnx", "onnx"))
+    )
     assert session.get_inputs()[0].shape[1] == 68
     (out,) = session.run(None, {"obs": np.zeros((2, 68), np.float32)})
     assert out.shape == (2, 12)

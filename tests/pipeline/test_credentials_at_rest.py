@@ -18,8 +18,9 @@ pytestmark = pytest.mark.slow
 
 
 def _run(args: list[str], env: dict[str, str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True,
-                          env=env, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", *args], capture_output=True, text=True, env=env, timeout=600
+    )
 
 
 def test_a_password_in_the_database_url_is_stored_nowhere(pg_url, tmp_path):
@@ -29,11 +30,30 @@ def test_a_password_in_the_database_url_is_stored_nowhere(pg_url, tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "PGPASSWORD"}
     results = tmp_path / "results"
     outputs = [
-        _run(["lunarexp.cli.main", "contact=rigid", "scale=smoke", f"db.url={pg_url}",
-              f"results_dir={results}", "runtime.progress=false"], env),
+        _run(
+            [
+                "lunarexp.cli.main",
+                "contact=rigid",
+                "scale=smoke",
+                f"db.url={pg_url}",
+                f"results_dir={results}",
+                "runtime.progress=false",
+            ],
+            env,
+        ),
         _run(["lunarexp.cli.runs", "--db", pg_url, "--format", "json"], env),
-        _run(["lunarexp.cli.report", "--db", pg_url, "--out", str(results / "report"),
-              "--html", "--no-plots"], env),
+        _run(
+            [
+                "lunarexp.cli.report",
+                "--db",
+                pg_url,
+                "--out",
+                str(results / "report"),
+                "--html",
+                "--no-plots",
+            ],
+            env,
+        ),
     ]
     for proc in outputs:
         assert proc.returncode == 0, proc.stderr
@@ -46,11 +66,17 @@ def test_a_password_in_the_database_url_is_stored_nowhere(pg_url, tmp_path):
     engine = create_engine(pg_url)
     try:
         with engine.connect() as conn:
-            stored = conn.execute(text(
-                "SELECT config::text FROM runs UNION ALL SELECT eval_config::text "
-                "FROM evaluations")).scalars().all()
+            stored = (
+                conn.execute(
+                    text(
+                        "SELECT config::text FROM runs UNION ALL SELECT eval_config::text "
+                        "FROM evaluations"
+                    )
+                )
+                .scalars()
+                .all()
+            )
     finally:
         engine.dispose()
     assert stored and not any(password in row for row in stored)
     assert split_password(pg_url)[0] in stored[0]  # the URL is kept, without its password
-

@@ -25,8 +25,13 @@ from lunarexp.pipeline import artifact_root
 from lunarexp.preflight import InputError, preflight
 
 BIN = Path(sys.executable).parent
-TINY = ["scale.num_envs=4", "scale.eval_traversals=1", "scale.eval_duration_scale=0.02",
-        "ppo.num_steps_per_env=4", "runtime.progress=false"]
+TINY = [
+    "scale.num_envs=4",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+]
 
 
 def _cfg(tmp_path, url, *overrides):
@@ -42,16 +47,20 @@ def _empty_record(path: Path) -> str:
 
 def test_a_sqlite_url_into_a_missing_folder_is_refused_naming_it(tmp_path):
     cfg = _cfg(tmp_path, f"sqlite:///{tmp_path}/typo/runs.db")
-    with pytest.raises(InputError, match=r"db\.url=sqlite:///.*/typo/runs\.db: folder "
-                                         r".*/typo does not exist.*db\.create_dirs=true"):
+    with pytest.raises(
+        InputError,
+        match=r"db\.url=sqlite:///.*/typo/runs\.db: folder "
+        r".*/typo does not exist.*db\.create_dirs=true",
+    ):
         preflight(cfg)
     assert not (tmp_path / "typo").exists()
     assert not (tmp_path / "results").exists(), "refused before anything is created"
 
 
 def test_db_create_dirs_creates_the_missing_folder(tmp_path):
-    preflight(_cfg(tmp_path, f"sqlite:///{tmp_path}/new/deep/runs.db",
-                   "db.create_dirs=true")).dispose()
+    preflight(
+        _cfg(tmp_path, f"sqlite:///{tmp_path}/new/deep/runs.db", "db.create_dirs=true")
+    ).dispose()
     assert (tmp_path / "new" / "deep" / "runs.db").is_file()
 
 
@@ -67,8 +76,11 @@ def test_the_first_runs_of_two_databases_under_one_results_dir_get_two_folders(t
         (tmp_path / folder).mkdir(exist_ok=True)
         cfg = _cfg(tmp_path, f"sqlite:///{tmp_path}/{folder}/lunarexp.db")
         engine = preflight(cfg)
-        run = RunRegistry(engine).resolve(config_hash(cfg), to_container(cfg), "rigid", 0,
-                                          False, artifact_root(cfg)).run
+        run = (
+            RunRegistry(engine)
+            .resolve(config_hash(cfg), to_container(cfg), "rigid", 0, False, artifact_root(cfg))
+            .run
+        )
         engine.dispose()
         assert run.id == 1
         dirs.append(Path(run.artifact_dir))
@@ -77,9 +89,17 @@ def test_the_first_runs_of_two_databases_under_one_results_dir_get_two_folders(t
 
 
 def test_lunarexp_refuses_a_missing_database_folder_in_one_line(tmp_path):
-    proc = subprocess.run([BIN / "lunarexp", f"db.url=sqlite:///{tmp_path}/typo/x.db",
-                           f"results_dir={tmp_path}/results", *TINY],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            BIN / "lunarexp",
+            f"db.url=sqlite:///{tmp_path}/typo/x.db",
+            f"results_dir={tmp_path}/results",
+            *TINY,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith(f"lunarexp: db.url=sqlite:///{tmp_path}/typo/x.db: folder ")
@@ -89,20 +109,34 @@ def test_lunarexp_refuses_a_missing_database_folder_in_one_line(tmp_path):
 def test_lunarexp_names_its_database_and_artifacts_first(tmp_path):
     # A value preflight refuses: the line before the error says where the run would go.
     url = "postgresql+psycopg://me:secret@127.0.0.1:1/none"
-    proc = subprocess.run([BIN / "lunarexp", f"db.url={url}", f"results_dir={tmp_path}/r",
-                           *TINY, "contact=soft", "contact.zeta=-1"],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            BIN / "lunarexp",
+            f"db.url={url}",
+            f"results_dir={tmp_path}/r",
+            *TINY,
+            "contact=soft",
+            "contact.zeta=-1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2, proc.stderr
     first, error = proc.stderr.strip().splitlines()
     # The password left the command line for PGPASSWORD (lunarexp.db.credentials).
-    assert first.startswith("lunarexp: database postgresql+psycopg://me@127.0.0.1:1/none; "
-                            f"artifacts in {tmp_path}/r/runs/none-")
+    assert first.startswith(
+        "lunarexp: database postgresql+psycopg://me@127.0.0.1:1/none; "
+        f"artifacts in {tmp_path}/r/runs/none-"
+    )
     assert "contact.zeta" in error and "secret" not in proc.stderr
 
 
 def test_the_database_of_a_lunarexp_command_line_is_found_for_its_report(tmp_path):
-    assert run_database_url([f"results_dir={tmp_path}", "seed=0,1", "scale=quick"]) == \
-        f"sqlite:///{tmp_path}/lunarexp.db"
+    assert (
+        run_database_url([f"results_dir={tmp_path}", "seed=0,1", "scale=quick"])
+        == f"sqlite:///{tmp_path}/lunarexp.db"
+    )
     with pytest.raises(ValueError, match="a sweep over the database"):
         run_database_url([f"results_dir={tmp_path}/a,{tmp_path}/b"])
 
@@ -137,16 +171,20 @@ def test_report_says_its_database_first_and_writes_beside_it(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("tool", ["runs", "report", "export", "video", "view"])
-def test_a_reader_refuses_a_missing_database_file_and_creates_none(tool, tmp_path, capsys,
-                                                                  monkeypatch):
+def test_a_reader_refuses_a_missing_database_file_and_creates_none(
+    tool, tmp_path, capsys, monkeypatch
+):
     missing = tmp_path / "typo" / "lunarexp.db"
     db = ["--db", f"sqlite:///{missing}"]
     monkeypatch.setenv("DISPLAY", ":0")  # past lunarexp-view's display check
     monkeypatch.setattr("lunarexp.render.renderer.select_gl_backend", lambda: "egl")
-    main, argv = {"runs": (runs_cli.main, db), "report": (report_cli.main, db),
-                  "export": (export_cli.main, [*db, "--run", "1", "--format", "onnx"]),
-                  "video": (video_cli.main, [*db, "--run", "1"]),
-                  "view": (view_cli.main, [*db, "--run", "1"])}[tool]
+    main, argv = {
+        "runs": (runs_cli.main, db),
+        "report": (report_cli.main, db),
+        "export": (export_cli.main, [*db, "--run", "1", "--format", "onnx"]),
+        "video": (video_cli.main, [*db, "--run", "1"]),
+        "view": (view_cli.main, [*db, "--run", "1"]),
+    }[tool]
     assert main(argv) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "no database file" in line and not missing.parent.exists()
@@ -154,8 +192,13 @@ def test_a_reader_refuses_a_missing_database_file_and_creates_none(tool, tmp_pat
 
 def test_eval_refuses_a_missing_database_file_in_one_line(tmp_path):
     missing = tmp_path / "lunarexp.db"
-    proc = subprocess.run([BIN / "lunarexp-eval", "--db", f"sqlite:///{missing}", "--run", "1"],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    proc = subprocess.run(
+        [BIN / "lunarexp-eval", "--db", f"sqlite:///{missing}", "--run", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 2, proc.stderr
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith("lunarexp-eval: no database file") and not missing.exists()
@@ -164,8 +207,13 @@ def test_eval_refuses_a_missing_database_file_in_one_line(tmp_path):
 def test_eval_says_its_database_first_and_writes_beside_it(tmp_path):
     url = _empty_record(tmp_path / "db" / "lunarexp.db")
     (tmp_path / "cwd").mkdir()
-    proc = subprocess.run([BIN / "lunarexp-eval", "--db", url, "--run", "1"],
-                          capture_output=True, text=True, timeout=120, cwd=tmp_path / "cwd")
+    proc = subprocess.run(
+        [BIN / "lunarexp-eval", "--db", url, "--run", "1"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path / "cwd",
+    )
     assert proc.returncode == 2, proc.stderr  # the database has no run 1
     assert proc.stderr.splitlines()[0] == f"lunarexp-eval: database {url}"
     assert (tmp_path / "db" / "hydra").is_dir(), "Hydra's folder beside the database"
@@ -180,13 +228,24 @@ def test_a_second_database_beside_the_first_keeps_the_first_ones_run_1(tmp_path)
     lines = []
     for folder, extra in (("results", []), ("new", ["db.create_dirs=true"])):
         url = f"sqlite:///{tmp_path}/{folder}/lunarexp.db"
-        proc = subprocess.run([BIN / "lunarexp", f"db.url={url}", f"results_dir={tmp_path}/results",
-                               *TINY, "scale.iterations=1", *extra],
-                              capture_output=True, text=True, timeout=240)
+        proc = subprocess.run(
+            [
+                BIN / "lunarexp",
+                f"db.url={url}",
+                f"results_dir={tmp_path}/results",
+                *TINY,
+                "scale.iterations=1",
+                *extra,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
         assert proc.returncode == 0, proc.stderr
         lines.append(proc.stderr.splitlines()[0])
-        assert lines[-1].startswith(f"lunarexp: database {url}; new file; artifacts in "
-                                    f"{tmp_path}/results/runs/lunarexp-")
+        assert lines[-1].startswith(
+            f"lunarexp: database {url}; new file; artifacts in {tmp_path}/results/runs/lunarexp-"
+        )
     checkpoints = sorted((tmp_path / "results" / "runs").glob("*/run_00001_*/checkpoints/*.pt"))
     assert len({c.parents[2] for c in checkpoints}) == 2, checkpoints
 
@@ -196,7 +255,8 @@ def test_a_reader_leaves_an_empty_file_as_it_found_it(tmp_path, capsys):
     empty.touch()
     assert runs_cli.main(["--db", f"sqlite:///{empty}"]) == 2
     assert capsys.readouterr().err.strip() == (
-        f"lunarexp-runs: database file '{empty}' is empty: no lunarexp record to read")
+        f"lunarexp-runs: database file '{empty}' is empty: no lunarexp record to read"
+    )
     assert empty.stat().st_size == 0
 
 

@@ -14,8 +14,13 @@ from sqlalchemy import create_engine, text
 
 LUNAREXP = str(Path(sys.executable).parent / "lunarexp")
 LUNAREXP_EVAL = str(Path(sys.executable).parent / "lunarexp-eval")
-TINY = ["scale.num_envs=4", "scale.eval_traversals=1", "scale.eval_duration_scale=0.02",
-        "ppo.num_steps_per_env=4", "runtime.progress=false"]
+TINY = [
+    "scale.num_envs=4",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+]
 
 pytestmark = pytest.mark.slow
 
@@ -26,19 +31,34 @@ def trained(tmp_path_factory):
     evaluation 1 (one slow and one fast traversal)."""
     folder = tmp_path_factory.mktemp("eval_cli")
     url = f"sqlite:///{folder}/runs.db"
-    subprocess.run([LUNAREXP, f"db.url={url}", f"results_dir={folder}/results", *TINY,
-                    "scale.iterations=1"], check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [LUNAREXP, f"db.url={url}", f"results_dir={folder}/results", *TINY, "scale.iterations=1"],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return folder, url
 
 
 def _eval(trained, *args, check=True):
     folder, url = trained
-    proc = subprocess.run([LUNAREXP_EVAL, "--db", url, *args, f"results_dir={folder}/results",
-                           "runtime.progress=false"],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            LUNAREXP_EVAL,
+            "--db",
+            url,
+            *args,
+            f"results_dir={folder}/results",
+            "runtime.progress=false",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     if check and proc.returncode != 0:
-        raise AssertionError(f"lunarexp-eval failed ({proc.returncode}):\n{proc.stdout}\n"
-                             f"{proc.stderr}")
+        raise AssertionError(
+            f"lunarexp-eval failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
+        )
     return proc
 
 
@@ -53,13 +73,21 @@ def _q(trained, sql, **params):
 
 def test_another_friction_is_an_evaluation_of_its_own_and_is_then_served_cached(trained):
     _eval(trained, "--run", "1", "eval.friction=0.6")
-    (eid, status, home, overrides), = _q(
-        trained, "SELECT id, status, home, overrides FROM evaluations WHERE NOT home")
+    ((eid, status, home, overrides),) = _q(
+        trained, "SELECT id, status, home, overrides FROM evaluations WHERE NOT home"
+    )
     assert (status, home, overrides) == ("completed", 0, '["eval.friction=0.6"]')
-    frictions = _q(trained, "SELECT evaluation_id, scenario, friction FROM rollouts "
-                            "WHERE run_id = 1 ORDER BY evaluation_id, scenario")
-    assert frictions == [(1, "fast", 0.3), (1, "slow", 0.3), (eid, "fast", 0.6),
-                         (eid, "slow", 0.6)], "home rollouts kept beside the new ones"
+    frictions = _q(
+        trained,
+        "SELECT evaluation_id, scenario, friction FROM rollouts "
+        "WHERE run_id = 1 ORDER BY evaluation_id, scenario",
+    )
+    assert frictions == [
+        (1, "fast", 0.3),
+        (1, "slow", 0.3),
+        (eid, "fast", 0.6),
+        (eid, "slow", 0.6),
+    ], "home rollouts kept beside the new ones"
 
     from lunarexp.report.queries import select_rollouts
 
@@ -77,17 +105,20 @@ def test_another_friction_is_an_evaluation_of_its_own_and_is_then_served_cached(
 def test_a_sweep_over_contact_models_serves_the_home_ground_and_evaluates_the_other(trained):
     proc = _eval(trained, "--run", "1", "-m", "contact=rigid,soft")
     assert "cached: evaluation 1," in proc.stdout, "rigid is the run's own (home) evaluation"
-    (status, overrides), = _q(trained,
-                              "SELECT status, overrides FROM evaluations WHERE contact = 'soft'")
+    ((status, overrides),) = _q(
+        trained, "SELECT status, overrides FROM evaluations WHERE contact = 'soft'"
+    )
     assert (status, overrides) == ("completed", '["contact=soft"]')
-    sinkage = _q(trained, "SELECT COUNT(f.sinkage_m) FROM foot_samples f "
-                          "JOIN rollouts ro ON ro.id = f.rollout_id "
-                          "JOIN evaluations e ON e.id = ro.evaluation_id WHERE e.contact = 'soft'")
+    sinkage = _q(
+        trained,
+        "SELECT COUNT(f.sinkage_m) FROM foot_samples f "
+        "JOIN rollouts ro ON ro.id = f.rollout_id "
+        "JOIN evaluations e ON e.id = ro.evaluation_id WHERE e.contact = 'soft'",
+    )
     assert sinkage[0][0] > 0, "soft ground: the feet sink"
 
 
-def test_an_evaluation_failing_half_way_leaves_nothing_that_looks_finished(trained,
-                                                                            monkeypatch):
+def test_an_evaluation_failing_half_way_leaves_nothing_that_looks_finished(trained, monkeypatch):
     import lunarexp.evaluate.traversals as traversals
     from lunarexp.db import open_db
     from lunarexp.evaluate.cross import evaluate_stored_policy
@@ -104,11 +135,14 @@ def test_an_evaluation_failing_half_way_leaves_nothing_that_looks_finished(train
     monkeypatch.setattr(traversals, "store_rollouts", store_once_then_crash)
     with pytest.raises(RuntimeError, match="killed"):
         evaluate_stored_policy(engine, 1, ["eval.terrain_difficulty=0.1"], progress=False)
-    (eid, status, error), = _q(trained, "SELECT id, status, error FROM evaluations "
-                                        "WHERE overrides LIKE '%terrain_difficulty%'")
+    ((eid, status, error),) = _q(
+        trained,
+        "SELECT id, status, error FROM evaluations WHERE overrides LIKE '%terrain_difficulty%'",
+    )
     assert status == "failed" and "the evaluator was killed" in error
-    assert stored and _q(trained, "SELECT COUNT(*) FROM rollouts WHERE evaluation_id = :e",
-                         e=eid) == [(0,)], "the rollout it did write is gone"
+    assert stored and _q(
+        trained, "SELECT COUNT(*) FROM rollouts WHERE evaluation_id = :e", e=eid
+    ) == [(0,)], "the rollout it did write is gone"
 
     monkeypatch.setattr(traversals, "store_rollouts", real_store)
     redone = evaluate_stored_policy(engine, 1, ["eval.terrain_difficulty=0.1"], progress=False)
@@ -132,11 +166,14 @@ def test_refusals_are_one_line_with_exit_status_2(trained):
     assert "env.control_hz=100" in _refused(trained, "--run", "1", "env.control_hz=100")
     assert "no run 99" in _refused(trained, "--run", "99", "contact=soft")
     assert "expected a run id" in _refused(trained, "--run", "one", "contact=soft")
-    _q(trained, "INSERT INTO runs (config_hash, contact, seed, status, config, created_at) "
-                "SELECT 'unfinished', contact, seed, 'failed', config, created_at FROM runs "
-                "WHERE id = 1")
+    _q(
+        trained,
+        "INSERT INTO runs (config_hash, contact, seed, status, config, created_at) "
+        "SELECT 'unfinished', contact, seed, 'failed', config, created_at FROM runs "
+        "WHERE id = 1",
+    )
     assert "is failed, not completed" in _refused(trained, "--run", "2", "contact=soft")
-    (artifacts,), = _q(trained, "SELECT artifact_dir FROM runs WHERE id = 1")
+    ((artifacts,),) = _q(trained, "SELECT artifact_dir FROM runs WHERE id = 1")
     shutil.move(f"{artifacts}/checkpoints", f"{artifacts}/moved")
     try:
         assert "has no checkpoint" in _refused(trained, "--run", "1", "contact=soft_report")
@@ -146,8 +183,12 @@ def test_refusals_are_one_line_with_exit_status_2(trained):
 
 
 def test_eval_help_describes_the_evaluation_not_training():
-    proc = subprocess.run([sys.executable, "-m", "lunarexp.cli.eval", "--help"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "lunarexp.cli.eval", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0
     assert proc.stdout.startswith("usage: lunarexp-eval --db URL --run ID")
     assert "train (rsl-rl PPO)" not in proc.stdout  # the training app's own help

@@ -24,13 +24,21 @@ from sqlalchemy import create_engine, text
 
 LUNAREXP = str(Path(sys.executable).parent / "lunarexp")
 LUNAREXP_EVAL = str(Path(sys.executable).parent / "lunarexp-eval")
-TINY = ["scale.num_envs=4", "scale.eval_traversals=1", "scale.eval_duration_scale=0.02",
-        "ppo.num_steps_per_env=4", "runtime.progress=false", "scale.iterations=1"]
+TINY = [
+    "scale.num_envs=4",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+    "scale.iterations=1",
+]
 LONG_EVALUATION = "scale.eval_traversals=32"
 """Untrained policies fall within a second of simulated time, so an evaluation lasts by
 its traversals (32 per scenario: ~2 s on 2 cores)."""
-STOP_SIGNALS = [pytest.param(signal.SIGINT, id="SIGINT"),
-                pytest.param(signal.SIGTERM, id="SIGTERM")]
+STOP_SIGNALS = [
+    pytest.param(signal.SIGINT, id="SIGINT"),
+    pytest.param(signal.SIGTERM, id="SIGTERM"),
+]
 
 pytestmark = pytest.mark.slow
 
@@ -40,12 +48,14 @@ class _Child:
     test can wait for a line and the child never blocks on a full pipe."""
 
     def __init__(self, args: list[str]):
-        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True)
+        self.proc = subprocess.Popen(
+            args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
         self.lines: dict[str, list[str]] = {"stdout": [], "stderr": []}
         self._changed = threading.Condition()
-        self._readers = [threading.Thread(target=self._read, args=(name,), daemon=True)
-                         for name in self.lines]
+        self._readers = [
+            threading.Thread(target=self._read, args=(name,), daemon=True) for name in self.lines
+        ]
         for reader in self._readers:
             reader.start()
 
@@ -67,7 +77,8 @@ class _Child:
                         return found
                 alive = any(reader.is_alive() for reader in self._readers)
                 assert alive and time.monotonic() < deadline, (
-                    f"no line matching {pattern!r}:\n{self.output()}")
+                    f"no line matching {pattern!r}:\n{self.output()}"
+                )
                 self._changed.wait(timeout=1.0)
 
     def stop(self, signum: signal.Signals, timeout_s: float = 120) -> int:
@@ -99,8 +110,13 @@ def start():
 
 
 def _lunarexp(tmp_path: Path, *overrides: str) -> list[str]:
-    return [LUNAREXP, f"db.url=sqlite:///{tmp_path}/runs.db", f"results_dir={tmp_path}/results",
-            *TINY, *overrides]
+    return [
+        LUNAREXP,
+        f"db.url=sqlite:///{tmp_path}/runs.db",
+        f"results_dir={tmp_path}/results",
+        *TINY,
+        *overrides,
+    ]
 
 
 def _q(url: str, sql: str, **params) -> list[tuple]:
@@ -125,7 +141,8 @@ def _assert_one_clean_line(child: _Child, code: int, line: str) -> None:
 
 
 def test_sigint_during_the_rft_kernel_compile_interrupts_the_run_and_a_rerun_resumes_it(
-        tmp_path, start):
+    tmp_path, start
+):
     # Transfer at iteration 0: the soft run trains without a rigid twin, so the compile is
     # the first thing it does.
     args = _lunarexp(tmp_path, "contact=soft", "scale.transfer_iteration=0")
@@ -134,11 +151,15 @@ def test_sigint_during_the_rft_kernel_compile_interrupts_the_run_and_a_rerun_res
     code = child.stop(signal.SIGINT)
 
     stage = "the RFT kernel compile in training of run 1"
-    _assert_one_clean_line(child, code, f"lunarexp: interrupted by SIGINT during {stage}; "
-                                        "rerun the same command to resume")
+    _assert_one_clean_line(
+        child,
+        code,
+        f"lunarexp: interrupted by SIGINT during {stage}; rerun the same command to resume",
+    )
     url = f"sqlite:///{tmp_path}/runs.db"
     assert _q(url, "select status, error from runs") == [
-        ("interrupted", f"interrupted by SIGINT during {stage}")]
+        ("interrupted", f"interrupted by SIGINT during {stage}")
+    ]
 
     assert "resuming run 1" in _rerun(args)
     assert _q(url, "select status, error from runs") == [("completed", None)]
@@ -146,20 +167,27 @@ def test_sigint_during_the_rft_kernel_compile_interrupts_the_run_and_a_rerun_res
 
 @pytest.mark.parametrize("signum", STOP_SIGNALS)
 def test_a_signal_during_the_home_evaluation_interrupts_run_and_evaluation_and_a_rerun_redoes_it(
-        tmp_path, start, signum):
+    tmp_path, start, signum
+):
     args = _lunarexp(tmp_path, LONG_EVALUATION)
     child = start(args)
     child.wait_for(r"run 1: evaluating \(home evaluation 1\)")
     code = child.stop(signum)
 
     name = signum.name
-    _assert_one_clean_line(child, code, f"lunarexp: interrupted by {name} during evaluation "
-                                        "of run 1; rerun the same command to resume")
+    _assert_one_clean_line(
+        child,
+        code,
+        f"lunarexp: interrupted by {name} during evaluation "
+        "of run 1; rerun the same command to resume",
+    )
     url = f"sqlite:///{tmp_path}/runs.db"
     assert _q(url, "select status, error, last_checkpoint_iteration from runs") == [
-        ("interrupted", f"interrupted by {name} during evaluation of run 1", 1)]
+        ("interrupted", f"interrupted by {name} during evaluation of run 1", 1)
+    ]
     assert _q(url, "select status, error from evaluations") == [
-        ("interrupted", f"interrupted by {name}")]
+        ("interrupted", f"interrupted by {name}")
+    ]
     assert _q(url, "select count(*) from rollouts") == [(0,)], "no partial evaluation kept"
 
     assert "resuming run 1" in _rerun(args)
@@ -179,24 +207,37 @@ def trained(tmp_path_factory) -> tuple[Path, str]:
 
 @pytest.mark.parametrize("signum", STOP_SIGNALS)
 def test_a_signal_during_lunarexp_eval_interrupts_the_evaluation_and_a_rerun_redoes_it(
-        trained, start, signum):
+    trained, start, signum
+):
     folder, url = trained
     friction = {signal.SIGINT: "0.6", signal.SIGTERM: "0.5"}[signum]  # an evaluation each
-    args = [LUNAREXP_EVAL, "--db", url, "--run", "1", f"eval.friction={friction}",
-            LONG_EVALUATION, f"results_dir={folder}/results", "runtime.progress=false"]
+    args = [
+        LUNAREXP_EVAL,
+        "--db",
+        url,
+        "--run",
+        "1",
+        f"eval.friction={friction}",
+        LONG_EVALUATION,
+        f"results_dir={folder}/results",
+        "runtime.progress=false",
+    ]
     child = start(args)
     eid = int(child.wait_for(r"starting evaluation (\d+):").group(1))
     code = child.stop(signum)
 
     said = f"interrupted by {signum.name} during evaluation {eid} of run 1's policy"
-    _assert_one_clean_line(child, code, f"lunarexp-eval: {said}; rerun the same command to "
-                                        "evaluate again")
+    _assert_one_clean_line(
+        child, code, f"lunarexp-eval: {said}; rerun the same command to evaluate again"
+    )
     assert _q(url, "select status, error from evaluations where id = :e", e=eid) == [
-        ("interrupted", said)]
+        ("interrupted", said)
+    ]
     assert _q(url, "select count(*) from rollouts where evaluation_id = :e", e=eid) == [(0,)]
     assert _q(url, "select status from runs") == [("completed",)], "the run is not touched"
 
     assert f"redoing evaluation {eid}" in _rerun(args)
     assert _q(url, "select status, error from evaluations where id = :e", e=eid) == [
-        ("completed", None)]
+        ("completed", None)
+    ]
     assert _q(url, "select count(*) from rollouts where evaluation_id = :e", e=eid) == [(64,)]

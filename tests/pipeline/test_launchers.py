@@ -10,8 +10,14 @@ import pytest
 from sqlalchemy import create_engine, text
 
 LUNAREXP = str(Path(sys.executable).parent / "lunarexp")
-TINY = ["scale.num_envs=4", "scale.iterations=2", "scale.eval_traversals=1",
-        "scale.eval_duration_scale=0.02", "ppo.num_steps_per_env=4", "runtime.progress=false"]
+TINY = [
+    "scale.num_envs=4",
+    "scale.iterations=2",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+]
 
 pytestmark = pytest.mark.slow
 
@@ -20,9 +26,11 @@ def _runs(db: Path):
     eng = create_engine(f"sqlite:///{db}")
     with eng.connect() as conn:
         rows = conn.execute(
-            text("select id, contact, seed, status, parent_run_id from runs")).fetchall()
+            text("select id, contact, seed, status, parent_run_id from runs")
+        ).fetchall()
         its = conn.execute(
-            text("select run_id, count(*) from train_iterations group by run_id")).fetchall()
+            text("select run_id, count(*) from train_iterations group by run_id")
+        ).fetchall()
     eng.dispose()
     return rows, dict(its)
 
@@ -30,13 +38,29 @@ def _runs(db: Path):
 def test_joblib_sweep_of_contact_and_seed_trains_each_rigid_twin_once(tmp_path):
     db = tmp_path / "sweep.db"
     proc = subprocess.run(
-        [LUNAREXP, "-m", "contact=rigid,soft", "seed=0,1", "hydra/launcher=joblib",
-         "hydra.launcher.n_jobs=2", f"db.url=sqlite:///{db}", f"results_dir={tmp_path}", *TINY],
-        capture_output=True, text=True, timeout=600)
+        [
+            LUNAREXP,
+            "-m",
+            "contact=rigid,soft",
+            "seed=0,1",
+            "hydra/launcher=joblib",
+            "hydra.launcher.n_jobs=2",
+            f"db.url=sqlite:///{db}",
+            f"results_dir={tmp_path}",
+            *TINY,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows, iterations = _runs(db)
-    assert sorted((r[1], r[2]) for r in rows) == [("rigid", 0), ("rigid", 1),
-                                                  ("soft", 0), ("soft", 1)]
+    assert sorted((r[1], r[2]) for r in rows) == [
+        ("rigid", 0),
+        ("rigid", 1),
+        ("soft", 0),
+        ("soft", 1),
+    ]
     assert all(r[3] == "completed" for r in rows)
     rigid = {r[2]: r[0] for r in rows if r[1] == "rigid"}
     for r in rows:
@@ -52,11 +76,23 @@ def test_submitit_local_executor_runs_a_sweep(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     db = tmp_path / "submitit.db"
     proc = subprocess.run(
-        [LUNAREXP, "-m", "seed=0,1", "hydra/launcher=submitit_local",
-         "hydra.launcher.timeout_min=10", f"db.url=sqlite:///{db}", f"results_dir={tmp_path}",
-         *TINY],
-        capture_output=True, text=True, timeout=600)
+        [
+            LUNAREXP,
+            "-m",
+            "seed=0,1",
+            "hydra/launcher=submitit_local",
+            "hydra.launcher.timeout_min=10",
+            f"db.url=sqlite:///{db}",
+            f"results_dir={tmp_path}",
+            *TINY,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rows, _ = _runs(db)
-    assert sorted((r[1], r[2], r[3]) for r in rows) == [("rigid", 0, "completed"),
-                                                        ("rigid", 1, "completed")]
+    assert sorted((r[1], r[2], r[3]) for r in rows) == [
+        ("rigid", 0, "completed"),
+        ("rigid", 1, "completed"),
+    ]

@@ -18,13 +18,25 @@ from lunarexp.pipeline import run_experiment, twin_config
 from lunarexp.preflight import InputError, preflight
 
 LUNAREXP = str(Path(sys.executable).parent / "lunarexp")
-TINY = ["scale=smoke", "scale.num_envs=4", "scale.eval_traversals=1",
-        "scale.eval_duration_scale=0.02", "ppo.num_steps_per_env=4", "runtime.progress=false"]
+TINY = [
+    "scale=smoke",
+    "scale.num_envs=4",
+    "scale.eval_traversals=1",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+]
 
 
 def _cfg(tmp_path, *overrides):
-    return compose([f"db.url=sqlite:///{tmp_path}/runs.db", f"results_dir={tmp_path}/results",
-                    *TINY, *overrides])
+    return compose(
+        [
+            f"db.url=sqlite:///{tmp_path}/runs.db",
+            f"results_dir={tmp_path}/results",
+            *TINY,
+            *overrides,
+        ]
+    )
 
 
 def _closed_port() -> int:
@@ -79,8 +91,9 @@ def test_cached_twin_without_its_transfer_checkpoint_is_refused_before_training(
     twin = run_experiment(_cfg(tmp_path, "scale.iterations=2"))
     for path in Path(twin.artifact_dir, "checkpoints").glob("*.pt"):
         path.unlink()
-    with pytest.raises(InputError, match=f"rigid twin run {twin.id} is completed but its "
-                                         "checkpoint at iteration"):
+    with pytest.raises(
+        InputError, match=f"rigid twin run {twin.id} is completed but its checkpoint at iteration"
+    ):
         run_experiment(_cfg(tmp_path, "scale.iterations=2", "contact=soft"))
     engine = create_engine(f"sqlite:///{tmp_path}/runs.db")
     with engine.connect() as conn:
@@ -92,10 +105,17 @@ def test_cached_twin_without_its_transfer_checkpoint_is_refused_before_training(
 def test_broken_mesh_soft_run_fails_in_seconds_with_one_line_and_no_run(tmp_path):
     bad = tmp_path / "broken_foot.obj"
     bad.write_text("this is not a mesh\n")
-    args = [LUNAREXP, f"db.url=sqlite:///{tmp_path}/runs.db", f"results_dir={tmp_path}/results",
-            *TINY, "contact=soft", f"contact.foot_mesh={bad}"]
-    env = {k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR",
-                                                             "LUNAREXP_TRACEBACK")}
+    args = [
+        LUNAREXP,
+        f"db.url=sqlite:///{tmp_path}/runs.db",
+        f"results_dir={tmp_path}/results",
+        *TINY,
+        "contact=soft",
+        f"contact.foot_mesh={bad}",
+    ]
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("HYDRA_FULL_ERROR", "LUNAREXP_TRACEBACK")
+    }
     t0 = time.monotonic()
     proc = subprocess.run(args, capture_output=True, text=True, timeout=120, env=env)
     elapsed_s = time.monotonic() - t0
@@ -114,6 +134,7 @@ def test_broken_mesh_soft_run_fails_in_seconds_with_one_line_and_no_run(tmp_path
                 assert conn.execute(text("select count(*) from runs")).scalar() == 0
         engine.dispose()
 
-    full = subprocess.run(args, capture_output=True, text=True, timeout=120,
-                          env={**env, "LUNAREXP_TRACEBACK": "1"})
+    full = subprocess.run(
+        args, capture_output=True, text=True, timeout=120, env={**env, "LUNAREXP_TRACEBACK": "1"}
+    )
     assert full.returncode != 0 and "Traceback" in full.stderr

@@ -33,15 +33,28 @@ def test_soft_runs_that_differ_only_in_their_soil_phase_share_the_plain_rigid_tw
     transfer (at a checkpoint the rigid run keeps anyway) or a restarted count must not
     retrain an identical rigid run."""
     rigid, _ = twin_key(compose(["contact=rigid", "scale=quick"]))
-    for extra in ([], ["curriculum.soft_count=continue_twin", "scale.transfer_iteration=250"],
-                  ["scale.transfer_iteration=300"], ["curriculum.terrain_start_soft=900"],
-                  ["scale.soft_iterations=400"]):
+    for extra in (
+        [],
+        ["curriculum.soft_count=continue_twin", "scale.transfer_iteration=250"],
+        ["scale.transfer_iteration=300"],
+        ["curriculum.terrain_start_soft=900"],
+        ["scale.soft_iterations=400"],
+    ):
         soft, twin = twin_key(compose(["contact=soft", "scale=quick", *extra]))
         assert twin == rigid, extra
     # A soil phase shorter than a longer rigid run, transferred at that run's end.
     rigid, _ = twin_key(compose(["contact=rigid", "scale=quick", "scale.iterations=900"]))
-    _, twin = twin_key(compose(["contact=soft", "scale=quick", "scale.iterations=900",
-                                "scale.transfer_iteration=900", "scale.soft_iterations=600"]))
+    _, twin = twin_key(
+        compose(
+            [
+                "contact=soft",
+                "scale=quick",
+                "scale.iterations=900",
+                "scale.transfer_iteration=900",
+                "scale.soft_iterations=600",
+            ]
+        )
+    )
     assert twin == rigid
     # The same holds at a scale whose preset leaves the soil phase at the defaults.
     rigid, _ = twin_key(compose(["contact=rigid", "scale=smoke"]))

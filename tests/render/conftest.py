@@ -6,8 +6,14 @@ from __future__ import annotations
 
 import pytest
 
-TINY = ["scale.num_envs=4", "scale.iterations=1", "ppo.num_steps_per_env=4",
-        "scale.eval_traversals=2", "scale.eval_duration_scale=0.02", "runtime.progress=false"]
+TINY = [
+    "scale.num_envs=4",
+    "scale.iterations=1",
+    "ppo.num_steps_per_env=4",
+    "scale.eval_traversals=2",
+    "scale.eval_duration_scale=0.02",
+    "runtime.progress=false",
+]
 
 
 @pytest.fixture(scope="session")
@@ -35,8 +41,12 @@ def tiny_record(tmp_path_factory):
     engine = open_db(url)
     try:
         for contact in ("rigid", "soft"):
-            run_experiment(compose([f"contact={contact}", f"db.url={url}",
-                                    f"results_dir={root}/results", *TINY]), engine=engine)
+            run_experiment(
+                compose(
+                    [f"contact={contact}", f"db.url={url}", f"results_dir={root}/results", *TINY]
+                ),
+                engine=engine,
+            )
         with engine.connect() as conn:
             runs = dict(conn.execute(select(Run.contact, Run.id)).all())
     finally:

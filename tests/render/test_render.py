@@ -33,7 +33,7 @@ def _assert_shows_the_robot_on_its_ground(frame: np.ndarray) -> None:
     ~2 %, test_track_camera_shows_the_base_and_the_ground_to_the_bottom_edge) and the
     lower half is ground, not the black background (grey ground ~125, soil ~180)."""
     assert _orange(frame).mean() > 0.005
-    lower = frame[frame.shape[0] // 2:]
+    lower = frame[frame.shape[0] // 2 :]
     assert lower.mean() > 60.0
     assert (lower.max(axis=-1) < 16).mean() < 0.01
 
@@ -54,8 +54,11 @@ def _copy_record(url: str, tmp_path: Path) -> str:
 def _sql(url: str, sql: str, **params):
     eng = create_engine(url)
     with eng.begin() as conn:
-        rows = conn.execute(text(sql), params).fetchall() if sql.lstrip().startswith("select") \
+        rows = (
+            conn.execute(text(sql), params).fetchall()
+            if sql.lstrip().startswith("select")
             else conn.execute(text(sql), params)
+        )
     eng.dispose()
     return rows
 
@@ -130,8 +133,9 @@ def test_clip_holds_one_frame_per_frame_time(gl_backend, tiny_record, tmp_path):
     engine = _engine(url)
     try:
         # The default size: at 96 x 64 the overlay's band covers the whole frame.
-        clip = render_rollout(engine, runs["rigid"], out, scenario="fast", index=0,
-                              width=320, height=240, fps=25)
+        clip = render_rollout(
+            engine, runs["rigid"], out, scenario="fast", index=0, width=320, height=240, fps=25
+        )
     finally:
         engine.dispose()
     # T steps of 0.02 s shown at 25 fps: frames at 0, 0.04, ... < 0.02 T -> ceil(T / 2)
@@ -156,11 +160,16 @@ def test_replay_reproduces_the_stored_joint_samples(tiny_record, contact):
         replay = replay_rollout(engine, runs[contact], "slow", 1)
     finally:
         engine.dispose()
-    print(f"{contact}: max |dtorque| {replay.max_dev_torque_nm:.3g} N m, "
-          f"max |dqdot| {replay.max_dev_qdot_rad_s:.3g} rad/s over {replay.steps} steps")
-    (duration_s, dt_s, fell), = _sql(
-        url, 'select duration_s, dt_s, fell from rollouts where run_id = :r and scenario = '
-        "'slow' and \"index\" = 1", r=runs[contact])
+    print(
+        f"{contact}: max |dtorque| {replay.max_dev_torque_nm:.3g} N m, "
+        f"max |dqdot| {replay.max_dev_qdot_rad_s:.3g} rad/s over {replay.steps} steps"
+    )
+    ((duration_s, dt_s, fell),) = _sql(
+        url,
+        "select duration_s, dt_s, fell from rollouts where run_id = :r and scenario = "
+        "'slow' and \"index\" = 1",
+        r=runs[contact],
+    )
     assert (replay.steps, replay.fell) == (round(duration_s / dt_s), bool(fell))
     # Same code, same config, same seed: deterministic, so bit-equal.
     assert replay.max_dev_torque_nm == 0.0 and replay.max_dev_qdot_rad_s == 0.0
@@ -174,10 +183,17 @@ def test_replay_fails_loudly_when_the_stored_samples_differ(tiny_record, tmp_pat
 
     url, runs = tiny_record
     copy = _copy_record(url, tmp_path)
-    (rollout_id,), = _sql(copy, 'select id from rollouts where run_id = :r and scenario = '
-                          "'fast' and \"index\" = 0", r=runs["rigid"])
-    _sql(copy, "update joint_samples set torque_nm = torque_nm + 0.01 "
-         "where rollout_id = :r and step = 10 and joint = 'rl_knee'", r=rollout_id)
+    ((rollout_id,),) = _sql(
+        copy,
+        "select id from rollouts where run_id = :r and scenario = 'fast' and \"index\" = 0",
+        r=runs["rigid"],
+    )
+    _sql(
+        copy,
+        "update joint_samples set torque_nm = torque_nm + 0.01 "
+        "where rollout_id = :r and step = 10 and joint = 'rl_knee'",
+        r=rollout_id,
+    )
     engine = _engine(copy)
     try:
         with pytest.raises(ReplayMismatch, match=r"from step 10 on.*0\.01 N m"):
@@ -186,8 +202,9 @@ def test_replay_fails_loudly_when_the_stored_samples_differ(tiny_record, tmp_pat
         engine.dispose()
 
 
-def test_comparison_shows_rigid_and_soft_side_by_side_on_one_command(gl_backend, tiny_record,
-                                                                    tmp_path):
+def test_comparison_shows_rigid_and_soft_side_by_side_on_one_command(
+    gl_backend, tiny_record, tmp_path
+):
     import imageio.v3 as iio
 
     from lunarexp.render.video import render_comparison
@@ -196,8 +213,17 @@ def test_comparison_shows_rigid_and_soft_side_by_side_on_one_command(gl_backend,
     out = tmp_path / "compare.mp4"
     engine = _engine(url)
     try:
-        clip = render_comparison(engine, [runs["rigid"], runs["soft"]], out, scenario="fast",
-                                 index=1, width=320, height=240, fps=25, max_seconds=0.2)
+        clip = render_comparison(
+            engine,
+            [runs["rigid"], runs["soft"]],
+            out,
+            scenario="fast",
+            index=1,
+            width=320,
+            height=240,
+            fps=25,
+            max_seconds=0.2,
+        )
     finally:
         engine.dispose()
     rigid, soft = clip.replays
@@ -216,8 +242,9 @@ def test_comparison_refuses_runs_with_different_commands(tiny_record, tmp_path):
 
     url, runs = tiny_record
     copy = _copy_record(url, tmp_path)
-    _sql(copy, "update rollouts set cmd_vy_m_s = cmd_vy_m_s + 0.1 where run_id = :r",
-         r=runs["soft"])
+    _sql(
+        copy, "update rollouts set cmd_vy_m_s = cmd_vy_m_s + 0.1 where run_id = :r", r=runs["soft"]
+    )
     engine = _engine(copy)
     try:
         with pytest.raises(ReplayMismatch, match="differ in seed or evaluation settings"):
@@ -245,7 +272,8 @@ def test_report_clips_cover_each_contact_and_scenario(gl_backend, tiny_record, t
 
 
 def test_report_page_shows_one_still_per_video_with_the_robot_on_its_ground(
-        gl_backend, tiny_record, tmp_path):
+    gl_backend, tiny_record, tmp_path
+):
     from lunarexp.cli.report import main
 
     url, _ = tiny_record
@@ -255,7 +283,8 @@ def test_report_page_shows_one_still_per_video_with_the_robot_on_its_ground(
     section = re.search(r'<section id="stills">(.*?)</section>', text, re.S).group(1)
     labels = re.findall(r"<figcaption>(.*?); video <code>(.*?)</code>", section)
     assert [video for _, video in labels] == [
-        f"{c}_{s}.mp4" for c in ("rigid", "soft") for s in ("slow", "fast")]
+        f"{c}_{s}.mp4" for c in ("rigid", "soft") for s in ("slow", "fast")
+    ]
     stills = re.findall(r'src="data:image/png;base64,([^"]+)"', section)
     assert len(stills) == 4
     for label, data in zip(labels, stills, strict=True):
@@ -268,10 +297,30 @@ def test_report_page_shows_one_still_per_video_with_the_robot_on_its_ground(
 def test_video_cli_reports_fidelity_and_writes_the_file(gl_backend, tiny_record, tmp_path):
     url, runs = tiny_record
     out = tmp_path / "cli.mp4"
-    proc = subprocess.run([LUNAREXP_VIDEO, "--db", url, "--run", str(runs["soft"]),
-                           "--scenario", "fast", "--index", "1", "--out", str(out),
-                           "--width", "64", "--height", "48", "--max-seconds", "0.2"],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            LUNAREXP_VIDEO,
+            "--db",
+            url,
+            "--run",
+            str(runs["soft"]),
+            "--scenario",
+            "fast",
+            "--index",
+            "1",
+            "--out",
+            str(out),
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "--max-seconds",
+            "0.2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "max |dtorque| 0 N m" in proc.stdout and f"wrote {out}" in proc.stdout
     assert out.stat().st_size > 0

@@ -70,8 +70,19 @@ def foot_arrays(contact_model: str) -> dict[str, np.ndarray]:
     steps = np.arange(FOOT_STEPS)
     phase = steps % 4
     stance = {"fl": phase < 2, "rr": phase < 2, "fr": phase >= 2, "rl": phase >= 2}
-    rows = {k: [] for k in ("step", "foot", "contact", "normal_force_n", "slip_speed_m_s",
-                            "foot_x_m", "foot_y_m", "foot_z_m")}
+    rows = {
+        k: []
+        for k in (
+            "step",
+            "foot",
+            "contact",
+            "normal_force_n",
+            "slip_speed_m_s",
+            "foot_x_m",
+            "foot_y_m",
+            "foot_z_m",
+        )
+    }
     for t in steps:
         for leg in LEGS:
             down = bool(stance[leg][t]) if contact_model == "rigid" else True
@@ -92,16 +103,27 @@ def run_config(contact: str, seed: int, scale: str = "quick", **extra) -> dict:
     """A stored config as small as the report reads: seed, contact (rigid, or Li's RFT for
     the soft presets) and scale name, plus ``extra`` top-level groups."""
     kind = "rigid" if contact == "rigid" else "rft"
-    return {"seed": seed, "contact": {"name": contact, "kind": kind}, "scale": {"name": scale},
-            **extra}
+    return {
+        "seed": seed,
+        "contact": {"name": contact, "kind": kind},
+        "scale": {"name": scale},
+        **extra,
+    }
 
 
 def add_run(engine, contact: str, seed: int, tag: str = "", config: dict | None = None) -> int:
     with engine.begin() as conn:
         return conn.execute(
             insert(Run.__table__).returning(Run.__table__.c.id),
-            [{"config_hash": f"{contact}-{seed}{tag}", "contact": contact, "seed": seed,
-              "status": "completed", "config": config or run_config(contact, seed)}],
+            [
+                {
+                    "config_hash": f"{contact}-{seed}{tag}",
+                    "contact": contact,
+                    "seed": seed,
+                    "status": "completed",
+                    "config": config or run_config(contact, seed),
+                }
+            ],
         ).scalar_one()
 
 
@@ -112,16 +134,25 @@ def build_hand_db(url: str):
         for scenario in ("slow", "fast"):
             for index, distance in enumerate(DISTANCES_M.get((contact, seed, scenario), [])):
                 row = {
-                    "run_id": run_id, "scenario": scenario, "index": index,
-                    "eval_seed": 1000 + seed, "dt_s": DT_S, "duration_s": FOOT_STEPS * DT_S,
-                    "distance_m": distance, "total_energy_j": total_energy_j(distance),
-                    "mech_energy_j": 1.0, "mcot": 0.5 * SCALE[contact],
-                    "tracking_error": 0.1 * SCALE[contact], "net_tracking_error": 0.05,
+                    "run_id": run_id,
+                    "scenario": scenario,
+                    "index": index,
+                    "eval_seed": 1000 + seed,
+                    "dt_s": DT_S,
+                    "duration_s": FOOT_STEPS * DT_S,
+                    "distance_m": distance,
+                    "total_energy_j": total_energy_j(distance),
+                    "mech_energy_j": 1.0,
+                    "mcot": 0.5 * SCALE[contact],
+                    "tracking_error": 0.1 * SCALE[contact],
+                    "net_tracking_error": 0.05,
                     "fell": contact == "soft" and seed == 1 and index == 1,
                     # Rigid seed 0 slow: one of two diverged; soft_report's are pre-v3 (NULL).
-                    "diverged": (None if contact == "soft_report"
-                                 else contact == "rigid" and seed == 0 and index == 0
-                                 and scenario == "slow"),
+                    "diverged": (
+                        None
+                        if contact == "soft_report"
+                        else contact == "rigid" and seed == 0 and index == 0 and scenario == "slow"
+                    ),
                 }
                 store_rollout(engine, row, joint_arrays(SCALE[contact]), foot_arrays(contact))
     return engine
@@ -150,13 +181,25 @@ def record_of(tmp_path):
         for n, (contact, seed, config, distances_m) in enumerate(runs):
             run_id = add_run(engine, contact, seed, tag=f"-{n}", config=config)
             for index, distance in enumerate(distances_m):
-                row = {"run_id": run_id, "scenario": "slow", "index": index,
-                       "eval_seed": 1000 + seed, "dt_s": DT_S, "duration_s": FOOT_STEPS * DT_S,
-                       "distance_m": distance, "total_energy_j": total_energy_j(distance),
-                       "mech_energy_j": 1.0, "mcot": 0.5, "tracking_error": 0.1,
-                       "net_tracking_error": 0.05, "fell": False, "diverged": False}
-                store_rollout(engine, row, joint_arrays(SCALE.get(contact, 1.0)),
-                              foot_arrays(contact))
+                row = {
+                    "run_id": run_id,
+                    "scenario": "slow",
+                    "index": index,
+                    "eval_seed": 1000 + seed,
+                    "dt_s": DT_S,
+                    "duration_s": FOOT_STEPS * DT_S,
+                    "distance_m": distance,
+                    "total_energy_j": total_energy_j(distance),
+                    "mech_energy_j": 1.0,
+                    "mcot": 0.5,
+                    "tracking_error": 0.1,
+                    "net_tracking_error": 0.05,
+                    "fell": False,
+                    "diverged": False,
+                }
+                store_rollout(
+                    engine, row, joint_arrays(SCALE.get(contact, 1.0)), foot_arrays(contact)
+                )
         return url, engine
 
     yield build
@@ -180,20 +223,30 @@ def build_random_db(url: str, seed: int = 0, steps: int = 20):
                     samples = {
                         "step": np.repeat(np.arange(steps), len(joints)),
                         "joint": np.tile(np.array(joints, dtype=object), steps),
-                        "joint_kind": np.tile(np.array(["yaw", "pitch", "knee"] * 4, dtype=object),
-                                              steps),
+                        "joint_kind": np.tile(
+                            np.array(["yaw", "pitch", "knee"] * 4, dtype=object), steps
+                        ),
                         "torque_nm": rng.normal(0.3, 1.0, n),
                         "qdot_rad_s": rng.normal(0.0, 1.0, n),
                         "power_mech_w": np.maximum(rng.normal(0.2, 1.0, n), 0.0),
                         "power_loss_w": loss,
                     }
                     distance = rng.uniform(5, 10)
-                    row = {"run_id": run_id, "scenario": scenario, "index": index,
-                           "eval_seed": 7 * run_seed, "dt_s": DT_S, "duration_s": steps * DT_S,
-                           "distance_m": distance, "total_energy_j": rng.uniform(300, 400),
-                           "mech_energy_j": rng.uniform(50, 60), "mcot": rng.uniform(0.4, 0.6),
-                           "tracking_error": rng.uniform(0, 0.2), "net_tracking_error": 0.1,
-                           "fell": bool(rng.random() < 0.3)}
+                    row = {
+                        "run_id": run_id,
+                        "scenario": scenario,
+                        "index": index,
+                        "eval_seed": 7 * run_seed,
+                        "dt_s": DT_S,
+                        "duration_s": steps * DT_S,
+                        "distance_m": distance,
+                        "total_energy_j": rng.uniform(300, 400),
+                        "mech_energy_j": rng.uniform(50, 60),
+                        "mcot": rng.uniform(0.4, 0.6),
+                        "tracking_error": rng.uniform(0, 0.2),
+                        "net_tracking_error": 0.1,
+                        "fell": bool(rng.random() < 0.3),
+                    }
                     store_rollout(engine, row, samples)
     return engine
 
@@ -245,8 +298,18 @@ def gait_arrays(contact_model: str, n_steps: int) -> tuple[dict, dict]:
             down |= (t >= td) & (t < td + duty * period_s)
         stance[leg] = down
     phase = 2 * np.pi * t / period_s
-    joint_cols = {k: [] for k in ("step", "joint", "joint_kind", "torque_nm", "qdot_rad_s",
-                                  "power_mech_w", "power_loss_w")}
+    joint_cols = {
+        k: []
+        for k in (
+            "step",
+            "joint",
+            "joint_kind",
+            "torque_nm",
+            "qdot_rad_s",
+            "power_mech_w",
+            "power_loss_w",
+        )
+    }
     shapes = {"yaw": (0.0, 0.2), "pitch": (-1.0, 0.5), "knee": (-0.3, 0.8)}  # offset, amplitude
     for j, leg in enumerate(LEGS):
         for kind, (offset, amp) in shapes.items():
@@ -260,8 +323,19 @@ def gait_arrays(contact_model: str, n_steps: int) -> tuple[dict, dict]:
             joint_cols["power_mech_w"].append(np.maximum(torque * qdot, 0.0))
             joint_cols["power_loss_w"].append(0.1 * torque**2)
     joints = {k: np.concatenate(v) for k, v in joint_cols.items()}
-    foot_cols = {k: [] for k in ("step", "foot", "contact", "normal_force_n", "slip_speed_m_s",
-                                 "foot_x_m", "foot_y_m", "foot_z_m")}
+    foot_cols = {
+        k: []
+        for k in (
+            "step",
+            "foot",
+            "contact",
+            "normal_force_n",
+            "slip_speed_m_s",
+            "foot_x_m",
+            "foot_y_m",
+            "foot_z_m",
+        )
+    }
     for leg in LEGS:
         down = stance[leg]
         foot_cols["step"].append(np.arange(n_steps))
@@ -287,40 +361,76 @@ def build_gait_db(url: str):
     runs = {}
     with engine.begin() as conn:
         for contact, seed, status, parent, error in (
-            ("rigid", 0, "completed", None, None), ("soft", 0, "completed", 1, None),
-            ("rigid", 1, "failed", None,
-             "RuntimeError: simulation diverged\nTraceback (most recent call last):\n  ..."),
+            ("rigid", 0, "completed", None, None),
+            ("soft", 0, "completed", 1, None),
+            (
+                "rigid",
+                1,
+                "failed",
+                None,
+                "RuntimeError: simulation diverged\nTraceback (most recent call last):\n  ...",
+            ),
         ):
             kind = "rft" if contact == "soft" else "mujoco"
-            config = {"seed": seed, "contact": {"name": contact, "kind": kind},
-                      "scale": {"name": "quick", "iterations": 20}}
+            config = {
+                "seed": seed,
+                "contact": {"name": contact, "kind": kind},
+                "scale": {"name": "quick", "iterations": 20},
+            }
             runs[(contact, seed)] = conn.execute(
                 insert(Run.__table__).returning(Run.__table__.c.id),
-                [{"config_hash": f"gait-{contact}-{seed}", "contact": contact, "seed": seed,
-                  "status": status, "config": config, "parent_run_id": parent, "error": error,
-                  "code_version": "abc123", "package_versions": versions}],
+                [
+                    {
+                        "config_hash": f"gait-{contact}-{seed}",
+                        "contact": contact,
+                        "seed": seed,
+                        "status": status,
+                        "config": config,
+                        "parent_run_id": parent,
+                        "error": error,
+                        "code_version": "abc123",
+                        "package_versions": versions,
+                    }
+                ],
             ).scalar_one()
     for (contact, seed), run_id in runs.items():
         if seed != 0:
             continue
         for it in range(8 if contact == "soft" else 0, 20):
-            write_iteration(engine, run_id, it + 1, mean_reward=0.1 * it,
-                            mean_episode_length=100.0 + it,
-                            steps_per_s=1000.0, iteration_time_s=1.0, reward_curriculum=1.0,
-                            terrain_difficulty=0.01 * it,
-                            terms={"track_lin_vel": 0.5 + 0.01 * it, "action_rate": -0.1},
-                            extra={"action_std": 0.5 - 0.01 * it} if contact == "rigid" else None)
+            write_iteration(
+                engine,
+                run_id,
+                it + 1,
+                mean_reward=0.1 * it,
+                mean_episode_length=100.0 + it,
+                steps_per_s=1000.0,
+                iteration_time_s=1.0,
+                reward_curriculum=1.0,
+                terrain_difficulty=0.01 * it,
+                terms={"track_lin_vel": 0.5 + 0.01 * it, "action_rate": -0.1},
+                extra={"action_std": 0.5 - 0.01 * it} if contact == "rigid" else None,
+            )
         for scenario, n in (("slow", 2), ("fast", 1)):
             for index in range(n):
                 fell = (contact, scenario, index) == GAIT_FELL
                 n_steps = 300 if fell else GAIT_STEPS
                 joints, feet = gait_arrays(contact, n_steps)
-                row = {"run_id": run_id, "scenario": scenario, "index": index, "eval_seed": 1000,
-                       "dt_s": GAIT_DT_S, "duration_s": n_steps * GAIT_DT_S,
-                       "distance_m": 2.0 + index,
-                       "total_energy_j": 50.0 + 10 * index + (5 if contact == "soft" else 0),
-                       "mech_energy_j": 10.0, "mcot": 0.4 + 0.05 * index, "tracking_error": 0.1,
-                       "net_tracking_error": 0.05, "fell": fell, "diverged": False}
+                row = {
+                    "run_id": run_id,
+                    "scenario": scenario,
+                    "index": index,
+                    "eval_seed": 1000,
+                    "dt_s": GAIT_DT_S,
+                    "duration_s": n_steps * GAIT_DT_S,
+                    "distance_m": 2.0 + index,
+                    "total_energy_j": 50.0 + 10 * index + (5 if contact == "soft" else 0),
+                    "mech_energy_j": 10.0,
+                    "mcot": 0.4 + 0.05 * index,
+                    "tracking_error": 0.1,
+                    "net_tracking_error": 0.05,
+                    "fell": fell,
+                    "diverged": False,
+                }
                 store_rollout(engine, row, joints, feet)
     return engine
 

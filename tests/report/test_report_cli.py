@@ -15,11 +15,18 @@ from lunarexp.db import open_db
 TABLES = ("traversal_slow", "traversal_fast", "gait", "seeds", "outliers")
 
 
-@pytest.mark.parametrize(("fmt", "suffix", "marker"), [
-    ("markdown", ".md", "| Absolute joint torque (Nm, per joint)"),  # padded to the longest label
-    ("latex", ".tex", r"\toprule"),
-    ("csv", ".csv", "contact,scenario,metric,n,mean,sd,max"),
-])
+@pytest.mark.parametrize(
+    ("fmt", "suffix", "marker"),
+    [
+        (
+            "markdown",
+            ".md",
+            "| Absolute joint torque (Nm, per joint)",
+        ),  # padded to the longest label
+        ("latex", ".tex", r"\toprule"),
+        ("csv", ".csv", "contact,scenario,metric,n,mean,sd,max"),
+    ],
+)
 def test_each_format_writes_every_table(hand_db, tmp_path, capsys, fmt, suffix, marker):
     out = tmp_path / "out"
     assert main(["--db", hand_db[0], "--format", fmt, "--out", str(out), "--no-plots"]) == 0
@@ -39,8 +46,10 @@ def test_latex_escapes_underscores_and_plus_minus(hand_db, tmp_path):
 
 def test_where_filter_restricts_the_tables(hand_db, tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["--db", hand_db[0], "--out", str(out), "--no-plots",
-                 "--where", "scenario = 'fast'"]) == 0
+    assert (
+        main(["--db", hand_db[0], "--out", str(out), "--no-plots", "--where", "scenario = 'fast'"])
+        == 0
+    )
     assert not (out / "traversal_slow.md").exists()
     assert "(rigid: 2, soft: 2 traversals)" in (out / "traversal_fast.md").read_text()
 
@@ -117,9 +126,19 @@ def test_bad_window_exits_2(hand_db, tmp_path, capsys):
 def test_console_script_runs_as_a_process(hand_db, tmp_path):
     out = tmp_path / "out"
     done = subprocess.run(
-        [sys.executable, "-m", "lunarexp.cli.report", "--db", hand_db[0], "--out", str(out),
-         "--no-plots"],
-        capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "lunarexp.cli.report",
+            "--db",
+            hand_db[0],
+            "--out",
+            str(out),
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert done.returncode == 0, done.stderr
     assert "## Traversal statistics, scenario 'slow'" in done.stdout

@@ -44,11 +44,23 @@ EVALUATIONS = [
     ("S0", SOFT, None, True, "completed", (300, 340)),
     ("S0", RIGID, ["contact=rigid"], False, "completed", (180, 200)),
     ("S0", {**SOFT, "zeta": 1e6}, ["contact.zeta=1e6"], False, "completed", (400, 420)),
-    ("S0", {"name": "soft_report", "kind": "rft", "zeta": 2.15e7}, ["contact=soft_report"],
-     False, "completed", (500, 520)),
+    (
+        "S0",
+        {"name": "soft_report", "kind": "rft", "zeta": 2.15e7},
+        ["contact=soft_report"],
+        False,
+        "completed",
+        (500, 520),
+    ),
     ("S0", RIGID, ["contact=rigid", "scale.eval_traversals=2"], False, "failed", (9, 9)),
-    ("S0", {"name": "rft3d", "kind": "rft3d", "zeta": 5.95e5}, ["contact=rft3d"], False,
-     "completed", (600, 640)),
+    (
+        "S0",
+        {"name": "rft3d", "kind": "rft3d", "zeta": 5.95e5},
+        ["contact=rft3d"],
+        False,
+        "completed",
+        (600, 640),
+    ),
 ]
 
 
@@ -57,27 +69,63 @@ def build_cross_db(url: str):
     with engine.begin() as conn:
         runs = {}
         for key, contact, seed in (("R0", RIGID, 0), ("R1", RIGID, 1), ("S0", SOFT, 0)):
-            runs[key] = conn.execute(insert(Run.__table__).returning(Run.__table__.c.id), [{
-                "config_hash": key, "contact": contact["name"], "seed": seed,
-                "status": "completed", "config": _config(contact)}]).scalar_one()
+            runs[key] = conn.execute(
+                insert(Run.__table__).returning(Run.__table__.c.id),
+                [
+                    {
+                        "config_hash": key,
+                        "contact": contact["name"],
+                        "seed": seed,
+                        "status": "completed",
+                        "config": _config(contact),
+                    }
+                ],
+            ).scalar_one()
         for n, (key, contact, overrides, home, status, energies) in enumerate(EVALUATIONS):
-            eid = conn.execute(insert(Evaluation.__table__).returning(Evaluation.__table__.c.id),
-                               [{"policy_run_id": runs[key], "eval_config": _config(contact),
-                                 "eval_config_hash": f"h{n}", "contact": contact["name"],
-                                 "home": home, "overrides": overrides,
-                                 "status": status}]).scalar_one()
+            eid = conn.execute(
+                insert(Evaluation.__table__).returning(Evaluation.__table__.c.id),
+                [
+                    {
+                        "policy_run_id": runs[key],
+                        "eval_config": _config(contact),
+                        "eval_config_hash": f"h{n}",
+                        "contact": contact["name"],
+                        "home": home,
+                        "overrides": overrides,
+                        "status": status,
+                    }
+                ],
+            ).scalar_one()
             for index, energy in enumerate(energies):
-                rid = conn.execute(insert(Rollout.__table__).returning(Rollout.__table__.c.id), [{
-                    "run_id": runs[key], "evaluation_id": eid, "scenario": "slow",
-                    "index": index, "dt_s": 0.02, "duration_s": 0.02,
-                    "total_energy_j": float(energy), "mcot": energy / 100.0,
-                    "net_tracking_error": 0.1 * (index + 1),
-                    "fell": key == "R1" and home and index == 1}]).scalar_one()
+                rid = conn.execute(
+                    insert(Rollout.__table__).returning(Rollout.__table__.c.id),
+                    [
+                        {
+                            "run_id": runs[key],
+                            "evaluation_id": eid,
+                            "scenario": "slow",
+                            "index": index,
+                            "dt_s": 0.02,
+                            "duration_s": 0.02,
+                            "total_energy_j": float(energy),
+                            "mcot": energy / 100.0,
+                            "net_tracking_error": 0.1 * (index + 1),
+                            "fell": key == "R1" and home and index == 1,
+                        }
+                    ],
+                ).scalar_one()
                 if contact["kind"] != "rigid":
-                    conn.execute(insert(FootSample.__table__), [
-                        {"rollout_id": rid, "step": 0, "foot": foot, "sinkage_m": depth}
-                        for foot, depth in (("fl_foot", 0.01), ("fr_foot", 0.03),
-                                            ("rl_foot", 0.0))])
+                    conn.execute(
+                        insert(FootSample.__table__),
+                        [
+                            {"rollout_id": rid, "step": 0, "foot": foot, "sinkage_m": depth}
+                            for foot, depth in (
+                                ("fl_foot", 0.01),
+                                ("fr_foot", 0.03),
+                                ("rl_foot", 0.0),
+                            )
+                        ],
+                    )
     return engine, runs
 
 
@@ -91,8 +139,11 @@ def cross_db(tmp_path):
 
 def _cell(table, trained, evaluated, metric="total_energy_j"):
     data = table.data
-    row = data[(data["trained_on"] == trained) & (data["evaluated_on"] == evaluated)
-               & (data["metric"] == metric)]
+    row = data[
+        (data["trained_on"] == trained)
+        & (data["evaluated_on"] == evaluated)
+        & (data["metric"] == metric)
+    ]
     assert len(row) == 1
     return row.iloc[0]
 
@@ -104,14 +155,16 @@ def test_matrix_cells_are_means_over_seeds_with_t_intervals(cross_db):
     # 130 +- 12.706 x 20 = [-124.1, 384.1]. The friction-0.6 evaluation is not a cell.
     c = _cell(table, "rigid", "rigid")
     assert (c["policies"], c["mean"], c["interval_over"]) == (2, 130.0, "seeds")
-    assert (c["ci_low"], c["ci_high"]) == pytest.approx((130 - T_975_1DF * 20,
-                                                         130 + T_975_1DF * 20))
+    assert (c["ci_low"], c["ci_high"]) == pytest.approx(
+        (130 - T_975_1DF * 20, 130 + T_975_1DF * 20)
+    )
     # Rigid on soft: 215 and 260, mean 237.5; against home, per policy +105 and +110:
     # mean 107.5, sd 3.536, se 2.5: 107.5 +- 31.77.
     c = _cell(table, "rigid", "soft")
     assert c["mean"] == 237.5 and c["diff"] == pytest.approx(107.5)
-    assert (c["diff_low"], c["diff_high"]) == pytest.approx((107.5 - T_975_1DF * 2.5,
-                                                             107.5 + T_975_1DF * 2.5))
+    assert (c["diff_low"], c["diff_high"]) == pytest.approx(
+        (107.5 - T_975_1DF * 2.5, 107.5 + T_975_1DF * 2.5)
+    )
     # Falls on rigid: R0 0 of 2, R1 1 of 2: mean 0.25.
     assert _cell(table, "rigid", "rigid", "fell")["mean"] == 0.25
 
@@ -123,11 +176,14 @@ def test_one_policy_cells_take_their_interval_over_paired_traversals(cross_db):
     c = _cell(table, "soft", "rigid")
     assert (c["mean"], c["interval_over"], c["diff_over"]) == (190.0, "trav.", "trav.")
     assert (c["diff"], c["diff_low"], c["diff_high"]) == pytest.approx(
-        (-130.0, -130 - T_975_1DF * 10, -130 + T_975_1DF * 10))
+        (-130.0, -130 - T_975_1DF * 10, -130 + T_975_1DF * 10)
+    )
     # Ground-only overrides are cells: soft_report is a column; the zeta override is not.
     assert set(table.data["evaluated_on"]) == {"rigid", "soft", "soft_report", "rft3d"}
-    assert table.display.loc[("soft", "Total energy (J, per traversal)"),
-                             "on rigid - home"] == "-130 [-257, -2.94] trav."
+    assert (
+        table.display.loc[("soft", "Total energy (J, per traversal)"), "on rigid - home"]
+        == "-130 [-257, -2.94] trav."
+    )
     assert table.notes and "trav." in table.notes[0]
 
 
@@ -145,8 +201,7 @@ def test_zeta_points_follow_each_policy_with_presets_named(cross_db):
     assert data.loc["run 1: rigid, seed 0", "total_energy_j"].to_dict() == {2.08e5: 215.0}
     # 3D-RFT's zeta is another quantity (xi_n): its point is a line of its own, never
     # joined to the policy's Li-RFT points.
-    assert data.loc["run 3: soft, seed 0, on rft3d", "total_energy_j"].to_dict() == {
-        5.95e5: 620.0}
+    assert data.loc["run 3: soft, seed 0, on rft3d", "total_energy_j"].to_dict() == {5.95e5: 620.0}
     assert len(data) == 6 and figure.kind == "zeta"
     assert all(ax.get_xscale() == "log" for ax in figure.figure.axes)
 
@@ -156,8 +211,12 @@ def test_cli_matrix_and_zeta_print_and_write_their_tables(cross_db, tmp_path, ca
     assert main(["--db", cross_db[0], "--out", str(out), "--matrix", "--zeta"]) == 0
     printed = capsys.readouterr().out
     assert "Transfer matrix, scenario 'slow'" in printed and "Soil sensitivity" in printed
-    assert sorted(p.name for p in out.iterdir()) == ["transfer_slow.md", "transfer_slow.png",
-                                                     "zeta_slow.md", "zeta_slow.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "transfer_slow.md",
+        "transfer_slow.png",
+        "zeta_slow.md",
+        "zeta_slow.png",
+    ]
 
 
 def test_cli_matrix_on_a_record_without_rollouts_has_nothing_to_report(tmp_path, capsys):
@@ -165,8 +224,6 @@ def test_cli_matrix_on_a_record_without_rollouts_has_nothing_to_report(tmp_path,
     open_db(url).dispose()
     assert main(["--db", url, "--out", str(tmp_path / "o"), "--matrix"]) == 1
     assert "nothing to report" in capsys.readouterr().err
-
-
 
 
 @pytest.mark.postgres

@@ -20,15 +20,28 @@ def _script(name: str) -> str:
 def test_smoke_sweep_then_report(tmp_path):
     url = f"sqlite:///{tmp_path / 'smoke.db'}"
     sweep = subprocess.run(
-        [_script("lunarexp"), "-m", "contact=rigid,soft", "seed=0", "runtime.progress=false",
-         f"db.url={url}", f"results_dir={tmp_path / 'results'}"],
-        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+        [
+            _script("lunarexp"),
+            "-m",
+            "contact=rigid,soft",
+            "seed=0",
+            "runtime.progress=false",
+            f"db.url={url}",
+            f"results_dir={tmp_path / 'results'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
     )
     assert sweep.returncode == 0, sweep.stderr[-3000:]
     out = tmp_path / "report"
     report = subprocess.run(
         [_script("lunarexp-report"), "--db", url, "--out", str(out)],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
     )
     assert report.returncode == 0, report.stderr[-3000:]
     assert "Absolute joint torque (Nm, per joint)" in report.stdout

@@ -24,8 +24,13 @@ SOFT = {"name": "soft", "kind": "rft", "zeta": 2.08e5}
 
 def config(contact: dict, seed: int, scale: str = "quick", **groups) -> dict:
     """A stored config with the groups the tests vary (terrain, reward, ...)."""
-    return {"seed": seed, "contact": dict(contact), "scale": {"name": scale},
-            "terrain": {"name": "perlin_gentle"}, **groups}
+    return {
+        "seed": seed,
+        "contact": dict(contact),
+        "scale": {"name": scale},
+        "terrain": {"name": "perlin_gentle"},
+        **groups,
+    }
 
 
 TWO_SCALES = [
@@ -71,18 +76,21 @@ def test_config_filter_selects_one_family_and_the_tables_name_it(record_of, tmp_
     assert main(["--db", url, "--out", str(out), "--no-plots", "--config", "scale.name=smoke"]) == 0
     text = (out / "traversal_slow.md").read_text()
     assert "(rigid: 1, soft: 1 traversals)" in text and "scale 'smoke'" in text
-    assert sorted(cross_rollouts(engine, parse_filter(None, ["scale.name=smoke"]))["run_id"]
-                  .unique()) == [3, 4]
+    assert sorted(
+        cross_rollouts(engine, parse_filter(None, ["scale.name=smoke"]))["run_id"].unique()
+    ) == [3, 4]
 
 
 def test_terrain_and_reward_weights_are_other_families_and_their_filters_select_them(record_of):
     weights = {"scales": {"track_lin_vel": 1.0}}
-    url, engine = record_of([
-        ("rigid", 0, config(RIGID, 0, reward=weights), [1.0]),
-        ("soft", 0, config(SOFT, 0, reward=weights), [2.0]),
-        ("rigid", 0, config(RIGID, 0, terrain={"name": "flat"}, reward=weights), [3.0]),
-        ("rigid", 0, config(RIGID, 0, reward={"scales": {"track_lin_vel": 0.5}}), [4.0]),
-    ])
+    url, engine = record_of(
+        [
+            ("rigid", 0, config(RIGID, 0, reward=weights), [1.0]),
+            ("soft", 0, config(SOFT, 0, reward=weights), [2.0]),
+            ("rigid", 0, config(RIGID, 0, terrain={"name": "flat"}, reward=weights), [3.0]),
+            ("rigid", 0, config(RIGID, 0, reward={"scales": {"track_lin_vel": 0.5}}), [4.0]),
+        ]
+    )
     with pytest.raises(MixedExperiments) as refused:
         build_report(engine)
     message = str(refused.value)
@@ -92,28 +100,33 @@ def test_terrain_and_reward_weights_are_other_families_and_their_filters_select_
     assert f"{pair} (2 runs)" in message
     assert "--config terrain.name=flat (1 run)" in message
     assert "--config reward.scales.track_lin_vel=0.5 (1 run)" in message
-    report = build_report(engine, parse_filter(None, ["terrain.name=perlin_gentle",
-                                                      "reward.scales.track_lin_vel=1.0"]))
+    report = build_report(
+        engine,
+        parse_filter(None, ["terrain.name=perlin_gentle", "reward.scales.track_lin_vel=1.0"]),
+    )
     assert sorted(report.rollouts["run_id"].unique()) == [1, 2]
 
 
 def test_a_zeta_variant_is_an_arm_of_its_own_beside_the_shared_rigid_twin(record_of):
     variant = {**SOFT, "zeta": 2.15e7}
-    _, engine = record_of([
-        ("rigid", 0, config(RIGID, 0), [1.0, 3.0]),
-        ("rigid", 1, config(RIGID, 1), [3.0, 5.0]),
-        ("soft", 0, config(SOFT, 0), [0.0, 2.0]),
-        ("soft", 1, config(SOFT, 1), [2.0, 4.0]),
-        ("soft", 0, config(variant, 0), [6.0, 6.0]),
-    ])
+    _, engine = record_of(
+        [
+            ("rigid", 0, config(RIGID, 0), [1.0, 3.0]),
+            ("rigid", 1, config(RIGID, 1), [3.0, 5.0]),
+            ("soft", 0, config(SOFT, 0), [0.0, 2.0]),
+            ("soft", 1, config(SOFT, 1), [2.0, 4.0]),
+            ("soft", 0, config(variant, 0), [6.0, 6.0]),
+        ]
+    )
     report = build_report(engine, gait=False)
     base, other = "soft [contact.zeta=208000]", "soft [contact.zeta=2.15e+07]"
     assert set(report.rollouts["contact"]) == {"rigid", base, other}
     title = _table(report, "traversal_slow").title
     assert all(f"{arm}: {n}" in title for arm, n in (("rigid", 4), (base, 4), (other, 2)))
     seeds = _table(report, "seeds").data
-    distance = seeds[(seeds["metric"] == "distance_m") & seeds["n_seeds"].notna()
-                     ].set_index("contact")
+    distance = seeds[(seeds["metric"] == "distance_m") & seeds["n_seeds"].notna()].set_index(
+        "contact"
+    )
     # Per-run means: base 1 (seed 0) and 3 (seed 1); pooled with the variant's 6 it would
     # have been 3.33 over "3 seeds" with seed 0 twice.
     assert distance.loc[base, "n_seeds"] == 2 and distance.loc[base, "mean"] == pytest.approx(2.0)
@@ -126,11 +139,16 @@ def test_a_zeta_variant_is_an_arm_of_its_own_beside_the_shared_rigid_twin(record
 def test_the_rigid_control_is_an_arm_beside_its_twin_which_stays_the_reference(record_of):
     # The control trains the soil phase (900 iterations, read only by a soil phase) on
     # rigid ground from its twin, run 1.
-    control = (config(RIGID, 0, curriculum={"soil_phase_on_rigid": True})
-               | {"scale": {"name": "quick", "soft_iterations": 900}})
-    _, engine = record_of([("rigid", 0, config(RIGID, 0), [1.0]),
-                           ("rigid", 0, control, [2.0]),
-                           ("soft", 0, config(SOFT, 0), [3.0])])
+    control = config(RIGID, 0, curriculum={"soil_phase_on_rigid": True}) | {
+        "scale": {"name": "quick", "soft_iterations": 900}
+    }
+    _, engine = record_of(
+        [
+            ("rigid", 0, config(RIGID, 0), [1.0]),
+            ("rigid", 0, control, [2.0]),
+            ("soft", 0, config(SOFT, 0), [3.0]),
+        ]
+    )
     report = build_report(engine, gait=False)
     arm = "rigid [curriculum.soil_phase_on_rigid=true]"
     assert sorted(report.rollouts["contact"]) == ["rigid", arm, "soft"]
@@ -140,9 +158,13 @@ def test_the_rigid_control_is_an_arm_beside_its_twin_which_stays_the_reference(r
 
 def test_two_rigid_experiments_in_a_family_leave_no_reference_and_say_so(record_of):
     grippy = {**RIGID, "friction": {"static_range": [0.8, 1.0]}}
-    _, engine = record_of([("rigid", 0, config(RIGID, 0), [1.0]),
-                           ("rigid", 0, config(grippy, 0), [2.0]),
-                           ("soft", 0, config(SOFT, 0), [3.0])])
+    _, engine = record_of(
+        [
+            ("rigid", 0, config(RIGID, 0), [1.0]),
+            ("rigid", 0, config(grippy, 0), [2.0]),
+            ("soft", 0, config(SOFT, 0), [3.0]),
+        ]
+    )
     report = build_report(engine, gait=False)
     seeds = _table(report, "seeds")
     assert not [c for c in seeds.display.columns if c.startswith("rigid - ")]
@@ -153,14 +175,24 @@ def test_two_rigid_experiments_in_a_family_leave_no_reference_and_say_so(record_
 def test_a_seed_run_twice_counts_once_the_newest(record_of):
     # Runs 1 and 2: one rigid experiment with seed 0 (the transfer iteration is read by a
     # granular run alone), so only run 2, the newest, counts.
-    _, engine = record_of([
-        ("rigid", 0, config(RIGID, 0) | {"scale": {"name": "quick", "transfer_iteration": 300}},
-         [1.0, 3.0]),
-        ("rigid", 0, config(RIGID, 0) | {"scale": {"name": "quick", "transfer_iteration": 600}},
-         [5.0, 7.0]),
-        ("rigid", 1, config(RIGID, 1), [2.0, 4.0]),
-        ("soft", 0, config(SOFT, 0), [2.0, 2.0]),
-    ])
+    _, engine = record_of(
+        [
+            (
+                "rigid",
+                0,
+                config(RIGID, 0) | {"scale": {"name": "quick", "transfer_iteration": 300}},
+                [1.0, 3.0],
+            ),
+            (
+                "rigid",
+                0,
+                config(RIGID, 0) | {"scale": {"name": "quick", "transfer_iteration": 600}},
+                [5.0, 7.0],
+            ),
+            ("rigid", 1, config(RIGID, 1), [2.0, 4.0]),
+            ("soft", 0, config(SOFT, 0), [2.0, 2.0]),
+        ]
+    )
     report = build_report(engine, gait=False)
     assert sorted(report.rollouts["run_id"].unique()) == [2, 3, 4]
     assert "(rigid: 4, soft: 2 traversals)" in _table(report, "traversal_slow").title
@@ -173,15 +205,20 @@ def test_a_seed_run_twice_counts_once_the_newest(record_of):
 
 
 def test_smoke_runs_are_never_set_beside_the_publication(record_of, tmp_path, capsys):
-    url, engine = record_of([("rigid", 0, config(RIGID, 0, "smoke"), [1.0, 3.0]),
-                             ("soft", 0, config(SOFT, 0, "smoke"), [2.0, 2.0])])
+    url, engine = record_of(
+        [
+            ("rigid", 0, config(RIGID, 0, "smoke"), [1.0, 3.0]),
+            ("soft", 0, config(SOFT, 0, "smoke"), [2.0, 2.0]),
+        ]
+    )
     report = build_report(engine, gait=False)
     assert published_tables(report) == []
     assert "scale 'smoke'" in report.selection.published_refusal
     (figure,) = distribution_figures(report.rollouts, report.selection.published_refusal)
     assert "Published means are not marked: scale 'smoke'" in figure.caption
-    assert not [line for ax in figure.figure.axes for line in ax.lines
-                if line.get_linestyle() == "--"]
+    assert not [
+        line for ax in figure.figure.axes for line in ax.lines if line.get_linestyle() == "--"
+    ]
 
     assert main(["--db", url, "--out", str(tmp_path / "o"), "--published"]) == 1
     assert "--published: scale 'smoke' is not compared" in capsys.readouterr().err
@@ -192,18 +229,21 @@ def test_smoke_runs_are_never_set_beside_the_publication(record_of, tmp_path, ca
     assert "Contact models rigid, soft; scale &#x27;smoke&#x27;" in page
 
 
-@pytest.mark.parametrize(("source", "stored", "matches"), [
-    ("scale.name=quick", {"scale": {"name": "quick"}}, True),
-    ("scale.name=quick", {"scale": {"name": "smoke"}}, False),
-    ("scale.name=quick", {}, False),
-    ("contact.zeta=2.15e7", {"contact": {"zeta": 21500000.0}}, True),
-    ("scale.iterations=600", {"scale": {"iterations": 600.0}}, True),
-    ("env.cmd_speed_soil_only=true", {"env": {"cmd_speed_soil_only": True}}, True),
-    ("env.cmd_speed_soil_only=true", {"env": {"cmd_speed_soil_only": 1}}, False),
-    ("terrain.name!=flat", {}, True),
-    ("terrain.name!=flat", {"terrain": {"name": "flat"}}, False),
-    ("scale.soft_iterations=null", {"scale": {"soft_iterations": None}}, True),
-])
+@pytest.mark.parametrize(
+    ("source", "stored", "matches"),
+    [
+        ("scale.name=quick", {"scale": {"name": "quick"}}, True),
+        ("scale.name=quick", {"scale": {"name": "smoke"}}, False),
+        ("scale.name=quick", {}, False),
+        ("contact.zeta=2.15e7", {"contact": {"zeta": 21500000.0}}, True),
+        ("scale.iterations=600", {"scale": {"iterations": 600.0}}, True),
+        ("env.cmd_speed_soil_only=true", {"env": {"cmd_speed_soil_only": True}}, True),
+        ("env.cmd_speed_soil_only=true", {"env": {"cmd_speed_soil_only": 1}}, False),
+        ("terrain.name!=flat", {}, True),
+        ("terrain.name!=flat", {"terrain": {"name": "flat"}}, False),
+        ("scale.soft_iterations=null", {"scale": {"soft_iterations": None}}, True),
+    ],
+)
 def test_config_condition_compares_decoded_values(source, stored, matches):
     assert parse_config_match(source).matches(stored) is matches
 
@@ -214,8 +254,9 @@ def test_config_condition_text_reads_back_as_itself(value):
     assert parse_config_match(match.text) == match
 
 
-@pytest.mark.parametrize("source", ["scale.name", "=quick", "scale name=quick", "scale.name=",
-                                    "scale..name=quick"])
+@pytest.mark.parametrize(
+    "source", ["scale.name", "=quick", "scale name=quick", "scale.name=", "scale..name=quick"]
+)
 def test_malformed_config_condition_is_refused(source, hand_db, tmp_path, capsys):
     with pytest.raises(FilterError, match="--config"):
         parse_config_match(source)
@@ -235,14 +276,18 @@ def test_run_listing_names_family_and_experiment_and_filters_on_config(record_of
 
 # --- the pairing the pipeline makes: a soft run and its rigid twin ---------------------
 
-@pytest.mark.parametrize("overrides", [
-    ["contact=soft", "scale=quick"],
-    ["contact=soft", "scale=medium"],
-    ["contact=soft", "scale=smoke"],
-    ["contact=soft_report", "scale=quick"],
-    ["contact=soft", "scale=quick", "contact.zeta=2.15e7", "scale.soft_iterations=900"],
-    ["contact=rigid", "scale=quick", "curriculum.soil_phase_on_rigid=true"],
-])
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["contact=soft", "scale=quick"],
+        ["contact=soft", "scale=medium"],
+        ["contact=soft", "scale=smoke"],
+        ["contact=soft_report", "scale=quick"],
+        ["contact=soft", "scale=quick", "contact.zeta=2.15e7", "scale.soft_iterations=900"],
+        ["contact=rigid", "scale=quick", "curriculum.soil_phase_on_rigid=true"],
+    ],
+)
 def test_a_soil_phase_config_and_its_rigid_twin_are_one_family_of_two_arms(overrides):
     from lunarexp.config import compose, to_container
     from lunarexp.pipeline import twin_config

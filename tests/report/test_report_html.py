@@ -23,8 +23,17 @@ GAIT_DB_FIGURES = 10
 GAIT_PAGE_TABLES = 3 + 5
 """gait_db's page: runs, config differences, packages; 2 traversal tables, gait, seeds and
 the published comparison (soft)."""
-GAIT_DB_SECTIONS = ["provenance", "traversals", "gait", "seeds", "published", "outliers",
-                    "traces", "distributions", "training"]
+GAIT_DB_SECTIONS = [
+    "provenance",
+    "traversals",
+    "gait",
+    "seeds",
+    "published",
+    "outliers",
+    "traces",
+    "distributions",
+    "training",
+]
 
 
 class _Page(HTMLParser):
@@ -107,8 +116,13 @@ def _page_with_an_outlier(engine, db_url):
 def test_each_outlier_shows_the_command_that_replays_it(gait_db):
     section = outliers_section(_page_with_an_outlier(gait_db[1], gait_db[0]))
     commands = re.findall(r'<code id="replay-(\d+)">(.*?)</code>', section.body)
-    assert commands == [("105", f"lunarexp-video --db {gait_db[0]} --run 1 --scenario slow "
-                                "--index 4 --out rollout105.mp4")]
+    assert commands == [
+        (
+            "105",
+            f"lunarexp-video --db {gait_db[0]} --run 1 --scenario slow "
+            "--index 4 --out rollout105.mp4",
+        )
+    ]
 
 
 def test_database_password_is_masked_in_the_page(gait_db):
@@ -120,8 +134,16 @@ def test_database_password_is_masked_in_the_page(gait_db):
 
 # --- in a real browser -------------------------------------------------------------------
 
-CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync")
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 
 PROBE = """<script>
 var probeErrors = [];
@@ -152,14 +174,17 @@ def _chromium(tmp_path, *args: str) -> subprocess.CompletedProcess:
     if binary is None:
         pytest.skip("chromium is not installed (bash .ci/chromium.sh installs Debian's package)")
     profile = f"--user-data-dir={tmp_path / 'chromium-profile'}"
-    return subprocess.run([binary, *CHROMIUM_FLAGS, profile, *args],
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [binary, *CHROMIUM_FLAGS, profile, *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_page_renders_in_headless_chromium(gait_page, tmp_path):
     probed = tmp_path / "probed.html"
-    probed.write_text(gait_page.read_text(encoding="utf-8").replace("<head>", "<head>" + PROBE, 1),
-                      encoding="utf-8")
+    probed.write_text(
+        gait_page.read_text(encoding="utf-8").replace("<head>", "<head>" + PROBE, 1),
+        encoding="utf-8",
+    )
     dom = _chromium(tmp_path, "--dump-dom", probed.as_uri())
     assert dom.returncode == 0, dom.stderr[-2000:]
     probe = re.search(r'<div id="probe"([^>]*)>', dom.stdout)
@@ -170,8 +195,9 @@ def test_page_renders_in_headless_chromium(gait_page, tmp_path):
     assert int(found["tables"]) == GAIT_PAGE_TABLES
 
     shot = tmp_path / "page.png"
-    done = _chromium(tmp_path, f"--screenshot={shot}", "--window-size=1400,3000",
-                     gait_page.as_uri())
+    done = _chromium(
+        tmp_path, f"--screenshot={shot}", "--window-size=1400,3000", gait_page.as_uri()
+    )
     assert done.returncode == 0 and shot.is_file(), done.stderr[-2000:]
     pixels = imread(shot)[..., :3]
     assert pixels.shape[:2] == (3000, 1400)

@@ -26,8 +26,9 @@ def test_postgres_config_filter_and_experiments_equal_sqlite(hand_db, pg_hand_db
     flt = parse_filter("NOT fell", ["scale.name=quick", "contact.name!=soft_report"])
     on_pg, on_sqlite = build_report(pg_hand_db[1], flt), build_report(hand_db[1], flt)
     assert set(on_sqlite.rollouts["contact"]) == {"rigid", "soft"}
-    pd.testing.assert_frame_equal(on_pg.selection.runs.drop(columns="config"),
-                                  on_sqlite.selection.runs.drop(columns="config"))
+    pd.testing.assert_frame_equal(
+        on_pg.selection.runs.drop(columns="config"), on_sqlite.selection.runs.drop(columns="config")
+    )
     for a, b in zip(on_pg.tables, on_sqlite.tables, strict=True):
         assert a.notes == b.notes
         pd.testing.assert_frame_equal(a.display, b.display)

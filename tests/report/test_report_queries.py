@@ -21,19 +21,32 @@ from lunarexp.report.tables import welch_interval
 @pytest.mark.parametrize(
     ("where", "sql", "params"),
     [
-        ("seed < 3 AND scenario = 'slow'", '(r."seed" < :w0 AND ro."scenario" = :w1)',
-         {"w0": 3, "w1": "slow"}),
-        ("contact IN ('rigid', 'soft') OR NOT fell",
-         '(r."contact" IN (:w0, :w1) OR NOT ro."fell" = :w2)',
-         {"w0": "rigid", "w1": "soft", "w2": True}),
-        ('"index" >= -1.5 and runs.id <> 2', '(ro."index" >= :w0 AND r."id" <> :w1)',
-         {"w0": -1.5, "w1": 2}),
-        ("(seed = 0 OR seed == 1) AND mcot IS NOT NULL",
-         '((r."seed" = :w0 OR r."seed" = :w1) AND ro."mcot" IS NOT NULL)',
-         {"w0": 0, "w1": 1}),
+        (
+            "seed < 3 AND scenario = 'slow'",
+            '(r."seed" < :w0 AND ro."scenario" = :w1)',
+            {"w0": 3, "w1": "slow"},
+        ),
+        (
+            "contact IN ('rigid', 'soft') OR NOT fell",
+            '(r."contact" IN (:w0, :w1) OR NOT ro."fell" = :w2)',
+            {"w0": "rigid", "w1": "soft", "w2": True},
+        ),
+        (
+            '"index" >= -1.5 and runs.id <> 2',
+            '(ro."index" >= :w0 AND r."id" <> :w1)',
+            {"w0": -1.5, "w1": 2},
+        ),
+        (
+            "(seed = 0 OR seed == 1) AND mcot IS NOT NULL",
+            '((r."seed" = :w0 OR r."seed" = :w1) AND ro."mcot" IS NOT NULL)',
+            {"w0": 0, "w1": 1},
+        ),
         ("contact = 'it''s'", '(r."contact" = :w0)', {"w0": "it's"}),
-        ("rollouts.created_at > '2020-01-01' AND seed NOT IN (4)",
-         '(ro."created_at" > :w0 AND r."seed" NOT IN (:w1))', {"w0": "2020-01-01", "w1": 4}),
+        (
+            "rollouts.created_at > '2020-01-01' AND seed NOT IN (4)",
+            '(ro."created_at" > :w0 AND r."seed" NOT IN (:w1))',
+            {"w0": "2020-01-01", "w1": 4},
+        ),
     ],
 )
 def test_filter_accepts_whitelisted_sql_and_binds_literals(where, sql, params):
@@ -69,8 +82,9 @@ def test_filter_selects_the_same_rollouts_as_pandas(hand_db):
     with engine.connect() as conn:
         everything = select_rollouts(conn)
         chosen = select_rollouts(conn, parse_filter("seed < 1 AND scenario = 'slow' AND NOT fell"))
-    expected = everything[(everything["seed"] < 1) & (everything["scenario"] == "slow")
-                          & ~everything["fell"]]
+    expected = everything[
+        (everything["seed"] < 1) & (everything["scenario"] == "slow") & ~everything["fell"]
+    ]
     assert chosen["rollout_id"].tolist() == expected["rollout_id"].tolist()
     assert len(chosen) == 6  # rigid, soft and soft_report seed 0, 2 slow traversals each
 
@@ -80,32 +94,50 @@ def test_sql_statistics_equal_pandas_over_raw_rows(random_db):
     where = "seed <= 1 OR contact = 'soft'"
     report = build_report(engine, where, gait=False)
     with engine.connect() as conn:
-        raw = pd.read_sql(text(
-            "SELECT js.*, r.contact, r.seed, ro.scenario FROM joint_samples js "
-            "JOIN rollouts ro ON ro.id = js.rollout_id JOIN runs r ON r.id = ro.run_id"), conn)
-        rollouts = pd.read_sql(text("SELECT ro.*, r.contact, r.seed FROM rollouts ro "
-                                    "JOIN runs r ON r.id = ro.run_id"), conn)
+        raw = pd.read_sql(
+            text(
+                "SELECT js.*, r.contact, r.seed, ro.scenario FROM joint_samples js "
+                "JOIN rollouts ro ON ro.id = js.rollout_id JOIN runs r ON r.id = ro.run_id"
+            ),
+            conn,
+        )
+        rollouts = pd.read_sql(
+            text("SELECT ro.*, r.contact, r.seed FROM rollouts ro JOIN runs r ON r.id = ro.run_id"),
+            conn,
+        )
     raw = raw[(raw["seed"] <= 1) | (raw["contact"] == "soft")]
     rollouts = rollouts[(rollouts["seed"] <= 1) | (rollouts["contact"] == "soft")]
     raw["abs_torque"] = raw["torque_nm"].abs()
-    per_step = raw.groupby(["contact", "scenario", "rollout_id", "step"]).agg(
-        mech_power=("power_mech_w", "sum"),
-        total_power=("power_mech_w", lambda s: (s + raw.loc[s.index, "power_loss_w"]).sum()),
-    ).reset_index()
-    sources = {"abs_torque": raw, "power_loss": raw.rename(columns={"power_loss_w": "power_loss"}),
-               "mech_power": per_step, "total_power": per_step,
-               "distance_m": rollouts, "total_energy_j": rollouts, "mcot": rollouts}
+    per_step = (
+        raw.groupby(["contact", "scenario", "rollout_id", "step"])
+        .agg(
+            mech_power=("power_mech_w", "sum"),
+            total_power=("power_mech_w", lambda s: (s + raw.loc[s.index, "power_loss_w"]).sum()),
+        )
+        .reset_index()
+    )
+    sources = {
+        "abs_torque": raw,
+        "power_loss": raw.rename(columns={"power_loss_w": "power_loss"}),
+        "mech_power": per_step,
+        "total_power": per_step,
+        "distance_m": rollouts,
+        "total_energy_j": rollouts,
+        "mcot": rollouts,
+    }
     checked = 0
     for t in report.tables[:2]:
         for _, row in t.data.iterrows():
             if row["metric"] not in sources:
                 continue
             frame = sources[row["metric"]]
-            values = frame[(frame["contact"] == row["contact"])
-                           & (frame["scenario"] == row["scenario"])][row["metric"]]
+            values = frame[
+                (frame["contact"] == row["contact"]) & (frame["scenario"] == row["scenario"])
+            ][row["metric"]]
             values = values.dropna()
             assert (row["n"], row["mean"], row["sd"], row["max"]) == pytest.approx(
-                (len(values), values.mean(), values.std(ddof=1), values.max()), rel=1e-9)
+                (len(values), values.mean(), values.std(ddof=1), values.max()), rel=1e-9
+            )
             checked += 1
     assert checked == 2 * 2 * len(sources)
 

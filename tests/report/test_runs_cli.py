@@ -34,15 +34,21 @@ def test_json_gives_wall_time_from_start_to_finish(gait_db, capsys):
     url, engine = gait_db
     start = datetime(2026, 1, 2, 3, 4, 5, tzinfo=UTC)
     with engine.begin() as conn:
-        conn.execute(update(Run).where(Run.id == 1).values(
-            started_at=start, finished_at=start + timedelta(minutes=13, seconds=4)))
+        conn.execute(
+            update(Run)
+            .where(Run.id == 1)
+            .values(started_at=start, finished_at=start + timedelta(minutes=13, seconds=4))
+        )
     assert main(["--db", url, "--format", "json"]) == 0
     runs = {r["id"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
     assert runs[1]["wall_time_s"] == 784.0
     assert runs[2]["wall_time_s"] is None  # never started
     assert runs[3]["error"] == "RuntimeError: simulation diverged"
-    assert (runs[2]["parent_run_id"], runs[2]["iterations_done"],
-            runs[2]["iterations_planned"]) == (1, 20, 20)
+    assert (
+        runs[2]["parent_run_id"],
+        runs[2]["iterations_done"],
+        runs[2]["iterations_planned"],
+    ) == (1, 20, 20)
 
     assert main(["--db", url]) == 0
     assert "13:04" in capsys.readouterr().out
@@ -53,8 +59,11 @@ def test_planned_iterations_of_a_soft_run_are_its_soil_phases(gait_db, capsys):
     both = {"seed": 0, "scale": {"name": "quick", "iterations": 20, "soft_iterations": 12}}
     with engine.begin() as conn:
         for run_id, name, kind in ((1, "rigid", "mujoco"), (2, "soft", "rft")):
-            conn.execute(update(Run).where(Run.id == run_id).values(
-                config={**both, "contact": {"name": name, "kind": kind}}))
+            conn.execute(
+                update(Run)
+                .where(Run.id == run_id)
+                .values(config={**both, "contact": {"name": name, "kind": kind}})
+            )
     assert main(["--db", url, "--format", "json"]) == 0
     runs = {r["id"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
     assert (runs[1]["iterations_planned"], runs[2]["iterations_planned"]) == (20, 12)
@@ -94,9 +103,12 @@ def test_missing_database_file_exits_2_and_creates_nothing(tmp_path, capsys):
 
 
 def test_console_script_runs_as_a_process(gait_db):
-    done = subprocess.run([sys.executable, "-m", "lunarexp.cli.runs", "--db", gait_db[0],
-                           "--format", "json"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "lunarexp.cli.runs", "--db", gait_db[0], "--format", "json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr
     assert len(json.loads(done.stdout)["runs"]) == 3
 
@@ -112,8 +124,14 @@ def test_postgres_listing_matches_sqlite(gait_db, pg_gait_db, capsys):
 
 
 def test_machine_label_names_cpu_vector_set_and_cores_and_nothing_for_old_runs():
-    assert machine_label({"cpu": "AMD EPYC", "cpus": 2, "torch_cpu_capability": "AVX512",
-                          "platform": "Linux"}) == "AMD EPYC (AVX512, 2 CPUs)"
-    assert machine_label({"cpu": None, "cpus": 16, "torch_cpu_capability": None}) == \
-        "unknown CPU (16 CPUs)"
-    assert machine_label({}) == ""   # a run recorded before schema 6
+    assert (
+        machine_label(
+            {"cpu": "AMD EPYC", "cpus": 2, "torch_cpu_capability": "AVX512", "platform": "Linux"}
+        )
+        == "AMD EPYC (AVX512, 2 CPUs)"
+    )
+    assert (
+        machine_label({"cpu": None, "cpus": 16, "torch_cpu_capability": None})
+        == "unknown CPU (16 CPUs)"
+    )
+    assert machine_label({}) == ""  # a run recorded before schema 6

@@ -15,8 +15,11 @@ DT = 0.02  # 50 Hz control period (report)
 
 
 def reward_cfg(weights, smoothing=(), scale_by_dt=True, params=None):
-    return OmegaConf.create(dict(weights=weights, smoothing=list(smoothing), params=params or {},
-                                 scale_by_dt=scale_by_dt))
+    return OmegaConf.create(
+        dict(
+            weights=weights, smoothing=list(smoothing), params=params or {}, scale_by_dt=scale_by_dt
+        )
+    )
 
 
 def moving_snapshot():
@@ -41,8 +44,9 @@ def test_without_dt_scaling_the_weight_multiplies_the_term_alone():
 
 
 def test_curriculum_factor_scales_only_the_smoothing_group():
-    m = RewardManager(reward_cfg({"action_rate": -0.08, "ang_vel_xy": 2.0},
-                                 smoothing=["action_rate"]), DT)
+    m = RewardManager(
+        reward_cfg({"action_rate": -0.08, "ang_vel_xy": 2.0}, smoothing=["action_rate"]), DT
+    )
     m.curriculum_factor = 0.25
     total, parts = m.compute(moving_snapshot())
     np.testing.assert_allclose(parts["action_rate"], [-1.2e-3] * 2, rtol=1e-12)  # x 0.25
@@ -60,8 +64,9 @@ def test_zero_weight_terms_are_not_computed():
     assert np.isfinite(total).all()
 
 
-@pytest.mark.parametrize("weights, smoothing", [({"bogus": 1.0}, []),
-                                                ({"action_rate": 1.0}, ["not_a_term"])])
+@pytest.mark.parametrize(
+    "weights, smoothing", [({"bogus": 1.0}, []), ({"action_rate": 1.0}, ["not_a_term"])]
+)
 def test_unknown_term_names_are_rejected(weights, smoothing):
     with pytest.raises(KeyError, match="bogus|not_a_term"):
         RewardManager(reward_cfg(weights, smoothing), DT)
@@ -70,10 +75,18 @@ def test_unknown_term_names_are_rejected(weights, smoothing):
 def test_report_preset_builds_every_weighted_term():
     cfg = compose([])
     m = RewardManager(cfg.reward, DT)
-    assert set(m.weights) == {"track_lin_vel", "track_yaw_rate", "flat_orientation",
-                              "joint_limit_violation", "undesired_contact",
-                              "foot_impact_velocity", "joint_torque", "joint_acceleration",
-                              "action_rate", "total_power"}
+    assert set(m.weights) == {
+        "track_lin_vel",
+        "track_yaw_rate",
+        "flat_orientation",
+        "joint_limit_violation",
+        "undesired_contact",
+        "foot_impact_velocity",
+        "joint_torque",
+        "joint_acceleration",
+        "action_rate",
+        "total_power",
+    }
     _, parts = m.compute(snapshot())
     # Level, motionless, zero command: tracking terms at their maximum, every penalty zero.
     np.testing.assert_allclose(parts["track_lin_vel"], [1.0 * DT] * 2)
@@ -88,21 +101,34 @@ def test_term_parameters_come_from_config_over_the_signature_defaults():
     assert term_params_of(track_lin_vel) == {"sigma_sq": 0.25}
     snap = snapshot(cmd=np.array([[0.2, 0.0, 0.0]] * 2))  # standing still: |e|^2 = 0.04
     default = RewardManager(reward_cfg({"track_lin_vel": 1.0}, scale_by_dt=False), DT)
-    narrow = RewardManager(reward_cfg({"track_lin_vel": 1.0}, scale_by_dt=False,
-                                      params={"track_lin_vel": {"sigma_sq": 0.04}}), DT)
+    narrow = RewardManager(
+        reward_cfg(
+            {"track_lin_vel": 1.0}, scale_by_dt=False, params={"track_lin_vel": {"sigma_sq": 0.04}}
+        ),
+        DT,
+    )
     np.testing.assert_allclose(default.compute(snap)[0], [np.exp(-0.16)] * 2, rtol=1e-12)
     np.testing.assert_allclose(narrow.compute(snap)[0], [np.exp(-1.0)] * 2, rtol=1e-12)
 
 
-@pytest.mark.parametrize("override, message", [
-    ("+reward.params.track_lin_vel.width=0.1",
-     "reward.params.track_lin_vel.width: track_lin_vel takes sigma_sq"),
-    ("+reward.params.flat_orientation.k=1",
-     "reward.params.flat_orientation.k: flat_orientation takes no parameters"),
-    ("+reward.params.no_such_term.k=1", "reward.params.no_such_term: unknown reward term"),
-    ("reward.params.track_lin_vel.sigma_sq=0",
-     "reward.params.track_lin_vel.sigma_sq = 0.0: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        (
+            "+reward.params.track_lin_vel.width=0.1",
+            "reward.params.track_lin_vel.width: track_lin_vel takes sigma_sq",
+        ),
+        (
+            "+reward.params.flat_orientation.k=1",
+            "reward.params.flat_orientation.k: flat_orientation takes no parameters",
+        ),
+        ("+reward.params.no_such_term.k=1", "reward.params.no_such_term: unknown reward term"),
+        (
+            "reward.params.track_lin_vel.sigma_sq=0",
+            "reward.params.track_lin_vel.sigma_sq = 0.0: must be > 0",
+        ),
+    ],
+)
 def test_bad_term_parameters_are_refused_at_start_up_naming_the_key(override, message):
     from lunarexp.config import ConfigError
 

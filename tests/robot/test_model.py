@@ -72,8 +72,11 @@ def test_joint_ranges_are_radians_as_configured(default_model):
 
 def _active_limits(model, data):
     """{joint id: signed distance to its limit} of the active joint-limit constraints."""
-    return {int(data.efc_id[i]): float(data.efc_pos[i]) for i in range(data.nefc)
-            if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT}
+    return {
+        int(data.efc_id[i]): float(data.efc_pos[i])
+        for i in range(data.nefc)
+        if data.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+    }
 
 
 def test_default_pose_is_inside_every_joint_range(default_model):
@@ -84,13 +87,17 @@ def test_default_pose_is_inside_every_joint_range(default_model):
     assert _active_limits(model, data) == {}
 
 
-@pytest.mark.parametrize("joint, q_rad, violation_rad", [
-    ("fl_knee", 0.05, 0.05),    # upper limit 0: 0.05 rad beyond
-    ("rr_pitch", 1.65, 0.05),   # upper limit 1.6
-    ("fr_yaw", -0.95, 0.05),    # lower limit -0.9
-])
-def test_joint_limit_constraint_activates_beyond_its_range(default_model, joint, q_rad,
-                                                           violation_rad):
+@pytest.mark.parametrize(
+    "joint, q_rad, violation_rad",
+    [
+        ("fl_knee", 0.05, 0.05),  # upper limit 0: 0.05 rad beyond
+        ("rr_pitch", 1.65, 0.05),  # upper limit 1.6
+        ("fr_yaw", -0.95, 0.05),  # lower limit -0.9
+    ],
+)
+def test_joint_limit_constraint_activates_beyond_its_range(
+    default_model, joint, q_rad, violation_rad
+):
     model, _ = default_model
     data = _keyframe_data(model)
     jid = model.joint(joint).id

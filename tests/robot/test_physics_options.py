@@ -12,8 +12,9 @@ from lunarexp.robot.model import FOOT_NAMES, UNDESIRED_CONTACT_BODIES, build_mod
 
 def model_of(*overrides: str) -> tuple[mujoco.MjModel, object]:
     cfg = compose(list(overrides))
-    model, info = build_model(cfg.robot, cfg.contact.physics_hz, cfg.env.gravity_m_s2,
-                              physics=cfg.physics)
+    model, info = build_model(
+        cfg.robot, cfg.contact.physics_hz, cfg.env.gravity_m_s2, physics=cfg.physics
+    )
     return model, info
 
 
@@ -28,8 +29,12 @@ def test_the_report_physics_preset_is_mujocos_default_options():
 
 
 def test_solver_settings_are_written_to_the_model_options():
-    model, _ = model_of("physics.solver=pgs", "physics.iterations=10",
-                        "physics.ls_iterations=7", "physics.cone=elliptic")
+    model, _ = model_of(
+        "physics.solver=pgs",
+        "physics.iterations=10",
+        "physics.ls_iterations=7",
+        "physics.cone=elliptic",
+    )
     assert model.opt.solver == mujoco.mjtSolver.mjSOL_PGS
     assert (model.opt.iterations, model.opt.ls_iterations) == (10, 7)
     assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -46,7 +51,8 @@ def test_feet_only_collisions_leave_the_base_thigh_and_shank_geoms_out():
     assert (feet.geom_contype[foot_geoms] == 1).all()
     # The geoms stay (with their masses): the termination rule probes them.
     assert robot_info(feet, compose([]).robot).total_mass_kg == pytest.approx(
-        robot_info(every, compose([]).robot).total_mass_kg, abs=1e-12)
+        robot_info(every, compose([]).robot).total_mass_kg, abs=1e-12
+    )
 
 
 def test_paper_keeps_the_report_physics_and_quick_selects_the_fast_preset():

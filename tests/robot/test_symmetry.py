@@ -62,8 +62,11 @@ def _mirror_state(env, src: int, dst: int, mirror: str) -> None:
 @pytest.mark.parametrize("linvel", [False, True], ids=["report_obs", "with_linvel"])
 @pytest.mark.parametrize("mirror", MIRROR_NAMES)
 def test_a_mirrored_physical_state_gives_the_mirrored_observations(mirror, linvel):
-    env = make_env(compose(["scale=smoke", "terrain=flat",
-                            f"env.policy_sees_base_linvel={linvel}"]), num_envs=2, seed=0)
+    env = make_env(
+        compose(["scale=smoke", "terrain=flat", f"env.policy_sees_base_linvel={linvel}"]),
+        num_envs=2,
+        seed=0,
+    )
     rng = np.random.default_rng(1)
     info = env.info
     quat = rng.normal(size=4)
@@ -94,13 +97,15 @@ def test_a_group_averaged_policy_gives_the_mirrored_action_of_a_mirrored_state()
         return x
 
     def symmetric(o):  # every reflection is its own inverse and the group is abelian
-        return sum(apply(mirror_joints, net(apply(mirror_policy_obs, o, g)), g)
-                   for g in group) / len(group)
+        return sum(
+            apply(mirror_joints, net(apply(mirror_policy_obs, o, g)), g) for g in group
+        ) / len(group)
 
     obs = torch.randn(8, 66)
     for mirror in MIRROR_NAMES:
-        torch.testing.assert_close(symmetric(mirror_policy_obs(obs, mirror)),
-                                   mirror_joints(symmetric(obs), mirror))
+        torch.testing.assert_close(
+            symmetric(mirror_policy_obs(obs, mirror)), mirror_joints(symmetric(obs), mirror)
+        )
 
 
 def test_augmentation_stacks_the_batch_and_its_mirror_images():
@@ -109,8 +114,9 @@ def test_augmentation_stacks_the_batch_and_its_mirror_images():
     aug_obs, aug_actions = augmentation(("left_right",))(obs=obs, actions=actions)
     assert aug_obs.batch_size[0] == 6 and aug_actions.shape == (6, 12)
     torch.testing.assert_close(aug_obs["policy"][:3], obs["policy"])
-    torch.testing.assert_close(aug_obs["critic"][3:],
-                               mirror_critic_obs(obs["critic"], "left_right"))
+    torch.testing.assert_close(
+        aug_obs["critic"][3:], mirror_critic_obs(obs["critic"], "left_right")
+    )
     torch.testing.assert_close(aug_actions[3:], mirror_joints(actions, "left_right"))
     augment = augmentation(("left_right", "front_back"))
     assert augment(obs=None, actions=actions)[1].shape == (12, 12)
@@ -151,12 +157,15 @@ def test_the_simulation_keeps_a_mirrored_pair_mirrored():
     rng = np.random.default_rng(3)
     for _ in range(25):
         a = rng.normal(scale=0.5, size=12)
-        actions = torch.as_tensor(np.stack([a, mirror_joints(torch.as_tensor(a), "left_right")
-                                            .numpy()]), dtype=torch.float32)
+        actions = torch.as_tensor(
+            np.stack([a, mirror_joints(torch.as_tensor(a), "left_right").numpy()]),
+            dtype=torch.float32,
+        )
         obs, _, dones, _ = env.step(actions)
         assert not dones.any()
-    torch.testing.assert_close(obs["policy"][1], mirror_policy_obs(obs["policy"][0], "left_right"),
-                               atol=2e-3, rtol=0)
+    torch.testing.assert_close(
+        obs["policy"][1], mirror_policy_obs(obs["policy"][0], "left_right"), atol=2e-3, rtol=0
+    )
 
 
 def test_symmetric_training_runs_and_logs_the_mirror_loss(tmp_path):
@@ -175,9 +184,17 @@ def test_symmetric_training_runs_and_logs_the_mirror_loss(tmp_path):
         def close(self):
             pass
 
-    cfg = compose(["scale=smoke", "scale.num_envs=4", "ppo.num_steps_per_env=4",
-                   "scale.iterations=2", "runtime.progress=false",
-                   "ppo.symmetry=[left_right,front_back]", "ppo.symmetry_mirror_loss_coeff=0.5"])
+    cfg = compose(
+        [
+            "scale=smoke",
+            "scale.num_envs=4",
+            "ppo.num_steps_per_env=4",
+            "scale.iterations=2",
+            "runtime.progress=false",
+            "ppo.symmetry=[left_right,front_back]",
+            "ppo.symmetry_mirror_loss_coeff=0.5",
+        ]
+    )
     rows = Rows()
     Trainer(cfg, tmp_path, sinks=[rows]).train()
     assert len(rows.extra) == 2 and all(np.isfinite(r["loss_symmetry"]) for r in rows.extra)

@@ -37,14 +37,21 @@ def _function_lengths(source: str):
 
 
 def test_no_module_is_longer_than_the_limit():
-    long = {name: len(src.splitlines()) for name, src in _modules()
-            if len(src.splitlines()) > MAX_MODULE_LINES}
+    long = {
+        name: len(src.splitlines())
+        for name, src in _modules()
+        if len(src.splitlines()) > MAX_MODULE_LINES
+    }
     assert not long, f"modules over {MAX_MODULE_LINES} lines (split them by job): {long}"
 
 
 def test_no_function_is_longer_than_the_limit():
-    long = {f"{name}:{func}": n for name, src in _modules()
-            for func, n in _function_lengths(src) if n > MAX_FUNCTION_LINES}
+    long = {
+        f"{name}:{func}": n
+        for name, src in _modules()
+        for func, n in _function_lengths(src)
+        if n > MAX_FUNCTION_LINES
+    }
     assert not long, f"functions over {MAX_FUNCTION_LINES} lines (split them): {long}"
 
 

@@ -43,12 +43,19 @@ def test_installed_versions_are_the_locked_ones():
     mode_file = Path(sys.prefix) / "lunarexp-setup"
     mode = mode_file.read_text().strip() if mode_file.exists() else None
     if mode != "lock":
-        pytest.skip(f"environment not set up from the lock ({mode_file}: {mode!r}); "
-                    "`bash scripts/setup.sh` installs it")
-    installed = {_canonical(d.metadata["Name"]): d.version
-                 for d in importlib.metadata.distributions()}
-    differ = {name: (version, installed.get(name, "not installed"))
-              for name, version in locked_versions(LOCK.read_text()).items()
-              if installed.get(name) != version}
-    assert not differ, "installed versions differ from requirements.lock (locked, installed): " \
+        pytest.skip(
+            f"environment not set up from the lock ({mode_file}: {mode!r}); "
+            "`bash scripts/setup.sh` installs it"
+        )
+    installed = {
+        _canonical(d.metadata["Name"]): d.version for d in importlib.metadata.distributions()
+    }
+    differ = {
+        name: (version, installed.get(name, "not installed"))
+        for name, version in locked_versions(LOCK.read_text()).items()
+        if installed.get(name) != version
+    }
+    assert not differ, (
+        "installed versions differ from requirements.lock (locked, installed): "
         + ", ".join(f"{n} {v}" for n, v in sorted(differ.items()))
+    )

@@ -30,8 +30,9 @@ def points_outside(name: str, line: str) -> bool:
 
 
 def test_no_tracked_file_points_outside_the_repository():
-    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
-                           check=True).stdout.split()
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
     hits = []
     for name in files:
         if name == THIS_FILE or name.endswith(".lock"):
@@ -40,8 +41,11 @@ def test_no_tracked_file_points_outside_the_repository():
             text = (ROOT / name).read_text()
         except (UnicodeDecodeError, FileNotFoundError):
             continue
-        hits += [f"{name}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1)
-                 if points_outside(name, line)]
+        hits += [
+            f"{name}:{i}: {line.strip()}"
+            for i, line in enumerate(text.splitlines(), 1)
+            if points_outside(name, line)
+        ]
     assert not hits, "write the convention into docs/ and point there:\n" + "\n".join(hits)
 
 

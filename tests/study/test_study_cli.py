@@ -22,17 +22,44 @@ pytestmark = pytest.mark.slow
 STUDY = str(Path(sys.executable).parent / "lunarexp-study")
 # Four arms (R_plus, and soil at both zetas, all from R) keep it near a minute on 2 cores;
 # rft3d and the variants are composed in tests/study/test_study_definition.py.
-OVERRIDES = ["scale=smoke", "seeds=[0,1]", "variant_seeds=[0,1]", "traversals=1",
-             "only_arms=[R,R_plus,S,S_report]"]
-TINY = ["scale.num_envs=4", "scale.eval_duration_scale=0.02", "ppo.num_steps_per_env=4",
-        "runtime.progress=false"]
-COLUMNS = ["metric", "speed", "effect", "ground", "estimate", "ci_low", "ci_high", "n_seeds",
-           "report_sign", "agrees"]
+OVERRIDES = [
+    "scale=smoke",
+    "seeds=[0,1]",
+    "variant_seeds=[0,1]",
+    "traversals=1",
+    "only_arms=[R,R_plus,S,S_report]",
+]
+TINY = [
+    "scale.num_envs=4",
+    "scale.eval_duration_scale=0.02",
+    "ppo.num_steps_per_env=4",
+    "runtime.progress=false",
+]
+COLUMNS = [
+    "metric",
+    "speed",
+    "effect",
+    "ground",
+    "estimate",
+    "ci_low",
+    "ci_high",
+    "n_seeds",
+    "report_sign",
+    "agrees",
+]
 
 
 def _study(tmp_path: Path, step: str, *extra: str) -> subprocess.CompletedProcess:
-    args = [STUDY, step, "--db", f"sqlite:///{tmp_path}/study.db", "--out",
-            str(tmp_path / "out"), *OVERRIDES, *extra]
+    args = [
+        STUDY,
+        step,
+        "--db",
+        f"sqlite:///{tmp_path}/study.db",
+        "--out",
+        str(tmp_path / "out"),
+        *OVERRIDES,
+        *extra,
+    ]
     for override in TINY:
         args += ["--run-override", override]
     proc = subprocess.run(args, capture_output=True, text=True, timeout=400)
@@ -50,9 +77,12 @@ def _q(tmp_path: Path, sql: str):
 
 
 def _counts(tmp_path: Path) -> tuple:
-    return _q(tmp_path, "SELECT (SELECT COUNT(*) FROM runs), (SELECT COUNT(*) FROM "
-                        "train_iterations), (SELECT COUNT(*) FROM evaluations), "
-                        "(SELECT COUNT(*) FROM rollouts)")[0]
+    return _q(
+        tmp_path,
+        "SELECT (SELECT COUNT(*) FROM runs), (SELECT COUNT(*) FROM "
+        "train_iterations), (SELECT COUNT(*) FROM evaluations), "
+        "(SELECT COUNT(*) FROM rollouts)",
+    )[0]
 
 
 def test_the_study_runs_from_an_empty_database_and_resumes_without_repeating(tmp_path):
@@ -78,8 +108,12 @@ def test_the_study_runs_from_an_empty_database_and_resumes_without_repeating(tmp
     assert set(COLUMNS) <= set(effects.columns)
     assert set(KEY_COLUMNS) | {"seed", "value"} <= set(by_seed.columns)
     study = load_study(overrides=OVERRIDES)
-    expected = {(m, s, c.effect, c.arm, c.ground) for c in contrasts(study)
-                for s in ("slow", "fast") for m in METRICS}
+    expected = {
+        (m, s, c.effect, c.arm, c.ground)
+        for c in contrasts(study)
+        for s in ("slow", "fast")
+        for m in METRICS
+    }
     assert len(expected) == 22 * 2 * len(METRICS)
     assert set(effects[KEY_COLUMNS].itertuples(index=False, name=None)) == expected
     assert len(effects) == len(expected)
@@ -102,7 +136,7 @@ def test_the_study_runs_from_an_empty_database_and_resumes_without_repeating(tmp
     assert "Effects" in (out / "study.html").read_text()
 
     # Killed mid-evaluation: the evaluation stays 'running' under a dead owner.
-    (cross,), = _q(tmp_path, "SELECT MIN(id) FROM evaluations WHERE NOT home")
+    ((cross,),) = _q(tmp_path, "SELECT MIN(id) FROM evaluations WHERE NOT home")
     _q(tmp_path, f"UPDATE evaluations SET status = 'running', pid = 999999999 WHERE id = {cross}")
     before = _counts(tmp_path)
     again = _study(tmp_path, "run")

@@ -22,9 +22,19 @@ T_975 = {1: math.tan(0.475 * math.pi), 2: 0.95 * math.sqrt(2 / (1 - 0.95**2))}
 
 def _values(cells: dict[tuple[str, str], list[float]], metric="mcot", speed="slow"):
     """Long cell values: ``{(arm, ground): [value per seed 10, 11, ...]}``."""
-    rows = [{"arm": arm, "ground": ground, "seed": 10 + i, "speed": speed, "metric": metric,
-             "value": v, "traversals": 20}
-            for (arm, ground), values in cells.items() for i, v in enumerate(values)]
+    rows = [
+        {
+            "arm": arm,
+            "ground": ground,
+            "seed": 10 + i,
+            "speed": speed,
+            "metric": metric,
+            "value": v,
+            "traversals": 20,
+        }
+        for (arm, ground), values in cells.items()
+        for i, v in enumerate(values)
+    ]
     return pd.DataFrame(rows)
 
 
@@ -79,25 +89,36 @@ def test_every_effect_row_is_there_while_cells_are_missing():
 
 
 def test_cell_values_are_each_policys_mean_over_its_traversals():
-    cells = pd.DataFrame({"arm": ["S", "S"], "seed": [10, 10], "ground": ["soft", "rigid"],
-                          "evaluation_id": [7, 8]})
-    metrics = pd.DataFrame({"rollout_id": [1, 2, 3], "evaluation_id": [7, 7, 8],
-                            "scenario": ["slow"] * 3,
-                            **{m: [1.0, 2.0, 5.0] for m in METRICS}})
+    cells = pd.DataFrame(
+        {"arm": ["S", "S"], "seed": [10, 10], "ground": ["soft", "rigid"], "evaluation_id": [7, 8]}
+    )
+    metrics = pd.DataFrame(
+        {
+            "rollout_id": [1, 2, 3],
+            "evaluation_id": [7, 7, 8],
+            "scenario": ["slow"] * 3,
+            **{m: [1.0, 2.0, 5.0] for m in METRICS},
+        }
+    )
     values = cell_values(cells, metrics)
     soft = values[(values["ground"] == "soft") & (values["metric"] == "mcot")].iloc[0]
     assert (soft["value"], soft["traversals"], soft["speed"]) == (1.5, 2, "slow")
 
 
 # The study's metric -> (published metric, statistic) it is signed from.
-PUBLISHED = {"abs_torque": ("abs_torque", "mean"), "abs_torque_max": ("abs_torque", "max"),
-             "mech_power": ("mech_power", "mean"), "mech_power_max": ("mech_power", "max"),
-             "power_loss_no_elec": ("power_loss", "mean"),
-             "power_loss_no_elec_max": ("power_loss", "max"),
-             "total_power_no_elec": ("total_power", "mean"),
-             "total_power_no_elec_max": ("total_power", "max"),
-             "distance_m": ("distance_m", "mean"),
-             "total_energy_no_elec_j": ("total_energy_j", "mean"), "mcot": ("mcot", "mean")}
+PUBLISHED = {
+    "abs_torque": ("abs_torque", "mean"),
+    "abs_torque_max": ("abs_torque", "max"),
+    "mech_power": ("mech_power", "mean"),
+    "mech_power_max": ("mech_power", "max"),
+    "power_loss_no_elec": ("power_loss", "mean"),
+    "power_loss_no_elec_max": ("power_loss", "max"),
+    "total_power_no_elec": ("total_power", "mean"),
+    "total_power_no_elec_max": ("total_power", "max"),
+    "distance_m": ("distance_m", "mean"),
+    "total_energy_no_elec_j": ("total_energy_j", "mean"),
+    "mcot": ("mcot", "mean"),
+}
 
 
 @pytest.mark.parametrize("metric", sorted(PUBLISHED))

@@ -79,13 +79,24 @@ def test_edge_band_is_flat_at_zero_and_the_query_continues_it_past_the_border(te
 
 def test_uniform_amplitude_gives_every_row_the_same_relief():
     uniform = Terrain.from_config(
-        TerrainConfig(kind=TerrainKind.perlin, size_m=12.0, resolution_m=0.1, max_height_m=0.3,
-                      wavelength_m=3.0, uniform_amplitude=True), seed=5, rows=ROWS, cols=COLS)
+        TerrainConfig(
+            kind=TerrainKind.perlin,
+            size_m=12.0,
+            resolution_m=0.1,
+            max_height_m=0.3,
+            wavelength_m=3.0,
+            uniform_amplitude=True,
+        ),
+        seed=5,
+        rows=ROWS,
+        cols=COLS,
+    )
     n = perlin_heightmap(121, 121, 0.1, 3.0, CFG.octaves, np.random.default_rng(CFG.seed + 5))
     h = uniform.heights_m(1.0)
     # h = d * max_h * (n - min n) in the interior: relief ratio d * max_h = 0.3 in every row.
-    rows = [slice(max(r * 30 + 8, INTERIOR.start), min(r * 30 + 23, INTERIOR.stop))
-            for r in range(ROWS)]
+    rows = [
+        slice(max(r * 30 + 8, INTERIOR.start), min(r * 30 + 23, INTERIOR.stop)) for r in range(ROWS)
+    ]
     ratios = [h[mid, INTERIOR].std() / n[mid, INTERIOR].std() for mid in rows]
     np.testing.assert_allclose(ratios, 0.3, rtol=1e-9)
 
@@ -111,8 +122,9 @@ def test_row_amplitude_map_is_continuous_and_flat_at_row_centres():
     # Quintic smoothstep of height 1/rows over blend: max slope (15/8) / (rows * blend).
     assert np.abs(np.diff(a)).max() <= 15 / 8 / (rows * blend) * step * (1 + 1e-9)
     centres = -6.0 + (np.arange(rows) + 0.5) * size / rows
-    np.testing.assert_allclose(row_amplitude_map(centres, size, rows, blend),
-                               (np.arange(rows) + 1) / rows)
+    np.testing.assert_allclose(
+        row_amplitude_map(centres, size, rows, blend), (np.arange(rows) + 1) / rows
+    )
     # Plateau: +-(row depth - blend) / 2 around each centre keeps the row's factor.
     np.testing.assert_allclose(
         row_amplitude_map(centres + 1.1, size, rows, blend), (np.arange(rows) + 1) / rows
@@ -128,8 +140,9 @@ def test_spawn_points_are_tile_centres_cycling_over_tiles(terrain):
     np.testing.assert_allclose(xy[5], [4.0, -1.5])
     np.testing.assert_allclose(xy[11], [4.0, 4.5])
     np.testing.assert_allclose(xy[12], xy[0])
-    np.testing.assert_allclose(terrain.tile_difficulty_factor(ids[:12]),
-                               np.repeat([0.25, 0.5, 0.75, 1.0], 3))
+    np.testing.assert_allclose(
+        terrain.tile_difficulty_factor(ids[:12]), np.repeat([0.25, 0.5, 0.75, 1.0], 3)
+    )
 
 
 def test_query_is_exact_at_vertices_and_linear_along_edges(terrain):
@@ -174,10 +187,12 @@ def test_query_broadcasts_over_any_shape(terrain):
 
 
 def test_query_outside_the_field_clamps_to_the_border(terrain):
-    z_out, n_out = terrain.height_and_normal(np.array([9.0, -2.0, -50.0]),
-                                             np.array([1.3, 7.0, -50.0]), 1.0)
-    z_in, n_in = terrain.height_and_normal(np.array([6.0, -2.0, -6.0]),
-                                           np.array([1.3, 6.0, -6.0]), 1.0)
+    z_out, n_out = terrain.height_and_normal(
+        np.array([9.0, -2.0, -50.0]), np.array([1.3, 7.0, -50.0]), 1.0
+    )
+    z_in, n_in = terrain.height_and_normal(
+        np.array([6.0, -2.0, -6.0]), np.array([1.3, 6.0, -6.0]), 1.0
+    )
     np.testing.assert_array_equal(z_out, z_in)
     np.testing.assert_array_equal(n_out, n_in)
 
@@ -213,8 +228,9 @@ def test_a_difficulty_change_gives_the_model_a_fresh_compile_would():
     raised = make_env(cfg, num_envs=4, seed=0, terrain_difficulty=0.0)
     raised.set_terrain_difficulty(0.2)
     for name in ("hfield_data", "hfield_size", "geom_size", "geom_aabb", "bvh_aabb"):
-        np.testing.assert_array_equal(getattr(raised.model, name), getattr(fresh.model, name),
-                                      err_msg=name)
+        np.testing.assert_array_equal(
+            getattr(raised.model, name), getattr(fresh.model, name), err_msg=name
+        )
     heights = []
     for env in (fresh, raised):
         env.reset()

@@ -131,7 +131,10 @@ def add_probe_sphere(radius_m, margin_m=0.0, slide_only=False, **geom):
         else:
             body.add_freejoint()
         body.add_geom(
-            type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius_m, 0, 0], margin=margin_m, condim=1,
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[radius_m, 0, 0],
+            margin=margin_m,
+            condim=1,
             **geom,
         )
 

@@ -66,9 +66,15 @@ def test_soft_iterations_leave_a_rigid_run_alone():
 
 
 def test_a_soil_phase_that_would_end_before_the_twins_count_starts_is_refused():
-    with pytest.raises(Exception, match=r"scale\.soft_iterations = 700: must be >= the "
-                                        r"transfer iteration 800"):
+    with pytest.raises(
+        Exception,
+        match=r"scale\.soft_iterations = 700: must be >= the "
+        r"transfer iteration 800",
+    ):
         _schedule("contact=soft", "scale.soft_iterations=700")
-    with pytest.raises(Exception, match=r"scale\.soft_iterations = -1: must be null or an "
-                                        r"integer >= 0"):
+    with pytest.raises(
+        Exception,
+        match=r"scale\.soft_iterations = -1: must be null or an "
+        r"integer >= 0",
+    ):
         _schedule("contact=soft", "scale.soft_iterations=-1")

@@ -54,13 +54,19 @@ def test_an_interrupt_passes_through_handlers_of_exception():
 
 
 def test_the_message_names_each_stage_innermost_first_and_how_far_it_got():
-    with (pytest.raises(RunInterrupted) as info, stop_signals_raise(),
-          during("training of run 3"), during("the RFT kernel compile")):
+    with (
+        pytest.raises(RunInterrupted) as info,
+        stop_signals_raise(),
+        during("training of run 3"),
+        during("the RFT kernel compile"),
+    ):
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(5)
     info.value.progress = "after 9 iterations; checkpoint saved"
-    assert str(info.value) == ("interrupted by SIGTERM during the RFT kernel compile in "
-                               "training of run 3 after 9 iterations; checkpoint saved")
+    assert str(info.value) == (
+        "interrupted by SIGTERM during the RFT kernel compile in "
+        "training of run 3 after 9 iterations; checkpoint saved"
+    )
 
 
 def test_ctrl_c_s_own_keyboard_interrupt_is_a_sigint_interrupt_of_its_stage():
@@ -93,8 +99,10 @@ def test_sigusr2_in_a_slurm_job_names_the_job_and_the_time_limit_warning(monkeyp
             time.sleep(5)
     finally:
         signal.signal(signal.SIGUSR2, previous)
-    assert str(info.value) == ("interrupted by SIGUSR2 in SLURM job 42 (SLURM's warning "
-                               "before the job's time limit, or a preemption)")
+    assert str(info.value) == (
+        "interrupted by SIGUSR2 in SLURM job 42 (SLURM's warning "
+        "before the job's time limit, or a preemption)"
+    )
 
 
 @pytest.mark.parametrize("signum", STOP_SIGNALS, ids=lambda s: s.name)

@@ -51,10 +51,22 @@ def test_trainer_hands_every_iteration_to_its_sinks(tmp_path):
     cfg = compose([*TINY, "scale.iterations=2"])
     sink = _ListSink()
     Trainer(cfg, tmp_path, sinks=[sink]).train()
-    columns = ["extra", "mean_episode_length", "mean_reward", "iteration_time_s",
-               "reward_curriculum", "steps_per_s", "terms", "terrain_difficulty"]
-    assert sink.events == [("start", 0, 2), ("record", 1, sorted(columns)),
-                           ("record", 2, sorted(columns)), ("close",)]
+    columns = [
+        "extra",
+        "mean_episode_length",
+        "mean_reward",
+        "iteration_time_s",
+        "reward_curriculum",
+        "steps_per_s",
+        "terms",
+        "terrain_difficulty",
+    ]
+    assert sink.events == [
+        ("start", 0, 2),
+        ("record", 1, sorted(columns)),
+        ("record", 2, sorted(columns)),
+        ("close",),
+    ]
 
 
 def test_a_nan_reward_stops_training_naming_it(tmp_path, monkeypatch):

@@ -23,8 +23,9 @@ def test_unknown_term_in_the_space_is_refused(capsys, tmp_path, db_url):
 
 
 def test_weights_set_by_override_are_refused(capsys, db_url):
-    err = _fails(capsys, ["--db", db_url, "--study", "s", "--trials", "1",
-                          "reward.weights.action_rate=-1"])
+    err = _fails(
+        capsys, ["--db", db_url, "--study", "s", "--trials", "1", "reward.weights.action_rate=-1"]
+    )
     assert "the tuner sets the reward preset" in err
 
 

@@ -21,8 +21,12 @@ from .conftest import tiny_overrides
 
 
 def _settings(db_url, root, *extra) -> TuneSettings:
-    return TuneSettings(db_url=db_url, study="base", space="quick",
-                        overrides=(*tiny_overrides(root), "scale=quick", *extra))
+    return TuneSettings(
+        db_url=db_url,
+        study="base",
+        space="quick",
+        overrides=(*tiny_overrides(root), "scale=quick", *extra),
+    )
 
 
 def test_the_base_trial_holds_quicks_weights_and_is_queued_once(db_url, tmp_path):
@@ -35,17 +39,22 @@ def test_the_base_trial_holds_quicks_weights_and_is_queued_once(db_url, tmp_path
     assert [t.state for t in trials] == [TrialState.WAITING]
     # conf/reward/quick.yaml's weights, as magnitudes of the Optuna params.
     assert trials[0].system_attrs["fixed_params"] == {
-        "reward.gait_phase": 1.0, "reward.swing_foot_depth": 10.0,
-        "reward.lin_vel_progress": 0.5, "reward.lin_vel_z": 1.0,
-        "reward.undesired_contact": 1.0, "reward.action_rate": 0.08}
+        "reward.gait_phase": 1.0,
+        "reward.swing_foot_depth": 10.0,
+        "reward.lin_vel_progress": 0.5,
+        "reward.lin_vel_z": 1.0,
+        "reward.undesired_contact": 1.0,
+        "reward.action_rate": 0.08,
+    }
     assert trials[0].user_attrs[BASE_TRIAL_ATTR] is True
 
 
 def test_a_base_weight_the_space_cannot_sample_is_refused_by_name(db_url, tmp_path):
     space_file = tmp_path / "narrow.yaml"  # quick's gait_phase weight is 1.0: outside
     space_file.write_text("base: quick\nterms:\n  gait_phase: {sign: 1, low: 2.0, high: 3.0}\n")
-    settings = TuneSettings(db_url=db_url, study="base", space=str(space_file),
-                            overrides=tiny_overrides(tmp_path))
+    settings = TuneSettings(
+        db_url=db_url, study="base", space=str(space_file), overrides=tiny_overrides(tmp_path)
+    )
     with pytest.raises(TuneError, match=r"gait_phase is 1.0, outside .* \[2.0, 3.0\]"):
         base_params(settings, load_space(str(space_file)))
 
@@ -80,11 +89,14 @@ def test_another_studys_completed_trials_are_queued_once_to_be_rescored(db_url, 
 
     source = create_or_load(replace(_settings(db_url, tmp_path), study="first"))
     dist = {"reward.gait_phase": FloatDistribution(0.3, 3.0, log=True)}
-    source.add_trial(optuna.trial.create_trial(params={"reward.gait_phase": 0.5},
-                                               distributions=dist, value=0.9))
-    source.add_trial(optuna.trial.create_trial(state=TrialState.FAIL,
-                                               params={"reward.gait_phase": 2.0},
-                                               distributions=dist))
+    source.add_trial(
+        optuna.trial.create_trial(params={"reward.gait_phase": 0.5}, distributions=dist, value=0.9)
+    )
+    source.add_trial(
+        optuna.trial.create_trial(
+            state=TrialState.FAIL, params={"reward.gait_phase": 2.0}, distributions=dist
+        )
+    )
     # Study "base": the same runs, scored by another objective.
     settings = replace(_settings(db_url, tmp_path), objective="evaluation")
     study = create_or_load(settings)

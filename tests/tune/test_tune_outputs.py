@@ -26,16 +26,21 @@ def test_a_study_names_its_database_first_and_keeps_its_runs_beside_it(tmp_path,
     url = f"sqlite:///{tmp_path}/exp/study.db"
     tune_main(["--db", url, "--study", "s", "--trials", "0"])
     first = capsys.readouterr().err.splitlines()[0]
-    assert first.startswith(f"lunarexp-tune: database {url}; new file; artifacts in "
-                            f"{tmp_path}/exp/runs/study-")
-    cfg = lunarexp.config.compose(run_overrides(TuneSettings(db_url=url, study="s"),
-                                                load_space("report")))
+    assert first.startswith(
+        f"lunarexp-tune: database {url}; new file; artifacts in {tmp_path}/exp/runs/study-"
+    )
+    cfg = lunarexp.config.compose(
+        run_overrides(TuneSettings(db_url=url, study="s"), load_space("report"))
+    )
     assert cfg.results_dir == str(tmp_path / "exp")
 
 
 def test_results_dir_among_the_overrides_moves_the_runs(tmp_path):
-    settings = TuneSettings(db_url=f"sqlite:///{tmp_path}/study.db", study="s",
-                            overrides=(f"results_dir={tmp_path}/elsewhere",))
+    settings = TuneSettings(
+        db_url=f"sqlite:///{tmp_path}/study.db",
+        study="s",
+        overrides=(f"results_dir={tmp_path}/elsewhere",),
+    )
     cfg = lunarexp.config.compose(run_overrides(settings, load_space("report")))
     assert cfg.results_dir == str(tmp_path / "elsewhere")
 
@@ -70,7 +75,8 @@ def test_export_writes_the_preset_beside_the_database_not_into_conf(tmp_path, ca
     assert f"--config-dir {tmp_path / 'presets'} reward=tuned_handmade" in capsys.readouterr().out
     assert not (lunarexp.config.CONF_DIR / "reward" / "tuned_handmade.yaml").exists()
     assert f"lunarexp --config-dir {tmp_path / 'presets'}" in preset.read_text()
-    cfg = lunarexp.config.compose([f"hydra.searchpath=[file://{tmp_path / 'presets'}]",
-                                   "reward=tuned_handmade"])
+    cfg = lunarexp.config.compose(
+        [f"hydra.searchpath=[file://{tmp_path / 'presets'}]", "reward=tuned_handmade"]
+    )
     assert cfg.reward.name == "tuned_handmade"
     assert {t: cfg.reward.weights[t] for t in weights} == pytest.approx(weights)

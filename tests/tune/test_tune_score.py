@@ -11,14 +11,20 @@ from lunarexp.config import CONF_DIR, compose
 from lunarexp.tune.score import IterationStats, ScoreSpec, convergence_score, score_spec
 from lunarexp.tune.space import SpaceError, load_space, parse_space, weight_overrides
 
-SPEC = ScoreSpec(tracking_weights={"track_lin_vel": 1.0, "track_yaw_rate": 0.5}, dt_s=0.02,
-                 env_steps_per_iteration=64, episode_steps=100, tail_fraction=0.2,
-                 fall_penalty=0.5)
+SPEC = ScoreSpec(
+    tracking_weights={"track_lin_vel": 1.0, "track_yaw_rate": 0.5},
+    dt_s=0.02,
+    env_steps_per_iteration=64,
+    episode_steps=100,
+    tail_fraction=0.2,
+    fall_penalty=0.5,
+)
 
 
 def _row(lin, yaw, failures=0.0):
-    return IterationStats(terms={"track_lin_vel": lin, "track_yaw_rate": yaw,
-                                 "action_rate": -5.0}, failures=failures)
+    return IterationStats(
+        terms={"track_lin_vel": lin, "track_yaw_rate": yaw, "action_rate": -5.0}, failures=failures
+    )
 
 
 def test_score_averages_the_last_fifth_and_charges_falls_per_episode():
@@ -70,9 +76,10 @@ def test_report_space_brackets_the_report_weights_with_their_signs():
 
 def test_space_rejects_an_unknown_term():
     with pytest.raises(SpaceError, match="terms.track_lin_velocity: unknown reward term"):
-        parse_space({"base": "report",
-                     "terms": {"track_lin_velocity": {"sign": 1, "low": 0.1, "high": 1}}},
-                    name="bad")
+        parse_space(
+            {"base": "report", "terms": {"track_lin_velocity": {"sign": 1, "low": 0.1, "high": 1}}},
+            name="bad",
+        )
 
 
 def test_space_rejects_a_sign_against_the_base_preset():
@@ -105,8 +112,15 @@ def _engine_with_rollouts(tmp_path, traversals):
         session.add(run)
         session.flush()
         for i, (scenario, err, fell) in enumerate(traversals):
-            session.add(Rollout(run_id=run.id, scenario=scenario, traversal_index=i,
-                                net_tracking_error=err, fell=fell))
+            session.add(
+                Rollout(
+                    run_id=run.id,
+                    scenario=scenario,
+                    traversal_index=i,
+                    net_tracking_error=err,
+                    fell=fell,
+                )
+            )
         session.commit()
         return engine, run.id
 
@@ -117,14 +131,18 @@ def test_evaluation_score_averages_scenarios_alike_and_charges_falls(tmp_path):
     # slow: errors 0.1 and 0.3 (mean 0.2); fast: one traversal, error 2.0 capped at 1, fell.
     # tracking = (0.2 + 1.0) / 2 = 0.6; fell = 1 / 3; score = 1 - 0.6 - 0.5 / 3.
     engine, run_id = _engine_with_rollouts(
-        tmp_path, [("slow", 0.1, False), ("slow", 0.3, False), ("fast", 2.0, True)])
-    assert evaluation_score(engine, run_id, fall_penalty=0.5, step_penalty=0.0) \
-        == pytest.approx(0.4 - 0.5 / 3)
-    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.0) \
-        == pytest.approx(0.4)
+        tmp_path, [("slow", 0.1, False), ("slow", 0.3, False), ("fast", 2.0, True)]
+    )
+    assert evaluation_score(engine, run_id, fall_penalty=0.5, step_penalty=0.0) == pytest.approx(
+        0.4 - 0.5 / 3
+    )
+    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.0) == pytest.approx(
+        0.4
+    )
     # No foot samples stored: no traversal is known to step, each is charged.
-    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.5) \
-        == pytest.approx(0.4 - 0.5)
+    assert evaluation_score(engine, run_id, fall_penalty=0.0, step_penalty=0.5) == pytest.approx(
+        0.4 - 0.5
+    )
 
 
 def test_eval_summary_holds_the_net_tracking_error_the_objective_charges(tmp_path):
@@ -133,10 +151,10 @@ def test_eval_summary_holds_the_net_tracking_error_the_objective_charges(tmp_pat
     # net errors 0.1, 0.3 and none (a traversal without one is left out): mean 0.2;
     # no gross error stored, so no gross key; one of three fell.
     engine, run_id = _engine_with_rollouts(
-        tmp_path, [("slow", 0.1, False), ("slow", 0.3, True), ("fast", None, False)])
+        tmp_path, [("slow", 0.1, False), ("slow", 0.3, True), ("fast", None, False)]
+    )
     summary = eval_summary(engine, run_id)
-    assert summary == pytest.approx({"eval_fell_fraction": 1 / 3,
-                                     "eval_net_tracking_error": 0.2})
+    assert summary == pytest.approx({"eval_fell_fraction": 1 / 3, "eval_net_tracking_error": 0.2})
 
 
 def test_evaluation_score_charges_the_traversals_that_shuffle(tmp_path, monkeypatch):
@@ -144,13 +162,18 @@ def test_evaluation_score_charges_the_traversals_that_shuffle(tmp_path, monkeypa
     from lunarexp.tune.score import evaluation_score
 
     engine, run_id = _engine_with_rollouts(
-        tmp_path, [("slow", 0.0, False), ("slow", 0.0, False), ("fast", 0.0, False),
-                   ("fast", 0.0, False)])
+        tmp_path,
+        [("slow", 0.0, False), ("slow", 0.0, False), ("fast", 0.0, False), ("fast", 0.0, False)],
+    )
     # Two step (a trot 3 cm clear), one drags its feet 1 cm deep, one stands in stance.
-    summaries = iter([{"duty_factor": 0.5, "swing_clearance_m": 0.03},
-                      {"duty_factor": 0.6, "swing_clearance_m": 0.012},
-                      {"duty_factor": 0.6, "swing_clearance_m": -0.01},
-                      {"duty_factor": 0.9, "swing_clearance_m": 0.02}])
+    summaries = iter(
+        [
+            {"duty_factor": 0.5, "swing_clearance_m": 0.03},
+            {"duty_factor": 0.6, "swing_clearance_m": 0.012},
+            {"duty_factor": 0.6, "swing_clearance_m": -0.01},
+            {"duty_factor": 0.9, "swing_clearance_m": 0.02},
+        ]
+    )
     monkeypatch.setattr(gait, "rollout_gait", lambda feet, dt_s: next(summaries))
     with engine.begin() as conn:
         conn.exec_driver_sql("UPDATE rollouts SET dt_s = 0.02")
@@ -158,14 +181,17 @@ def test_evaluation_score_charges_the_traversals_that_shuffle(tmp_path, monkeypa
     assert evaluation_score(engine, run_id, step_penalty=0.5) == pytest.approx(0.75)
 
 
-@pytest.mark.parametrize("summary, stepping", [
-    ({"duty_factor": 0.5, "swing_clearance_m": 0.03}, True),
-    ({"duty_factor": 0.75, "swing_clearance_m": 0.01}, True),  # both bounds included
-    ({"duty_factor": 0.76, "swing_clearance_m": 0.05}, False),
-    ({"duty_factor": 0.5, "swing_clearance_m": 0.009}, False),
-    ({"duty_factor": float("nan"), "swing_clearance_m": 0.03}, False),
-    (None, False),
-])
+@pytest.mark.parametrize(
+    "summary, stepping",
+    [
+        ({"duty_factor": 0.5, "swing_clearance_m": 0.03}, True),
+        ({"duty_factor": 0.75, "swing_clearance_m": 0.01}, True),  # both bounds included
+        ({"duty_factor": 0.76, "swing_clearance_m": 0.05}, False),
+        ({"duty_factor": 0.5, "swing_clearance_m": 0.009}, False),
+        ({"duty_factor": float("nan"), "swing_clearance_m": 0.03}, False),
+        (None, False),
+    ],
+)
 def test_a_traversal_steps_with_duty_at_most_075_and_feet_1_cm_clear(summary, stepping):
     from lunarexp.tune.score import steps
 

@@ -26,15 +26,15 @@ pytestmark = pytest.mark.slow
 
 
 def _settings(db_url, root, study, **kw) -> TuneSettings:
-    return TuneSettings(db_url=db_url, study=study, overrides=tiny_overrides(root),
-                        sampler_seed=0, **kw)
+    return TuneSettings(
+        db_url=db_url, study=study, overrides=tiny_overrides(root), sampler_seed=0, **kw
+    )
 
 
 def _runs(db_url, study):
     engine = open_db(db_url)
     with Session(engine) as session:
-        rows = session.scalars(select(Run).where(Run.study_name == study)
-                               .order_by(Run.id)).all()
+        rows = session.scalars(select(Run).where(Run.study_name == study).order_by(Run.id)).all()
         session.expunge_all()
     engine.dispose()
     return rows
@@ -76,7 +76,11 @@ def test_both_runs_of_a_trial_are_linked_to_study_and_trial(resumed_study):
     url, _ = resumed_study
     runs = _runs(url, "smoke")
     assert sorted((r.trial_number, r.contact) for r in runs) == [
-        (0, "rigid"), (0, "soft"), (1, "rigid"), (1, "soft")]
+        (0, "rigid"),
+        (0, "soft"),
+        (1, "rigid"),
+        (1, "soft"),
+    ]
     assert all(r.status == "completed" for r in runs)
     by_trial = {t.number: t.user_attrs for t in _trials(url, "smoke")}
     for r in runs:
@@ -111,8 +115,12 @@ class AlwaysPrune(optuna.pruners.BasePruner):
 
 
 def test_a_pruned_trial_stops_its_rigid_run_after_the_first_report(db_url, tmp_path):
-    settings = TuneSettings(db_url=db_url, study="prune", sampler_seed=0,
-                            overrides=(*tiny_overrides(tmp_path), "scale.iterations=3"))
+    settings = TuneSettings(
+        db_url=db_url,
+        study="prune",
+        sampler_seed=0,
+        overrides=(*tiny_overrides(tmp_path), "scale.iterations=3"),
+    )
     run_study(settings, 1, pruner=AlwaysPrune())
 
     (trial,) = _trials(db_url, "prune")
@@ -123,8 +131,11 @@ def test_a_pruned_trial_stops_its_rigid_run_after_the_first_report(db_url, tmp_p
     assert run.error.startswith("stopped: pruned by optuna study prune trial 0 at iteration 1")
     engine = open_db(db_url)
     with engine.connect() as conn:
-        its = conn.execute(select(TrainIteration.iteration)
-                           .where(TrainIteration.run_id == run.id)).scalars().all()
+        its = (
+            conn.execute(select(TrainIteration.iteration).where(TrainIteration.run_id == run.id))
+            .scalars()
+            .all()
+        )
     assert its == [1]
 
 
@@ -157,7 +168,11 @@ def test_two_worker_processes_share_one_sqlite_study(db_url, tmp_path):
     assert all(t.state == TrialState.COMPLETE for t in trials)
     runs = _runs(db_url, "par")
     assert sorted((r.trial_number, r.contact) for r in runs) == [
-        (0, "rigid"), (0, "soft"), (1, "rigid"), (1, "soft")]
+        (0, "rigid"),
+        (0, "soft"),
+        (1, "rigid"),
+        (1, "soft"),
+    ]
     assert len({r.pid for r in runs}) == 2  # each trial ran in its own worker
 
 
@@ -231,16 +246,33 @@ def test_sigterm_to_the_parent_stops_every_worker_and_requeues_their_trials(db_u
     import time
 
     overrides = [o for o in tiny_overrides(tmp_path) if not o.startswith("scale.iterations")]
-    cmd = [sys.executable, "-m", "lunarexp.cli.tune", "--db", db_url, "--study", "term",
-           "--trials", "2", "--workers", "2", "--seed", "0", *overrides,
-           "scale.iterations=400"]  # long enough to be caught training
+    cmd = [
+        sys.executable,
+        "-m",
+        "lunarexp.cli.tune",
+        "--db",
+        db_url,
+        "--study",
+        "term",
+        "--trials",
+        "2",
+        "--workers",
+        "2",
+        "--seed",
+        "0",
+        *overrides,
+        "scale.iterations=400",
+    ]  # long enough to be caught training
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 120
     running = []
     while time.monotonic() < deadline and len(running) < 2:
         time.sleep(1)
-        running = [r for r in _runs(db_url, "term") if r.status == "running"] \
-            if (tmp_path / "lunarexp.db").exists() else []
+        running = (
+            [r for r in _runs(db_url, "term") if r.status == "running"]
+            if (tmp_path / "lunarexp.db").exists()
+            else []
+        )
     assert len(running) == 2, "both workers should be training"
     signalled_at = datetime.now(UTC)
     proc.send_signal(signal.SIGTERM)

@@ -39,7 +39,7 @@ def _per_foot(fn: Callable[..., float], contact: np.ndarray, *arrays: np.ndarray
     c = _as_contact(contact)
     lead, (n_t, n_feet) = c.shape[:-2], c.shape[-2:]
     flat_c = c.reshape(-1, n_t, n_feet)
-    flat_arrays = [a.reshape((-1, n_t, n_feet) + a.shape[c.ndim:]) for a in arrays]
+    flat_arrays = [a.reshape((-1, n_t, n_feet) + a.shape[c.ndim :]) for a in arrays]
     out = np.empty((flat_c.shape[0], n_feet))
     for n in range(flat_c.shape[0]):
         for f in range(n_feet):
@@ -61,7 +61,8 @@ def _as_vectors(x: np.ndarray, contact: np.ndarray, name: str) -> np.ndarray:
     c_shape = np.shape(contact)
     if arr.shape[:-1] != c_shape or arr.shape[-1] != 3:
         raise ValueError(
-            f"{name} must be (..., T, F, 3) matching contact {c_shape}, got {arr.shape}")
+            f"{name} must be (..., T, F, 3) matching contact {c_shape}, got {arr.shape}"
+        )
     return arr
 
 

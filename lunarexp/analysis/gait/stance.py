@@ -76,8 +76,12 @@ class StanceRule:
     @classmethod
     def from_config(cls, stance_cfg) -> StanceRule:
         """The rule of an ``eval.stance`` config node."""
-        return cls(float(stance_cfg.touchdown_n), float(stance_cfg.liftoff_n),
-                   float(stance_cfg.min_stance_s), float(stance_cfg.min_swing_s))
+        return cls(
+            float(stance_cfg.touchdown_n),
+            float(stance_cfg.liftoff_n),
+            float(stance_cfg.min_stance_s),
+            float(stance_cfg.min_swing_s),
+        )
 
     def __post_init__(self) -> None:
         values = (self.touchdown_n, self.liftoff_n, self.min_stance_s, self.min_swing_s)
@@ -129,8 +133,9 @@ def contact_from_force(
     return np.moveaxis(out, 0, -2)
 
 
-def stance_from_force(normal_force_n: np.ndarray, dt_s: float,
-                      rule: StanceRule = StanceRule()) -> np.ndarray:
+def stance_from_force(
+    normal_force_n: np.ndarray, dt_s: float, rule: StanceRule = StanceRule()
+) -> np.ndarray:
     """Stance flags by the stance rule: hysteresis on the force, then minimum durations.
 
     Args:
@@ -145,12 +150,14 @@ def stance_from_force(normal_force_n: np.ndarray, dt_s: float,
     """
     _check_dt(dt_s)
     contact = contact_from_force(normal_force_n, rule.touchdown_n, rule.liftoff_n)
-    return drop_short_phases(contact, _steps(rule.min_stance_s, dt_s),
-                             _steps(rule.min_swing_s, dt_s))
+    return drop_short_phases(
+        contact, _steps(rule.min_stance_s, dt_s), _steps(rule.min_swing_s, dt_s)
+    )
 
 
-def drop_short_phases(contact: np.ndarray, min_stance_steps: int,
-                      min_swing_steps: int) -> np.ndarray:
+def drop_short_phases(
+    contact: np.ndarray, min_stance_steps: int, min_swing_steps: int
+) -> np.ndarray:
     """Stance flags with short phases absorbed by their neighbours.
 
     First every swing shorter than ``min_swing_steps`` samples becomes stance (flicker in a
@@ -161,7 +168,8 @@ def drop_short_phases(contact: np.ndarray, min_stance_steps: int,
     c = _as_contact(contact)
     if min_stance_steps < 0 or min_swing_steps < 0:
         raise ValueError(
-            f"minimum durations must be >= 0, got {min_stance_steps}, {min_swing_steps}")
+            f"minimum durations must be >= 0, got {min_stance_steps}, {min_swing_steps}"
+        )
     series_first = np.moveaxis(c, -2, -1)  # (..., F, T)
     flat = series_first.reshape(math.prod(series_first.shape[:-1]), c.shape[-2]).copy()
     for trace in flat:

@@ -78,12 +78,14 @@ def swing_height_m(contact: np.ndarray, foot_pos_m: np.ndarray) -> np.ndarray:
         contact: (..., T, F) stance flags.
         foot_pos_m: (..., T, F, 3) foot positions, world frame, m, z up.
     """
-    return _mean_swing_rise_m(contact, _as_vectors(foot_pos_m, contact, "foot_pos_m"),
-                              np.zeros(np.shape(contact)))
+    return _mean_swing_rise_m(
+        contact, _as_vectors(foot_pos_m, contact, "foot_pos_m"), np.zeros(np.shape(contact))
+    )
 
 
-def swing_clearance_m(contact: np.ndarray, foot_pos_m: np.ndarray,
-                      sinkage_m: np.ndarray | None = None) -> np.ndarray:
+def swing_clearance_m(
+    contact: np.ndarray, foot_pos_m: np.ndarray, sinkage_m: np.ndarray | None = None
+) -> np.ndarray:
     """Mean over completed swings of how high the foot's lowest point rises above the
     surface it stands on, m, (..., F): :func:`swing_height_m`'s rise less the sinkage at
     the touchdown that ends the swing.

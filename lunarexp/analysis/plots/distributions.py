@@ -45,8 +45,9 @@ def plot_distributions(
     data = df[[by, metric]].dropna()
     if data.empty:
         raise ValueError(f"no finite values of {metric!r} to plot")
-    groups = [(str(key), grp[metric].to_numpy(dtype=float))
-              for key, grp in data.groupby(by, sort=True)]
+    groups = [
+        (str(key), grp[metric].to_numpy(dtype=float)) for key, grp in data.groupby(by, sort=True)
+    ]
     edges = np.histogram_bin_edges(data[metric].to_numpy(dtype=float), bins=bins)
 
     fig = _figure((10, 4))
@@ -112,13 +113,24 @@ def plot_metric_overlay(
                 continue
             color = colors[str(g)]
             ax.hist(v, bins=edges, color=color, alpha=0.25)
-            ax.hist(v, bins=edges, color=color, histtype="step", linewidth=1.5,
-                    label=f"{g} (n={len(v)}), mean {v.mean():.3g}")
+            ax.hist(
+                v,
+                bins=edges,
+                color=color,
+                histtype="step",
+                linewidth=1.5,
+                label=f"{g} (n={len(v)}), mean {v.mean():.3g}",
+            )
             ax.axvline(v.mean(), color=color, linewidth=1.5)
         for label, value in marked.items():
             group = label.split()[-1] if label.split() else None
-            ax.axvline(value, color=colors.get(group, "black"), linestyle="--", linewidth=1.5,
-                       label=f"{label} {value:.3g}")
+            ax.axvline(
+                value,
+                color=colors.get(group, "black"),
+                linestyle="--",
+                linewidth=1.5,
+                label=f"{label} {value:.3g}",
+            )
         ax.set_xlabel(metrics[metric])
         ax.set_ylabel("traversals")
         ax.grid(True, alpha=0.3)

@@ -92,8 +92,10 @@ def plot_footfall_stack(
         t = _as_time(t)
         c = np.asarray(contact)
         if c.dtype != bool or c.shape != (len(t), len(feet)):
-            raise ValueError(f"row {label!r}: contact must be bool ({len(t)}, {len(feet)}), "
-                             f"got {c.dtype} {c.shape}")
+            raise ValueError(
+                f"row {label!r}: contact must be bool ({len(t)}, {len(feet)}), "
+                f"got {c.dtype} {c.shape}"
+            )
         _draw_footfall(ax, t, c, feet)
         ax.set_title(label, loc="left", fontsize="medium")
         ax.grid(True, axis="x", alpha=0.3)

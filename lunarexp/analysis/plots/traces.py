@@ -71,8 +71,14 @@ def plot_joint_torques(
     for j, (kind, name) in enumerate(zip(joint_kinds, joint_names, strict=True)):
         style = _LEG_LINESTYLES[seen[kind] % len(_LEG_LINESTYLES)]
         seen[kind] += 1
-        ax.plot(t, torque[:, j], color=JOINT_KIND_COLORS[kind], linestyle=style, linewidth=0.9,
-                label=name)
+        ax.plot(
+            t,
+            torque[:, j],
+            color=JOINT_KIND_COLORS[kind],
+            linestyle=style,
+            linewidth=0.9,
+            label=name,
+        )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("joint torque (N m)")
     ax.grid(True, alpha=0.3)
@@ -105,7 +111,8 @@ def plot_power(
     total = np.asarray(total_w_robot, dtype=float)
     if mech.shape != t.shape or total.shape != t.shape:
         raise ValueError(
-            f"power traces must be (T,) = {t.shape}, got {mech.shape} and {total.shape}")
+            f"power traces must be (T,) = {t.shape}, got {mech.shape} and {total.shape}"
+        )
     fig = _figure((10, 4))
     ax = fig.add_subplot()
     ax.plot(t, mech, color=MECH_COLOR, linewidth=1.0, label="mechanical")
@@ -149,15 +156,17 @@ def plot_joints_by_leg(
     for name in joint_names:
         leg, _, kind = name.rpartition("_")
         if kind not in JOINT_KIND_COLORS or not leg:
-            raise ValueError(f"joint name {name!r} is not <leg>_<kind> with kind in "
-                             f"{sorted(JOINT_KIND_COLORS)}")
+            raise ValueError(
+                f"joint name {name!r} is not <leg>_<kind> with kind in {sorted(JOINT_KIND_COLORS)}"
+            )
         kinds.append(kind)
         if leg not in legs:
             legs.append(leg)
     for label, (t, values) in columns.items():
         if np.shape(values) != (len(_as_time(t)), len(joint_names)):
-            raise ValueError(f"column {label!r}: values must be (T, {len(joint_names)}), "
-                             f"got {np.shape(values)}")
+            raise ValueError(
+                f"column {label!r}: values must be (T, {len(joint_names)}), got {np.shape(values)}"
+            )
     top = 1 if robot_power else 0
     fig = _figure((6.0 * len(columns), 1.9 * (len(legs) + top) + 1.0))
     axes = fig.subplots(len(legs) + top, len(columns), sharex=True, squeeze=False)

@@ -102,7 +102,7 @@ def plot_reward_terms(
             ax.plot(run["iteration"], run["value"], color=colors[str(g)], linewidth=1.0)
         ax.set_title(term, fontsize="medium")
         ax.grid(True, alpha=0.3)
-    for ax in axes.flat[len(terms):]:
+    for ax in axes.flat[len(terms) :]:
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("iteration")

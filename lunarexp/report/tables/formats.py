@@ -11,8 +11,18 @@ from tabulate import tabulate
 
 from lunarexp.report.tables.common import ReportTable
 
-_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
-                  "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}"}
+_LATEX_SPECIAL = {
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\^{}",
+}
 
 
 def _latex_escape(value: object) -> str:
@@ -27,18 +37,34 @@ def render(table: ReportTable, fmt_name: str) -> str:
         return table.data.to_csv(index=False)
     frame = table.display.reset_index()
     if fmt_name == "markdown":
-        body = tabulate(frame, headers="keys", tablefmt="github", showindex=False,
-                        disable_numparse=True) if len(frame) else ""
+        body = (
+            tabulate(
+                frame, headers="keys", tablefmt="github", showindex=False, disable_numparse=True
+            )
+            if len(frame)
+            else ""
+        )
         notes = "".join(f"\n{n}\n" for n in table.notes)
         return f"## {table.title}\n\n{body}\n{notes}"
     if fmt_name == "latex":
         # tabulate escapes LaTeX's special characters; ± then becomes math mode.
-        body = tabulate(frame, headers="keys", tablefmt="latex_booktabs", showindex=False,
-                        disable_numparse=True) if len(frame) else ""
+        body = (
+            tabulate(
+                frame,
+                headers="keys",
+                tablefmt="latex_booktabs",
+                showindex=False,
+                disable_numparse=True,
+            )
+            if len(frame)
+            else ""
+        )
         body = body.replace("±", r"$\pm$")
         notes = "".join(f"{_latex_escape(n)}\n" for n in table.notes)
-        return (f"\\begin{{table}}[!ht]\n\\centering\n\\caption{{{_latex_escape(table.title)}}}\n"
-                f"\\label{{tab:{table.name}}}\n{body}\n{notes}\\end{{table}}\n")
+        return (
+            f"\\begin{{table}}[!ht]\n\\centering\n\\caption{{{_latex_escape(table.title)}}}\n"
+            f"\\label{{tab:{table.name}}}\n{body}\n{notes}\\end{{table}}\n"
+        )
     raise ValueError(f"unknown format {fmt_name!r}; use markdown, latex or csv")
 
 

@@ -27,8 +27,9 @@ GAIT_COLUMNS = {
 FOOT_NAMES = tuple(f"{leg}_foot" for leg in LEGS)
 
 
-def rollout_stance(feet: pd.DataFrame, dt_s: float,
-                   rule: StanceRule = StanceRule()) -> pd.DataFrame | None:
+def rollout_stance(
+    feet: pd.DataFrame, dt_s: float, rule: StanceRule = StanceRule()
+) -> pd.DataFrame | None:
     """step x leg stance flags of one rollout's foot samples (rows step x foot); None when
     a foot of the robot is missing. Stance is the stored ``contact`` flag (the evaluation's
     stance rule), or, where it is NULL, ``rule`` applied to the stored normal force: the
@@ -45,8 +46,9 @@ def rollout_stance(feet: pd.DataFrame, dt_s: float,
     return pd.DataFrame(flags, index=wide.index, columns=list(LEGS))
 
 
-def rollout_gait(feet: pd.DataFrame, dt_s: float,
-                 rule: StanceRule = StanceRule()) -> dict[str, float | str] | None:
+def rollout_gait(
+    feet: pd.DataFrame, dt_s: float, rule: StanceRule = StanceRule()
+) -> dict[str, float | str] | None:
     """:func:`gait_summary` of one rollout's foot samples (rows step x foot), stance by
     :func:`rollout_stance`; None when a foot of the robot is missing."""
     stance = rollout_stance(feet, dt_s, rule)
@@ -54,11 +56,13 @@ def rollout_gait(feet: pd.DataFrame, dt_s: float,
         return None
     contact = stance.to_numpy()
     wide = feet.pivot(index="step", columns="foot")
-    pos = np.stack([wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"],
-                   axis=-1)
+    pos = np.stack(
+        [wide[f"foot_{axis}_m"][list(FOOT_NAMES)].to_numpy(float) for axis in "xyz"], axis=-1
+    )
     slip = wide["slip_speed_m_s"][list(FOOT_NAMES)].to_numpy(float)
-    sinkage = (wide["sinkage_m"][list(FOOT_NAMES)].to_numpy(float)
-               if "sinkage_m" in feet.columns else None)  # none stored: rigid ground
+    sinkage = (
+        wide["sinkage_m"][list(FOOT_NAMES)].to_numpy(float) if "sinkage_m" in feet.columns else None
+    )  # none stored: rigid ground
     return gait_summary(contact, pos, slip, dt_s, feet=LEGS, sinkage_m=sinkage)
 
 
@@ -70,22 +74,39 @@ def gait_table(gaits: pd.DataFrame) -> ReportTable:
         means = grp[list(GAIT_COLUMNS)].mean(skipna=True)
         counts = grp["gait"].value_counts()
         top = sorted(counts.index, key=lambda g: (-counts[g], g))[0]
-        rows.append({"Scenario": scenario, "Contact": contact, "Traversals": len(grp),
-                     **{label: fmt(means[k]) for k, label in GAIT_COLUMNS.items()},
-                     "Most common gait": f"{top} ({counts[top]}/{len(grp)})"})
-        records.append({"scenario": scenario, "contact": contact, "traversals": len(grp),
-                        **means.to_dict(), "gait": top, "gait_count": int(counts[top])})
+        rows.append(
+            {
+                "Scenario": scenario,
+                "Contact": contact,
+                "Traversals": len(grp),
+                **{label: fmt(means[k]) for k, label in GAIT_COLUMNS.items()},
+                "Most common gait": f"{top} ({counts[top]}/{len(grp)})",
+            }
+        )
+        records.append(
+            {
+                "scenario": scenario,
+                "contact": contact,
+                "traversals": len(grp),
+                **means.to_dict(),
+                "gait": top,
+                "gait_count": int(counts[top]),
+            }
+        )
     display = pd.DataFrame(rows)
     if not display.empty:
-        rank = {"Scenario": scenario_order(display["Scenario"]),
-                "Contact": contact_order(display["Contact"])}
-        display = display.sort_values(["Scenario", "Contact"],
-                                      key=lambda c: c.map(rank[c.name].index))
+        rank = {
+            "Scenario": scenario_order(display["Scenario"]),
+            "Contact": contact_order(display["Contact"]),
+        }
+        display = display.sort_values(
+            ["Scenario", "Contact"], key=lambda c: c.map(rank[c.name].index)
+        )
         display = display.set_index(["Scenario", "Contact"])
     return ReportTable(
         name="gait",
         title="Gait per contact model and scenario: means over traversals of the per-rollout "
-              "means over feet (lunarexp.analysis.gait.gait_summary)",
+        "means over feet (lunarexp.analysis.gait.gait_summary)",
         display=display,
         data=pd.DataFrame(records),
     )

@@ -31,15 +31,19 @@ OUTLIER_METRICS = {
 }
 
 
-def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
-                   n_mads: float = OUTLIER_MADS,
-                   min_excess: float = OUTLIER_MIN_EXCESS) -> ReportTable:
+def outliers_table(
+    rollouts: pd.DataFrame,
+    power_partials: pd.DataFrame,
+    n_mads: float = OUTLIER_MADS,
+    min_excess: float = OUTLIER_MIN_EXCESS,
+) -> ReportTable:
     """Traversals with a value > median + max(n_mads x MAD, min_excess x |median|) (MAD
     scaled, see module docstring) of their contact and scenario, with what it takes to
     replay them."""
     keys = ["run_id", "contact", "seed", "scenario", "traversal_index", "eval_seed", "rollout_id"]
-    frame = rollouts.merge(power_partials[["rollout_id", "total_power_max"]], on="rollout_id",
-                           how="left")
+    frame = rollouts.merge(
+        power_partials[["rollout_id", "total_power_max"]], on="rollout_id", how="left"
+    )
     found = []
     for _, grp in frame.groupby(["contact", "scenario"], sort=True):
         for metric in OUTLIER_METRICS:
@@ -49,18 +53,31 @@ def outliers_table(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
             threshold = median + max(n_mads * mad, min_excess * abs(median))
             hit = grp[values > threshold]
             for _, row in hit.iterrows():
-                found.append({**{k: row[k] for k in keys}, "metric": metric,
-                              "value": float(row[metric]), "median": median,
-                              "threshold": threshold})
+                found.append(
+                    {
+                        **{k: row[k] for k in keys},
+                        "metric": metric,
+                        "value": float(row[metric]),
+                        "median": median,
+                        "threshold": threshold,
+                    }
+                )
     data = pd.DataFrame(found, columns=[*keys, "metric", "value", "median", "threshold"])
-    display = data.assign(
-        metric=data["metric"].map(OUTLIER_METRICS),
-        value=data["value"].map(fmt), median=data["median"].map(fmt),
-        threshold=data["threshold"].map(fmt),
-    ).rename(columns={"traversal_index": "index"}).set_index("run_id")
-    title = (f"Outliers: traversals with total energy or peak per-robot total power > median + "
-             f"{n_mads:g} MAD of their contact and scenario (MAD scaled by {MAD_TO_SD} to "
-             f"estimate sd) and at least {min_excess * 100:g} % above that median; replay with the "
-             "run's checkpoint, the scenario, index and eval_seed")
+    display = (
+        data.assign(
+            metric=data["metric"].map(OUTLIER_METRICS),
+            value=data["value"].map(fmt),
+            median=data["median"].map(fmt),
+            threshold=data["threshold"].map(fmt),
+        )
+        .rename(columns={"traversal_index": "index"})
+        .set_index("run_id")
+    )
+    title = (
+        f"Outliers: traversals with total energy or peak per-robot total power > median + "
+        f"{n_mads:g} MAD of their contact and scenario (MAD scaled by {MAD_TO_SD} to "
+        f"estimate sd) and at least {min_excess * 100:g} % above that median; replay with the "
+        "run's checkpoint, the scenario, index and eval_seed"
+    )
     notes = [] if len(data) else ["No outliers."]
     return ReportTable(name="outliers", title=title, display=display, data=data, notes=notes)

@@ -66,8 +66,9 @@ def _sign_agrees(published_diff: float, interval) -> bool | None:
     return bool(np.sign(interval.diff) == np.sign(published_diff))
 
 
-def published_table(stats: pd.DataFrame, values: pd.DataFrame, contact: str,
-                    level: float = 0.95) -> ReportTable:
+def published_table(
+    stats: pd.DataFrame, values: pd.DataFrame, contact: str, level: float = 0.95
+) -> ReportTable:
     """Per scenario of the publication that the record has and per published metric: the
     publication's rigid and soft means and their difference, our rigid and ``contact``
     means (``stats``: :func:`lunarexp.report.tables.traversal_stats`), our paired
@@ -78,40 +79,59 @@ def published_table(stats: pd.DataFrame, values: pd.DataFrame, contact: str,
     rows, records = [], []
     scenarios = [s for s in scenario_order(values["scenario"]) if s in PUBLISHED_SCENARIOS]
     for scenario in scenarios:
-        mean_per_pair = (values[values["scenario"] == scenario]
-                         .groupby(["contact", *_PAIR_KEYS]).mean(numeric_only=True))
+        mean_per_pair = (
+            values[values["scenario"] == scenario]
+            .groupby(["contact", *_PAIR_KEYS])
+            .mean(numeric_only=True)
+        )
         for published_key, ours_key in COMPARABLE_METRICS.items():
             pub_rigid = PUBLISHED_TRAVERSALS[(scenario, REFERENCE_CONTACT)][published_key].mean
             pub_soft = PUBLISHED_TRAVERSALS[(scenario, PUBLISHED_SOFT)][published_key].mean
-            ours_mean = {c: _pooled_mean(stats, scenario, c, ours_key)
-                         for c in (REFERENCE_CONTACT, contact)}
+            ours_mean = {
+                c: _pooled_mean(stats, scenario, c, ours_key) for c in (REFERENCE_CONTACT, contact)
+            }
             paired = _paired_columns(mean_per_pair, ours_key, contact)
-            interval = (paired_interval(paired[contact], paired[REFERENCE_CONTACT], level)
-                        if paired is not None else None)
+            interval = (
+                paired_interval(paired[contact], paired[REFERENCE_CONTACT], level)
+                if paired is not None
+                else None
+            )
             agrees = _sign_agrees(pub_soft - pub_rigid, interval)
-            rows.append({
-                "Scenario": scenario,
-                "Metric": METRIC_LABELS[ours_key],
-                "published rigid": fmt(pub_rigid),
-                "published soft": fmt(pub_soft),
-                "published soft - rigid": fmt(pub_soft - pub_rigid),
-                f"ours {REFERENCE_CONTACT}": fmt(ours_mean[REFERENCE_CONTACT]),
-                f"ours {contact}": fmt(ours_mean[contact]),
-                diff_key: ("n/a" if interval is None else
-                           f"{fmt(interval.diff)} [{fmt(interval.low)}, {fmt(interval.high)}] "
-                           f"({int(interval.df) + 1})"),
-                "sign agrees": {None: "n/a", True: "yes", False: "no"}[agrees],
-            })
-            records.append({
-                "scenario": scenario, "metric": published_key, "lunarexp_metric": ours_key,
-                "contact": contact, "published_rigid": pub_rigid, "published_soft": pub_soft,
-                "ours_rigid": ours_mean[REFERENCE_CONTACT], "ours_soft": ours_mean[contact],
-                "diff": np.nan if interval is None else interval.diff,
-                "ci_low": np.nan if interval is None else interval.low,
-                "ci_high": np.nan if interval is None else interval.high,
-                "pairs": 0 if interval is None else int(interval.df) + 1,
-                "sign_agrees": agrees,
-            })
+            rows.append(
+                {
+                    "Scenario": scenario,
+                    "Metric": METRIC_LABELS[ours_key],
+                    "published rigid": fmt(pub_rigid),
+                    "published soft": fmt(pub_soft),
+                    "published soft - rigid": fmt(pub_soft - pub_rigid),
+                    f"ours {REFERENCE_CONTACT}": fmt(ours_mean[REFERENCE_CONTACT]),
+                    f"ours {contact}": fmt(ours_mean[contact]),
+                    diff_key: (
+                        "n/a"
+                        if interval is None
+                        else f"{fmt(interval.diff)} [{fmt(interval.low)}, {fmt(interval.high)}] "
+                        f"({int(interval.df) + 1})"
+                    ),
+                    "sign agrees": {None: "n/a", True: "yes", False: "no"}[agrees],
+                }
+            )
+            records.append(
+                {
+                    "scenario": scenario,
+                    "metric": published_key,
+                    "lunarexp_metric": ours_key,
+                    "contact": contact,
+                    "published_rigid": pub_rigid,
+                    "published_soft": pub_soft,
+                    "ours_rigid": ours_mean[REFERENCE_CONTACT],
+                    "ours_soft": ours_mean[contact],
+                    "diff": np.nan if interval is None else interval.diff,
+                    "ci_low": np.nan if interval is None else interval.low,
+                    "ci_high": np.nan if interval is None else interval.high,
+                    "pairs": 0 if interval is None else int(interval.df) + 1,
+                    "sign_agrees": agrees,
+                }
+            )
     data = pd.DataFrame.from_records(records)
     display = pd.DataFrame.from_records(rows)
     if len(display):
@@ -119,8 +139,8 @@ def published_table(stats: pd.DataFrame, values: pd.DataFrame, contact: str,
     return ReportTable(
         name=f"published_{re.sub(r'[^A-Za-z0-9]+', '_', contact).strip('_')}",
         title=f"Beside the published tables: ours {contact} - {REFERENCE_CONTACT} against the "
-              f"publication's soft - rigid, per scenario and metric (torque and loss per joint, "
-              f"powers per robot, loss, total power and energy without P_elec)",
+        f"publication's soft - rigid, per scenario and metric (torque and loss per joint, "
+        f"powers per robot, loss, total power and energy without P_elec)",
         display=display,
         data=data,
         notes=[_summary(data, level), *_duration_notes(values, scenarios)],
@@ -128,8 +148,11 @@ def published_table(stats: pd.DataFrame, values: pd.DataFrame, contact: str,
 
 
 def _pooled_mean(stats: pd.DataFrame, scenario: str, contact: str, metric: str) -> float:
-    cell = stats[(stats["scenario"] == scenario) & (stats["contact"] == contact)
-                 & (stats["metric"] == metric)]
+    cell = stats[
+        (stats["scenario"] == scenario)
+        & (stats["contact"] == contact)
+        & (stats["metric"] == metric)
+    ]
     return float(cell["mean"].iloc[0]) if len(cell) else np.nan
 
 
@@ -149,10 +172,12 @@ def _summary(data: pd.DataFrame, level: float) -> str:
     agree = counted[counted["sign_agrees"].astype(bool)]
     resolved = agree[(agree["ci_low"] > 0) | (agree["ci_high"] < 0)]
     skipped = len(data) - len(counted)
-    return (f"{len(agree)} of {len(counted)} differences agree in sign "
-            f"({len(resolved)} of them with a {level * 100:g} % interval that excludes 0)"
-            + (f"; {skipped} not counted (no pairs, or a published difference of 0)"
-               if skipped else "") + ".")
+    return (
+        f"{len(agree)} of {len(counted)} differences agree in sign "
+        f"({len(resolved)} of them with a {level * 100:g} % interval that excludes 0)"
+        + (f"; {skipped} not counted (no pairs, or a published difference of 0)" if skipped else "")
+        + "."
+    )
 
 
 def _duration_notes(values: pd.DataFrame, scenarios: list[str]) -> list[str]:
@@ -163,7 +188,9 @@ def _duration_notes(values: pd.DataFrame, scenarios: list[str]) -> list[str]:
         published_s = PUBLISHED_SCENARIOS[scenario].duration_s
         ours_s = float(values.loc[values["scenario"] == scenario, "duration_s"].max())
         if not abs(ours_s - published_s) <= 0.05 * published_s:
-            notes.append(f"Scenario '{scenario}': our traversals last {fmt(ours_s)} s, the "
-                         f"publication's {published_s:g} s; distance and total energy grow "
-                         "with the length, so only their signs compare.")
+            notes.append(
+                f"Scenario '{scenario}': our traversals last {fmt(ours_s)} s, the "
+                f"publication's {published_s:g} s; distance and total energy grow "
+                "with the length, so only their signs compare."
+            )
     return notes

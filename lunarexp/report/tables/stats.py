@@ -48,8 +48,9 @@ class WelchInterval:
     df: float
 
 
-def welch_interval(a: Sequence[float], b: Sequence[float],
-                   level: float = 0.95) -> WelchInterval | None:
+def welch_interval(
+    a: Sequence[float], b: Sequence[float], level: float = 0.95
+) -> WelchInterval | None:
     """Welch t interval for mean(a) - mean(b); None when either sample has fewer than 2
     values. Welch-Satterthwaite df; with both variances 0 the interval is the point."""
     a = np.asarray(a, dtype=float)
@@ -65,8 +66,9 @@ def welch_interval(a: Sequence[float], b: Sequence[float],
     return WelchInterval(diff, float(ci.low), float(ci.high), float(res.df))
 
 
-def paired_interval(a: Sequence[float], b: Sequence[float],
-                    level: float = 0.95) -> WelchInterval | None:
+def paired_interval(
+    a: Sequence[float], b: Sequence[float], level: float = 0.95
+) -> WelchInterval | None:
     """Paired t interval for mean(a - b) over pairs (a_i, b_i), e.g. the rigid and soft
     traversals with the same index (same start pose, command and terrain); pairs with a
     non-finite side are dropped; None with fewer than 2 pairs; the point ``diff`` when the

@@ -45,20 +45,30 @@ def ground_labels(frame: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
     several = set(distinct["name"][distinct["name"].duplicated()])
 
     def label(name: str, zeta: float) -> str:
-        return (f"{name} (zeta {zeta:.3g})".replace("e+0", "e")
-                if name in several and np.isfinite(zeta) else name)
+        return (
+            f"{name} (zeta {zeta:.3g})".replace("e+0", "e")
+            if name in several and np.isfinite(zeta)
+            else name
+        )
 
-    return (pd.Series([label(n, z) for n, z in zip(frame["trained_on"], frame["trained_zeta"],
-                                                   strict=True)], index=frame.index),
-            pd.Series([label(n, z) for n, z in zip(frame["evaluated_on"], frame["eval_zeta"],
-                                                   strict=True)], index=frame.index))
+    return (
+        pd.Series(
+            [label(n, z) for n, z in zip(frame["trained_on"], frame["trained_zeta"], strict=True)],
+            index=frame.index,
+        ),
+        pd.Series(
+            [label(n, z) for n, z in zip(frame["evaluated_on"], frame["eval_zeta"], strict=True)],
+            index=frame.index,
+        ),
+    )
 
 
 def matrix_rollouts(rollouts: pd.DataFrame) -> pd.DataFrame:
     """The rollouts of home evaluations and of evaluations that change only the ground,
     with ``trained`` and ``evaluated`` ground labels (home rows: evaluated = trained)."""
     keep = rollouts["home"] | rollouts["override_keys"].map(
-        lambda keys: bool(keys) and set(keys) <= MATRIX_OVERRIDE_KEYS)
+        lambda keys: bool(keys) and set(keys) <= MATRIX_OVERRIDE_KEYS
+    )
     frame = rollouts[keep].copy()
     frame["trained"], frame["evaluated"] = ground_labels(frame)
     frame.loc[frame["home"], "evaluated"] = frame.loc[frame["home"], "trained"]
@@ -86,15 +96,23 @@ def _mean_interval(per_policy: np.ndarray, per_traversal: np.ndarray, level: flo
 def _diff_interval(cell: pd.DataFrame, home: pd.DataFrame, metric: str, level: float):
     """Paired (cell - home) over policies, or over traversals by index with one policy;
     None without pairs."""
-    by_policy = (cell.groupby("run_id")[metric].mean().to_frame("a")
-                 .join(home.groupby("run_id")[metric].mean().rename("b"), how="inner"))
+    by_policy = (
+        cell.groupby("run_id")[metric]
+        .mean()
+        .to_frame("a")
+        .join(home.groupby("run_id")[metric].mean().rename("b"), how="inner")
+    )
     if len(by_policy) > 1:
         return paired_interval(by_policy["a"], by_policy["b"], level), "seeds"
     if len(by_policy) == 0:
         return None, "seeds"
     keys = ["run_id", "traversal_index"]
-    pairs = (cell.groupby(keys)[metric].mean().to_frame("a")
-             .join(home.groupby(keys)[metric].mean().rename("b"), how="inner"))
+    pairs = (
+        cell.groupby(keys)[metric]
+        .mean()
+        .to_frame("a")
+        .join(home.groupby(keys)[metric].mean().rename("b"), how="inner")
+    )
     return paired_interval(pairs["a"], pairs["b"], level), "trav."
 
 
@@ -111,27 +129,46 @@ def transfer_matrix_table(frame: pd.DataFrame, scenario: str, level: float = 0.9
         for metric, label in MATRIX_METRICS.items():
             row = {}
             for e in evaluated:
-                cell = home if e == t else sub[(sub["trained"] == t) & (sub["evaluated"] == e)
-                                               & ~sub["home"]]
+                cell = (
+                    home
+                    if e == t
+                    else sub[(sub["trained"] == t) & (sub["evaluated"] == e) & ~sub["home"]]
+                )
                 per_policy = cell.groupby("run_id")[metric].mean().to_numpy(float)
                 mean, low, high, over = _mean_interval(
-                    per_policy, cell[metric].to_numpy(float), level)
-                row[f"on {e}"] = ("" if cell.empty else
-                                  f"{fmt(mean)} [{fmt(low)}, {fmt(high)}] "
-                                  f"({len(per_policy)}{'' if over == 'seeds' else ', trav.'})")
-                record = {"scenario": scenario, "trained_on": t, "evaluated_on": e,
-                          "metric": metric, "policies": len(per_policy), "mean": mean,
-                          "ci_low": low, "ci_high": high, "interval_over": over}
+                    per_policy, cell[metric].to_numpy(float), level
+                )
+                row[f"on {e}"] = (
+                    ""
+                    if cell.empty
+                    else f"{fmt(mean)} [{fmt(low)}, {fmt(high)}] "
+                    f"({len(per_policy)}{'' if over == 'seeds' else ', trav.'})"
+                )
+                record = {
+                    "scenario": scenario,
+                    "trained_on": t,
+                    "evaluated_on": e,
+                    "metric": metric,
+                    "policies": len(per_policy),
+                    "mean": mean,
+                    "ci_low": low,
+                    "ci_high": high,
+                    "interval_over": over,
+                }
                 if e != t and not cell.empty:
                     interval, d_over = _diff_interval(cell, home, metric, level)
-                    row[f"on {e} - home"] = ("n/a" if interval is None else
-                                             f"{fmt(interval.diff)} [{fmt(interval.low)}, "
-                                             f"{fmt(interval.high)}]"
-                                             + ("" if d_over == "seeds" else " trav."))
-                    record.update(diff=np.nan if interval is None else interval.diff,
-                                  diff_low=np.nan if interval is None else interval.low,
-                                  diff_high=np.nan if interval is None else interval.high,
-                                  diff_over=d_over)
+                    row[f"on {e} - home"] = (
+                        "n/a"
+                        if interval is None
+                        else f"{fmt(interval.diff)} [{fmt(interval.low)}, "
+                        f"{fmt(interval.high)}]" + ("" if d_over == "seeds" else " trav.")
+                    )
+                    record.update(
+                        diff=np.nan if interval is None else interval.diff,
+                        diff_low=np.nan if interval is None else interval.low,
+                        diff_high=np.nan if interval is None else interval.high,
+                        diff_over=d_over,
+                    )
                 if not cell.empty:
                     records.append(record)
             rows[(t, label)] = row
@@ -145,12 +182,16 @@ def transfer_matrix_table(frame: pd.DataFrame, scenario: str, level: float = 0.9
     return ReportTable(
         name=f"transfer_{scenario}",
         title=f"Transfer matrix, scenario '{scenario}': rows = ground trained on, columns = "
-              f"ground evaluated on; mean over policies (seeds) [{pct} CI] (n), and the "
-              "paired difference from the same policies on their home ground (the diagonal)",
+        f"ground evaluated on; mean over policies (seeds) [{pct} CI] (n), and the "
+        "paired difference from the same policies on their home ground (the diagonal)",
         display=display,
         data=data,
-        notes=["trav.: one policy in the cell, so the interval is over its traversals "
-               "(evaluation noise only, not training seeds)."] if one_policy else [],
+        notes=[
+            "trav.: one policy in the cell, so the interval is over its traversals "
+            "(evaluation noise only, not training seeds)."
+        ]
+        if one_policy
+        else [],
     )
 
 

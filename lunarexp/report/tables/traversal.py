@@ -33,7 +33,7 @@ METRIC_LABELS = {
     "tracking_error": "Tracking error (-, per traversal)",
     "net_tracking_error": "Net tracking error (-, per traversal)",
     "bottomed_fraction": "Bottomed (fraction of foot samples on the ground under the soil, "
-                         "per traversal)",
+    "per traversal)",
     "fell": "Fell (fraction of traversals)",
     "diverged": "Diverged (fraction of traversals)",
 }
@@ -45,12 +45,19 @@ def _combine(frame: pd.DataFrame, prefix: str, by: list[str]) -> pd.DataFrame:
     """Add up the partials ``prefix_n/_s/_ss`` and take the max of ``prefix_max`` per group."""
     cols = [f"{prefix}_{k}" for k in ("n", "s", "ss", "max")]
     grouped = frame.groupby(by, sort=True)[cols]
-    agg = grouped.agg({cols[0]: "sum", cols[1]: "sum", cols[2]: "sum",
-                       cols[3]: "max"}).reset_index()
+    agg = grouped.agg(
+        {cols[0]: "sum", cols[1]: "sum", cols[2]: "sum", cols[3]: "max"}
+    ).reset_index()
     mean, sd = stats_from_sums(agg[cols[0]], agg[cols[1]], agg[cols[2]])
     return pd.DataFrame(
-        {**{k: agg[k] for k in by}, "metric": prefix, "n": agg[cols[0]].astype("int64"),
-         "mean": mean, "sd": sd, "max": agg[cols[3]].astype(float)}
+        {
+            **{k: agg[k] for k in by},
+            "metric": prefix,
+            "n": agg[cols[0]].astype("int64"),
+            "mean": mean,
+            "sd": sd,
+            "max": agg[cols[3]].astype(float),
+        }
     )
 
 
@@ -58,13 +65,20 @@ def _shifted(frame: pd.DataFrame, prefix: str, new_prefix: str, shift) -> pd.Dat
     """Partials ``new_prefix_n/_s/_ss/_max`` of the values of ``prefix`` minus ``shift``
     (a scalar or one value per row): sum(x - c) = s - n c, sum((x - c)^2) = ss - 2 c s + n c^2."""
     n, s, ss, mx = (frame[f"{prefix}_{k}"].astype(float) for k in ("n", "s", "ss", "max"))
-    return pd.DataFrame({f"{new_prefix}_n": frame[f"{prefix}_n"], f"{new_prefix}_s": s - n * shift,
-                         f"{new_prefix}_ss": ss - 2 * shift * s + n * shift**2,
-                         f"{new_prefix}_max": mx - shift}, index=frame.index)
+    return pd.DataFrame(
+        {
+            f"{new_prefix}_n": frame[f"{prefix}_n"],
+            f"{new_prefix}_s": s - n * shift,
+            f"{new_prefix}_ss": ss - 2 * shift * s + n * shift**2,
+            f"{new_prefix}_max": mx - shift,
+        },
+        index=frame.index,
+    )
 
 
-def without_electronics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
-                        p_elec_w: float = DT50M.p_elec_w) -> tuple[pd.DataFrame, pd.DataFrame]:
+def without_electronics(
+    rollouts: pd.DataFrame, power_partials: pd.DataFrame, p_elec_w: float = DT50M.p_elec_w
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The loss, total power and total energy without the drives' constant draw.
 
     Returns ``rollouts`` with ``total_energy_no_elec_j`` = total_energy_j - p_elec_w x its
@@ -77,29 +91,39 @@ def without_electronics(rollouts: pd.DataFrame, power_partials: pd.DataFrame,
     with np.errstate(invalid="ignore", divide="ignore"):
         joints_per_step = power_partials["power_loss_n"] / power_partials["total_power_n"]
     partials = pd.concat(
-        [power_partials,
-         _shifted(power_partials, "power_loss", "power_loss_no_elec", p_elec_w),
-         _shifted(power_partials, "total_power", "total_power_no_elec",
-                  p_elec_w * joints_per_step)],
-        axis=1)
+        [
+            power_partials,
+            _shifted(power_partials, "power_loss", "power_loss_no_elec", p_elec_w),
+            _shifted(
+                power_partials, "total_power", "total_power_no_elec", p_elec_w * joints_per_step
+            ),
+        ],
+        axis=1,
+    )
     joint_samples = rollouts[["rollout_id"]].merge(
-        power_partials[["rollout_id", "power_loss_n"]], on="rollout_id", how="left")["power_loss_n"]
-    energy = (rollouts["total_energy_j"].astype(float).to_numpy()
-              - p_elec_w * joint_samples.to_numpy(float)
-              * rollouts["dt_s"].astype(float).to_numpy())
+        power_partials[["rollout_id", "power_loss_n"]], on="rollout_id", how="left"
+    )["power_loss_n"]
+    energy = (
+        rollouts["total_energy_j"].astype(float).to_numpy()
+        - p_elec_w * joint_samples.to_numpy(float) * rollouts["dt_s"].astype(float).to_numpy()
+    )
     return rollouts.assign(total_energy_no_elec_j=energy), partials
 
 
 def _traversal_moments(rollouts: pd.DataFrame, column: str, by: list[str]) -> pd.DataFrame:
     """Per group of ``by``, the partials ``column_n/_s/_ss/_max`` of a per-traversal column."""
     values = rollouts[[*by, column]].dropna().assign(_square=lambda f: f[column] ** 2)
-    agg = values.groupby(by).agg(n=(column, "count"), s=(column, "sum"), ss=("_square", "sum"),
-                                 max=(column, "max")).reset_index()
+    agg = (
+        values.groupby(by)
+        .agg(n=(column, "count"), s=(column, "sum"), ss=("_square", "sum"), max=(column, "max"))
+        .reset_index()
+    )
     return agg.rename(columns={k: f"{column}_{k}" for k in ("n", "s", "ss", "max")})
 
 
-def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
-                    power_partials: pd.DataFrame) -> pd.DataFrame:
+def traversal_stats(
+    traversal_partials: pd.DataFrame, rollouts: pd.DataFrame, power_partials: pd.DataFrame
+) -> pd.DataFrame:
     """Long table (contact, scenario, metric, n, mean, sd, max) of every traversal-table
     metric: sample metrics pooled over all samples of the group, traversal metrics over
     its traversals (outcome flags ``fell``, ``diverged``: mean = fraction of traversals),
@@ -107,16 +131,23 @@ def traversal_stats(traversal_partials: pd.DataFrame, rollouts: pd.DataFrame,
     by = ["contact", "scenario"]
     rollouts, power_partials = without_electronics(rollouts, power_partials)
     samples = power_partials.merge(rollouts[["rollout_id", *by]], on="rollout_id")
-    parts = [_combine(samples, m, by)
-             for m in (*SAMPLE_METRICS, "power_loss_no_elec", "total_power_no_elec")]
+    parts = [
+        _combine(samples, m, by)
+        for m in (*SAMPLE_METRICS, "power_loss_no_elec", "total_power_no_elec")
+    ]
     parts += [_combine(traversal_partials, m, by) for m in (*TRAVERSAL_COLUMNS, *OUTCOME_FLAGS)]
-    parts.append(_combine(_traversal_moments(rollouts, "total_energy_no_elec_j", by),
-                          "total_energy_no_elec_j", by))
+    parts.append(
+        _combine(
+            _traversal_moments(rollouts, "total_energy_no_elec_j", by), "total_energy_no_elec_j", by
+        )
+    )
     out = pd.concat(parts, ignore_index=True)
     rank = list(METRIC_LABELS).index
-    return out.sort_values(["scenario", "contact", "metric"],
-                           key=lambda c: c.map(rank) if c.name == "metric" else c,
-                           ignore_index=True)
+    return out.sort_values(
+        ["scenario", "contact", "metric"],
+        key=lambda c: c.map(rank) if c.name == "metric" else c,
+        ignore_index=True,
+    )
 
 
 def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame) -> ReportTable:
@@ -135,8 +166,9 @@ def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame
             c = cell.iloc[0]
             if metric in OUTCOME_FLAGS:  # n = 0: no traversal recorded the flag (pre-v3)
                 count = int(round(c["mean"] * c["n"])) if c["n"] else 0
-                row[f"{contact} mean ± sd"] = (f"{fmt(c['mean'])} ({count}/{c['n']})" if c["n"]
-                                               else "n/a")
+                row[f"{contact} mean ± sd"] = (
+                    f"{fmt(c['mean'])} ({count}/{c['n']})" if c["n"] else "n/a"
+                )
                 row[f"{contact} max"] = ""
             else:
                 row[f"{contact} mean ± sd"] = f"{fmt(c['mean'])} ± {fmt(c['sd'])}"
@@ -153,8 +185,8 @@ def traversal_table(stats: pd.DataFrame, scenario: str, traversals: pd.DataFrame
     return ReportTable(
         name=f"traversal_{scenario}",
         title=f"Traversal statistics, scenario '{scenario}' ({n_text} traversals): "
-              "mean ± sd and max; per joint = pooled over joints and steps, per robot = "
-              "sum over the joints at each step, pooled over steps",
+        "mean ± sd and max; per joint = pooled over joints and steps, per robot = "
+        "sum over the joints at each step, pooled over steps",
         display=display,
         data=data.reset_index(drop=True),
     )

@@ -36,17 +36,20 @@ def zeta_points(rollouts: pd.DataFrame) -> pd.DataFrame:
     over the traversals (several evaluations at one zeta pooled), ``traversals``, the
     ``policy`` label (run id, trained preset, seed) and ``preset`` (the ground's name where
     it was evaluated at its preset's zeta, else empty)."""
-    keep = (rollouts["eval_zeta"].notna()
-            & (rollouts["home"] | rollouts["override_keys"].map(
-                lambda keys: bool(keys) and set(keys) <= ZETA_OVERRIDE_KEYS)))
+    keep = rollouts["eval_zeta"].notna() & (
+        rollouts["home"]
+        | rollouts["override_keys"].map(lambda keys: bool(keys) and set(keys) <= ZETA_OVERRIDE_KEYS)
+    )
     frame = rollouts[keep].copy()
-    columns = ["run_id", "policy", "eval_zeta", "scenario", *ZETA_METRICS, "traversals",
-               "preset"]
+    columns = ["run_id", "policy", "eval_zeta", "scenario", *ZETA_METRICS, "traversals", "preset"]
     if frame.empty:
         return pd.DataFrame(columns=columns)
-    frame["policy"] = [f"run {r}: {t}, seed {s}" + ("" if k == "rft" else f", on {k}")
-                       for r, t, s, k in zip(frame["run_id"], frame["trained_on"],
-                                             frame["seed"], frame["eval_kind"], strict=True)]
+    frame["policy"] = [
+        f"run {r}: {t}, seed {s}" + ("" if k == "rft" else f", on {k}")
+        for r, t, s, k in zip(
+            frame["run_id"], frame["trained_on"], frame["seed"], frame["eval_kind"], strict=True
+        )
+    ]
     at_preset = ~frame["override_keys"].map(lambda keys: "contact.zeta" in keys)
     frame["preset"] = frame["evaluated_on"].where(at_preset, "")
     grouped = frame.groupby(["run_id", "policy", "eval_zeta", "scenario"], sort=True)
@@ -62,14 +65,21 @@ def zeta_table(points: pd.DataFrame, scenario: str) -> ReportTable:
     display = pd.DataFrame(
         {label: [fmt(v) for v in sub[metric]] for metric, label in ZETA_METRICS.items()},
         index=pd.MultiIndex.from_arrays(
-            [sub["policy"], [f"{z:.3g}".replace("e+0", "e") + (f" ({p})" if p else "")
-                             for z, p in zip(sub["eval_zeta"], sub["preset"], strict=True)]],
-            names=["Policy", "zeta, N/m^3"]))
+            [
+                sub["policy"],
+                [
+                    f"{z:.3g}".replace("e+0", "e") + (f" ({p})" if p else "")
+                    for z, p in zip(sub["eval_zeta"], sub["preset"], strict=True)
+                ],
+            ],
+            names=["Policy", "zeta, N/m^3"],
+        ),
+    )
     display["Traversals"] = [str(int(n)) for n in sub["traversals"]]
     return ReportTable(
         name=f"zeta_{scenario}",
         title=f"Soil sensitivity, scenario '{scenario}': each granular policy's means over "
-              "its traversals at each evaluated zeta (presets named)",
+        "its traversals at each evaluated zeta (presets named)",
         display=display,
         data=sub.reset_index(drop=True),
     )
