@@ -19,7 +19,9 @@ from hydra.errors import MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
-from lunarexp.config import compose, config_hash, to_container
+from lunarexp.config import compose, config_hash, roles, to_container
+from lunarexp.config.roles import keys_with
+from lunarexp.config.schema import Config
 from lunarexp.config.schema_world import training_physics_hz
 from lunarexp.contact.model import trains_soil_phase
 from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write, location
@@ -37,16 +39,10 @@ from lunarexp.train.curriculum import schedule_from_config
 from lunarexp.train.trainer import Trainer
 
 #: Keys only a granular run reads (a rigid run's training ignores them; the twin reads the
-#: transfer iteration only to know which checkpoint to keep).
-_GRANULAR_ONLY_KEYS = (
-    "curriculum.terrain_start_soft",
-    "curriculum.soft_count",
-    "curriculum.transfer_iteration",
-    "scale.transfer_iteration",
-    "scale.soft_iterations",
-)
-#: With ``env.cmd_speed_soil_only`` the speed draw is granular-only too.
-_SOIL_SPEED_KEYS = ("env.cmd_speed_max_m_s", "env.cmd_speed_share", "env.cmd_speed_soil_only")
+#: transfer iteration only to know which checkpoint to keep), and the speed draw, which is
+#: granular-only with ``env.cmd_speed_soil_only``: roles declared in the schema.
+_GRANULAR_ONLY_KEYS = tuple(keys_with(Config, roles.GRANULAR_ONLY))
+_SOIL_SPEED_KEYS = tuple(keys_with(Config, roles.SOIL_SPEED))
 
 
 def twin_config(cfg: DictConfig) -> DictConfig:

@@ -16,6 +16,15 @@ from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
 
+from lunarexp.config.roles import (
+    HASHED_UNLESS_DEFAULT,
+    POLICY_INTERFACE,
+    TRAINING_ONLY,
+    UNHASHED,
+    field_default,
+    keys_with,
+    role,
+)
 from lunarexp.config.schema_evaluation import (  # noqa: F401  (re-exported: the schema's public names)
     EvalConfig,
     PowerSampling,
@@ -87,33 +96,64 @@ class Config:
 
     seed: int = 0
     """Seeds numpy, torch, commands, friction and terrain; a seed fixes a run on CPU."""
-    force: bool = False
+    force: bool = field(default=False, metadata=role(UNHASHED, why="how to run, not what"))
     """Re-run even if a completed run with the same config hash exists."""
-    results_dir: str = DEFAULT_RESULTS_DIR
+    results_dir: str = field(
+        default=DEFAULT_RESULTS_DIR, metadata=role(UNHASHED, why="where artifacts go")
+    )
     """Artifact root (checkpoints, TensorBoard, plots); run-irrelevant. Each database's runs
     get a folder of their own under it (``lunarexp.db.location.artifact_root``)."""
-    robot: RobotConfig = field(default_factory=RobotConfig)
+    robot: RobotConfig = field(
+        default_factory=RobotConfig,
+        metadata=role(
+            POLICY_INTERFACE,
+            why="the robot the policy was trained on (its joints, links, default pose, "
+            "limits and PD gains: the observed q, qdot and the joint targets are in its terms)",
+        ),
+    )
     contact: ContactConfig = field(default_factory=ContactConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
-    reward: RewardConfig = field(default_factory=RewardConfig)
-    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
-    ppo: PPOConfig = field(default_factory=PPOConfig)
+    reward: RewardConfig = field(
+        default_factory=RewardConfig,
+        metadata=role(
+            TRAINING_ONLY,
+            why="reward settings: an evaluation records no rewards, and the gait clock they "
+            "switch on (gait_phase) is part of what the policy observes",
+        ),
+    )
+    curriculum: CurriculumConfig = field(
+        default_factory=CurriculumConfig,
+        metadata=role(
+            TRAINING_ONLY, why="curricula: an evaluation runs at the end of every curriculum"
+        ),
+    )
+    ppo: PPOConfig = field(
+        default_factory=PPOConfig,
+        metadata=role(
+            TRAINING_ONLY,
+            why="PPO settings: the actor is restored from the run's checkpoint as it was trained",
+        ),
+    )
     scale: ScaleConfig = field(default_factory=ScaleConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
-    db: DBConfig = field(default_factory=DBConfig)
+    db: DBConfig = field(
+        default_factory=DBConfig, metadata=role(UNHASHED, why="where results are recorded")
+    )
     env: EnvConfig = field(default_factory=EnvConfig)
-    runtime: RuntimeConfig = field(default_factory=RuntimeConfig)
+    runtime: RuntimeConfig = field(
+        default_factory=RuntimeConfig, metadata=role(UNHASHED, why="how fast, not what")
+    )
 
 
-#: Keys left out of the config hash: where results go and how fast they are made, not what.
-RUN_IRRELEVANT_KEYS: tuple[str, ...] = ("db", "force", "results_dir", "runtime", "defaults")
+#: Keys left out of the config hash (their role ``UNHASHED``, lunarexp.config.roles), and
+#: Hydra's ``defaults`` list, which a resolved config may still carry.
+RUN_IRRELEVANT_KEYS: tuple[str, ...] = (*keys_with(Config, UNHASHED), "defaults")
 
-#: Keys added after runs were recorded, left out of the config hash while they hold this
-#: default: every run recorded before keeps its hash (and stays served from the database).
+#: Keys left out of the config hash while they hold their default (role
+#: ``HASHED_UNLESS_DEFAULT``): every run recorded before them keeps its hash.
 HASH_OMITTED_AT_DEFAULT: dict[str, object] = {
-    "curriculum.soil_phase_on_rigid": False,
-    "physics.train_rate_fraction": 1.0,
+    key: field_default(Config, key) for key in keys_with(Config, HASHED_UNLESS_DEFAULT)
 }
 
 

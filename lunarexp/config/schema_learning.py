@@ -7,6 +7,14 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
 
+from lunarexp.config.roles import (
+    GRANULAR_ONLY,
+    HASHED_UNLESS_DEFAULT,
+    POLICY_INTERFACE,
+    SOIL_SPEED,
+    role,
+)
+
 
 class SoftIterationCount(str, Enum):
     """How a soft run that starts from its rigid twin's checkpoint counts its iterations.
@@ -70,19 +78,28 @@ class CurriculumConfig:
     """...then ramp linearly to 1 over this many."""
     terrain_start_rigid: int = 1000
     """Perlin terrain starts here for rigid contact..."""
-    terrain_start_soft: int = 1100
+    terrain_start_soft: int = field(
+        default=1100, metadata=role(GRANULAR_ONLY, why="only a granular run trains with it")
+    )
     """...and here for RFT contact."""
     terrain_update_every: int = 50
     """Terrain is regenerated every this many iterations."""
     terrain_difficulty_per_iteration: float = 0.75e-3
     """Difficulty rise per (report-scale) iteration after the start."""
-    transfer_iteration: int = 800
+    transfer_iteration: int = field(
+        default=800, metadata=role(GRANULAR_ONLY, why="only a granular run trains with it")
+    )
     """A soft run starts from its rigid twin's checkpoint at this iteration."""
-    soft_count: SoftIterationCount = SoftIterationCount.continue_twin
+    soft_count: SoftIterationCount = field(
+        default=SoftIterationCount.continue_twin,
+        metadata=role(GRANULAR_ONLY, why="only a granular run trains with it"),
+    )
     """Where the transferred soft run's own count starts (see SoftIterationCount):
     continue_twin (default: same PPO iteration budget for both models) or from_zero (the
     report's reading)."""
-    soil_phase_on_rigid: bool = False
+    soil_phase_on_rigid: bool = field(
+        default=False, metadata=role(HASHED_UNLESS_DEFAULT, why="added after runs were recorded")
+    )
     """Train a rigid run as a soil phase, with rigid contact: it starts from its twin (the
     same config with this key false) at the transfer iteration and trains exactly as a
     granular run would (``scale.soft_iterations``, ``soft_count``, ``terrain_start_soft``,
@@ -147,9 +164,13 @@ class ScaleConfig:
     """Traversals per evaluation scenario (report: 100)."""
     eval_duration_scale: float = 1.0
     """Multiplies each scenario's duration (and so its distance); 1 = the report's."""
-    transfer_iteration: int | None = None
+    transfer_iteration: int | None = field(
+        default=None, metadata=role(GRANULAR_ONLY, why="only a granular run trains with it")
+    )
     """Absolute override of the scaled curriculum.transfer_iteration."""
-    soft_iterations: int | None = None
+    soft_iterations: int | None = field(
+        default=None, metadata=role(GRANULAR_ONLY, why="only a granular run trains with it")
+    )
     """Iterations a granular run (or a soil phase on rigid ground,
     ``curriculum.soil_phase_on_rigid``) trains to, on its own count
     (curriculum.soft_count), its curricula scaled to it; null = ``iterations``. The rigid
@@ -161,9 +182,22 @@ class ScaleConfig:
 class EnvConfig:
     """Task settings shared by both contact models (report)."""
 
-    control_hz: float = 50.0
+    control_hz: float = field(
+        default=50.0,
+        metadata=role(
+            POLICY_INTERFACE,
+            why="the control rate (the observed angular-velocity history is spaced by it, "
+            "and each action is held for one control step)",
+        ),
+    )
     episode_s: float = 20.0
-    action_scale: float = 0.3
+    action_scale: float = field(
+        default=0.3,
+        metadata=role(
+            POLICY_INTERFACE,
+            why="the action scale (joint target = action_scale x action + default pose)",
+        ),
+    )
     """q* = action_scale x a + q_default."""
     command_resample_s: float = 10.0
     command_ramp_s: float = 0.0
@@ -173,20 +207,32 @@ class EnvConfig:
     cmd_vx_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_vy_range: list[float] = field(default_factory=lambda: [-1.0, 1.0])
     cmd_yaw_rate_range: list[float] = field(default_factory=lambda: [-0.75, 0.75])
-    cmd_speed_max_m_s: float | None = None
+    cmd_speed_max_m_s: float | None = field(
+        default=None, metadata=role(SOIL_SPEED, why="the speed draw of the training commands")
+    )
     """null (the report's): vx and vy uniform in their ranges, independently. A number:
     the planar command's speed uniform in [0, this] and its heading uniform in all
     directions (the disc must lie inside the vx and vy ranges), so slow commands are drawn
     as often as fast ones; the yaw rate is drawn as before."""
-    cmd_speed_share: float = 1.0
+    cmd_speed_share: float = field(
+        default=1.0, metadata=role(SOIL_SPEED, why="the speed draw of the training commands")
+    )
     """With ``cmd_speed_max_m_s`` set: the share of planar commands drawn as a speed, each
     draw independently; the rest come from the vx, vy box as with null. 1 = all."""
-    cmd_speed_soil_only: bool = False
+    cmd_speed_soil_only: bool = field(
+        default=False, metadata=role(SOIL_SPEED, why="the speed draw of the training commands")
+    )
     """With ``cmd_speed_max_m_s`` set: only granular (soil) runs draw speeds; rigid runs, a
     soft run's rigid twin among them, draw from the box, so the twin is the plain rigid run.
     A named asymmetry of the training commands (docs/fair-comparison.md); evaluation fixes
     its commands either way."""
-    policy_sees_base_linvel: bool = False
+    policy_sees_base_linvel: bool = field(
+        default=False,
+        metadata=role(
+            POLICY_INTERFACE,
+            why="whether the policy observes the base linear velocity (3 more inputs)",
+        ),
+    )
     """Give the policy the base linear velocity (base frame, m/s; 3 values after the
     angular-velocity history). The report's policy sees none (the critic always does);
     on hardware it would come from a state estimator."""

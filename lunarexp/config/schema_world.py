@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
+from lunarexp.config.roles import HASHED_UNLESS_DEFAULT, TRAINING_ONLY, role
+
 
 class ContactKind(str, Enum):
     rigid = "rigid"
@@ -206,7 +208,14 @@ class PhysicsConfig:
     """Friction cone of the contacts (see FrictionCone)."""
     collide: CollisionSet = CollisionSet.all
     """Robot geoms that collide with the ground (see CollisionSet)."""
-    train_rate_fraction: float = 1.0
+    train_rate_fraction: float = field(
+        default=1.0,
+        metadata=role(
+            HASHED_UNLESS_DEFAULT,
+            TRAINING_ONLY,
+            why="the training physics rate: an evaluation runs at contact.physics_hz",
+        ),
+    )
     """Training's physics rate as a fraction of ``contact.physics_hz``, the same for both
     contact models; evaluation always runs at ``contact.physics_hz`` (docs/speed.md,
     "Training physics rate"). In (0, 1], and the training rate a whole multiple of

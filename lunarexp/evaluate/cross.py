@@ -26,8 +26,9 @@ import traceback
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
-from lunarexp.config import compose, config_hash, to_container, validate
-from lunarexp.config.schema import RUN_IRRELEVANT_KEYS
+from lunarexp.config import compose, config_hash, roles, to_container, validate
+from lunarexp.config.roles import keys_with
+from lunarexp.config.schema import RUN_IRRELEVANT_KEYS, Config
 from lunarexp.db.evaluations import EvaluationRecord, EvaluationRegistry
 from lunarexp.db.registry import Heartbeat
 from lunarexp.envs import make_env
@@ -37,28 +38,13 @@ from lunarexp.signals import as_interrupted, during, stop_signals_raise
 from lunarexp.stored_run import load_actor, load_run
 from lunarexp.train.checkpoints import latest_checkpoint
 
-POLICY_INTERFACE: dict[str, str] = {
-    "robot": "the robot the policy was trained on (its joints, links, default pose, limits "
-    "and PD gains: the observed q, qdot and the joint targets are in its terms)",
-    "env.control_hz": "the control rate (the observed angular-velocity history is spaced "
-    "by it, and each action is held for one control step)",
-    "env.action_scale": "the action scale (joint target = action_scale x action + default pose)",
-    "env.policy_sees_base_linvel": "whether the policy observes the base linear velocity "
-    "(3 more inputs)",
-}
+POLICY_INTERFACE: dict[str, str] = keys_with(Config, roles.POLICY_INTERFACE)
 """Config keys (a section, or one key) that an evaluation may not change: what the policy
-sees and does is defined by them."""
+sees and does is defined by them (declared in the schema: lunarexp.config.roles)."""
 
-TRAINING_ONLY: dict[str, str] = {
-    "ppo": "PPO settings: the actor is restored from the run's checkpoint as it was trained",
-    "reward": "reward settings: an evaluation records no rewards, and the gait clock they "
-    "switch on (gait_phase) is part of what the policy observes",
-    "curriculum": "curricula: an evaluation runs at the end of every curriculum",
-    "physics.train_rate_fraction": "the training physics rate: an evaluation runs at "
-    "contact.physics_hz",
-}
+TRAINING_ONLY: dict[str, str] = keys_with(Config, roles.TRAINING_ONLY)
 """Config sections (or single keys) that only training reads: an override there would
-change the evaluation's hash and nothing else."""
+change the evaluation's hash and nothing else (declared in the schema)."""
 
 
 def override_keys(overrides: list[str]) -> list[str]:

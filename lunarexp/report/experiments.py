@@ -24,7 +24,6 @@ once (the newest, highest id; :attr:`Selection.notes` names the others).
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import shlex
@@ -35,7 +34,9 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Connection
 
-from lunarexp.config import hashable_config
+from lunarexp.config import hashable_config, roles
+from lunarexp.config.roles import keys_with
+from lunarexp.config.schema import Config
 from lunarexp.contact.model import is_granular, trains_soil_phase
 from lunarexp.report.filters import ConfigMatch, Filter, config_literal
 from lunarexp.report.published import published_refusal
@@ -92,20 +93,13 @@ def soil_phase_config(config: Mapping[str, Any]) -> bool:
         return False
 
 
-@functools.cache
-def _twin_keys() -> tuple[tuple[str, ...], tuple[str, ...]]:
-    # Their one home is the twin's derivation, which defines the pairing; imported here, not
-    # at the top, because the pipeline loads torch, which the report needs nowhere else.
-    from lunarexp.pipeline import _GRANULAR_ONLY_KEYS, _SOIL_SPEED_KEYS
-
-    return _GRANULAR_ONLY_KEYS, _SOIL_SPEED_KEYS
-
-
 def contact_only_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
-    """Keys outside ``contact`` that only a granular run reads: the pipeline's
-    granular-only keys, and the speed draw's keys where a rigid run ignores them
-    (``env.cmd_speed_soil_only``, or no speed draw at all: ``env.cmd_speed_max_m_s`` null)."""
-    granular_only, soil_speed = _twin_keys()
+    """Keys outside ``contact`` that only a granular run reads: the granular-only keys
+    (their role in the schema, lunarexp.config.roles), and the speed draw's keys where a
+    rigid run ignores them (``env.cmd_speed_soil_only``, or no speed draw at all:
+    ``env.cmd_speed_max_m_s`` null)."""
+    granular_only = keys_with(Config, roles.GRANULAR_ONLY)
+    soil_speed = keys_with(Config, roles.SOIL_SPEED)
     env = config.get("env") or {}
     ignored = bool(env.get("cmd_speed_soil_only")) or env.get("cmd_speed_max_m_s") is None
     return (*granular_only, *(soil_speed if ignored else ()))
