@@ -16,12 +16,13 @@ from sqlalchemy import Connection, Engine, inspect, select, text
 from lunarexp.db.engine import _WRITE_OPTION, make_engine, with_retry
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
 from lunarexp.db.moments import rollout_moments_sql
+from lunarexp.db.views import create_views
 
 # PostgreSQL advisory lock key serializing schema creation/migration ("lunarexp" in hex-ish).
 _PG_SCHEMA_LOCK = 0x1A4A_E790
 
 
-SCHEMA_VERSION = 7
+SCHEMA_VERSION = 8
 """The schema version this code reads and writes."""
 
 Migration = Callable[[Connection], None]
@@ -273,6 +274,12 @@ def _add_run_train_physics_hz(conn: Connection) -> None:
     conn.execute(text(f"UPDATE runs SET train_physics_hz = {rate}"))
 
 
+def _add_views(conn: Connection) -> None:
+    """7 -> 8: the views of :mod:`lunarexp.db.views` (``home_rollouts``,
+    ``evaluation_rollouts``)."""
+    create_views(conn)
+
+
 MIGRATIONS: dict[int, Migration] = {
     1: _add_rollout_moments,
     2: _add_rollout_diverged,
@@ -280,6 +287,7 @@ MIGRATIONS: dict[int, Migration] = {
     4: _add_evaluations,
     5: _add_run_machine,
     6: _add_run_train_physics_hz,
+    7: _add_views,
 }
 """``MIGRATIONS[v]`` migrates a database from version ``v`` to ``v + 1`` inside the
 transaction it is given. Version 1 is the first released schema."""
@@ -348,6 +356,7 @@ def _init_in_transaction(
                 "Point db.url at a new database file, or move these tables away."
             )
         Base.metadata.create_all(conn)
+        create_views(conn)
         conn.execute(SchemaInfo.__table__.insert().values(version=target_version))
         return target_version
 

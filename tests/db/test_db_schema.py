@@ -217,13 +217,13 @@ def test_version_1_database_migrates_to_2_with_moments_of_its_samples(db_url, cr
     engine.dispose()
 
 
-def test_version_1_database_migrates_through_7_leaving_unrecorded_columns_null(
+def test_version_1_database_migrates_through_8_leaving_unrecorded_columns_null(
     db_url, create_v4_schema
 ):
     engine, ids, _ = _version_1_database(db_url, create_v4_schema)
     assert "diverged" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
     assert "start_x_m" not in {c["name"] for c in inspect(engine).get_columns("rollouts")}
-    assert init_db(engine) == SCHEMA_VERSION == 7
+    assert init_db(engine) == SCHEMA_VERSION == 8
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
         rows = conn.execute(
@@ -299,7 +299,7 @@ def test_version_4_database_migrates_to_5_with_a_home_evaluation_per_run_with_ro
     db_url, create_v4_schema
 ):
     engine, (done, failed, empty), (r0, r1, r2) = _version_4_database(db_url, create_v4_schema)
-    assert init_db(engine) == SCHEMA_VERSION == 7
+    assert init_db(engine) == SCHEMA_VERSION == 8
     evaluations = Evaluation.__table__.c
     rollouts = Rollout.__table__.c
     with engine.connect() as conn:
@@ -329,6 +329,10 @@ def test_version_4_database_migrates_to_5_with_a_home_evaluation_per_run_with_ro
     assert home_failed["status"] == "failed" and "failed" in home_failed["error"]
     assert owner == {r0: home_done["id"], r1: home_done["id"], r2: home_failed["id"]}
     assert samples == 10, "rebuilding rollouts (SQLite) keeps the samples that point at it"
+    with engine.connect() as conn:  # version 8: the views show the completed run's rollouts
+        for view in ("home_rollouts", "evaluation_rollouts"):
+            rows = conn.execute(text(f"SELECT rollout_id, run_id, contact FROM {view}")).all()
+            assert sorted(tuple(r) for r in rows) == [(r0, done, "rigid"), (r1, done, "rigid")]
     with engine.begin() as conn:  # and they still point at it: deleting it cascades
         conn.execute(Rollout.__table__.delete().where(rollouts.id == r0))
         assert conn.execute(text("SELECT COUNT(*) FROM joint_samples")).scalar_one() == 0
