@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import shlex
 import shutil
-import traceback
 from pathlib import Path
 
 from hydra.errors import MissingConfigException
@@ -22,7 +21,8 @@ from sqlalchemy import update
 from lunarexp.config import compose, config_hash, to_container
 from lunarexp.config.schema_world import training_physics_hz
 from lunarexp.contact.model import trains_soil_phase
-from lunarexp.db import DatabaseSink, Heartbeat, RunRegistry, begin_write, location
+from lunarexp.db import DatabaseSink, RunRegistry, begin_write, location
+from lunarexp.db.claims import failure_text
 from lunarexp.db.evaluations import EvaluationRegistry
 from lunarexp.db.location import display_url
 from lunarexp.db.models import Run
@@ -135,7 +135,7 @@ def _run(
             trial_number=trial_number,
             train_physics_hz=training_physics_hz(cfg),
         )
-        run = res.run
+        run = res.record
         if res.action == "cached":
             _say(
                 f"cached: run {run.id} ({cfg.contact.name}, seed {cfg.seed}, hash {h[:10]}) "
@@ -161,23 +161,18 @@ def _run(
         f"-> {run.artifact_dir}"
     )
     try:
-        with stop_signals_raise(), Heartbeat(registry, run.id):
+        with registry.claimed(run.id, failure=_run_failure), stop_signals_raise():
             _require_shared_checkpoint(run, cfg)
             _train_and_evaluate(cfg, engine, registry, run, on_iteration)
     except StopTraining as exc:
-        registry.fail(run.id, f"stopped: {exc}")
         _say(f"run {run.id} stopped: {exc}")
         raise
     except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: at any stage, never a failure
-        stop = as_interrupted(exc)
-        registry.interrupt(run.id, str(stop))
-        _say(f"run {run.id}: {stop}; launch the same command again to resume")
+        _say(f"run {run.id}: {as_interrupted(exc)}; launch the same command again to resume")
         raise
     except BaseException as exc:
-        registry.fail(run.id, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=20)}")
         _say(f"run {run.id} failed: {type(exc).__name__}: {exc}")
         raise
-    registry.complete(run.id)
     headline = home_headline(engine, run.id)
     _say(
         f"run {run.id} completed"
@@ -185,6 +180,11 @@ def _run(
         + f"; tables: lunarexp-report --db {shlex.quote(display_url(str(cfg.db.url)))}"
     )
     return registry.get(run.id)
+
+
+def _run_failure(exc: BaseException) -> str:
+    """A run's error when it fails: a StopTraining's message, else :func:`failure_text`."""
+    return f"stopped: {exc}" if isinstance(exc, StopTraining) else failure_text(exc)
 
 
 def _require_shared_checkpoint(run: RunRecord, cfg) -> None:
@@ -259,7 +259,7 @@ def _train_and_evaluate(
             delete_rollouts(conn, run.id)
         evaluations = EvaluationRegistry(engine)
         home = evaluations.claim_home(run.id, run.config_hash, run.config, run.contact)
-        try:
+        with evaluations.claimed(home.id, failure=lambda exc: f"{type(exc).__name__}: {exc}"):
             _say(f"run {run.id}: evaluating (home evaluation {home.id})")
             evaluate_run(
                 cfg,
@@ -270,10 +270,3 @@ def _train_and_evaluate(
                 progress=bool(cfg.runtime.progress),
                 evaluation_id=home.id,
             )
-        except KeyboardInterrupt as exc:
-            evaluations.interrupt(home.id, str(as_interrupted(exc)))
-            raise
-        except BaseException as exc:
-            evaluations.fail(home.id, f"{type(exc).__name__}: {exc}")
-            raise
-        evaluations.complete(home.id)

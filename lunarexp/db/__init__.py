@@ -4,6 +4,7 @@
 runs; ``write_iteration`` / ``store_rollout(s)`` record training and evaluation results.
 """
 
+from lunarexp.db.claims import Heartbeat, LostClaimError, Resolution
 from lunarexp.db.engine import begin_write, make_engine, retrying, with_retry
 from lunarexp.db.migrations import MIGRATIONS, SCHEMA_VERSION, SchemaError, init_db, open_db
 from lunarexp.db.models import (
@@ -18,13 +19,7 @@ from lunarexp.db.models import (
     TrainIteration,
     TrainRewardTerm,
 )
-from lunarexp.db.registry import (
-    Heartbeat,
-    LostClaimError,
-    Resolution,
-    RunRecord,
-    RunRegistry,
-)
+from lunarexp.db.registry import RunRecord, RunRegistry
 from lunarexp.db.train_sink import DatabaseSink
 from lunarexp.db.writes import (
     delete_iterations_after,

@@ -95,15 +95,35 @@ class SchemaInfo(Base):
     version: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=False)
 
 
-class Run(Base):
+class ClaimColumns:
+    """The columns of a claimed row (:mod:`lunarexp.db.claims`), declared once for ``runs``
+    and ``evaluations``: its owner (``host``, ``pid``, and ``pid_start_ticks``, the owner's
+    start time in clock ticks after boot, Linux ``/proc/<pid>/stat`` field 22, to tell a
+    live owner from a new process that reuses its pid), when it was created, claimed,
+    finished and last heard from, and the error it ended with.
+
+    SQLAlchemy puts a mixin's columns after the table's own: the columns of ``runs`` that
+    follow these in its DDL carry ``sort_order=1`` to stay there.
+    """
+
+    host: Mapped[str | None] = mapped_column(String(255))
+    pid: Mapped[int | None] = mapped_column(Integer)
+    pid_start_ticks: Mapped[int | None] = mapped_column(BigInteger)
+    created_at: Mapped[datetime] = mapped_column(default=utc_now)
+    started_at: Mapped[datetime | None]
+    finished_at: Mapped[datetime | None]
+    heartbeat_at: Mapped[datetime | None]
+    error: Mapped[str | None] = mapped_column(Text)
+
+
+class Run(ClaimColumns, Base):
     """One training run, identified by the sha256 of its resolved config.
 
     ``code_version`` is ``code_commit`` plus ``"-dirty"`` when the work tree had
     uncommitted changes; ``machine`` the CPU the run was started on
     (:func:`lunarexp.db.provenance.machine`: a seed fixes a training on one CPU, not
-    across CPUs; NULL for runs recorded before schema 6); ``pid_start_ticks`` is the
-    owner's start time in clock ticks after boot (Linux ``/proc/<pid>/stat`` field 22), to
-    tell a live owner from a new process that reuses its pid.
+    across CPUs; NULL for runs recorded before schema 6). Owner and times:
+    :class:`ClaimColumns`.
     """
 
     __tablename__ = "runs"
@@ -127,25 +147,20 @@ class Run(Base):
     code_dirty: Mapped[bool | None] = mapped_column(Boolean)
     package_versions: Mapped[dict[str, Any] | None]
     machine: Mapped[dict[str, Any] | None]
-    host: Mapped[str | None] = mapped_column(String(255))
-    pid: Mapped[int | None] = mapped_column(Integer)
-    pid_start_ticks: Mapped[int | None] = mapped_column(BigInteger)
-    created_at: Mapped[datetime] = mapped_column(default=utc_now)
-    started_at: Mapped[datetime | None]
-    finished_at: Mapped[datetime | None]
-    heartbeat_at: Mapped[datetime | None]
-    error: Mapped[str | None] = mapped_column(Text)
-    parent_run_id: Mapped[int | None] = mapped_column(ForeignKey("runs.id", ondelete="SET NULL"))
-    artifact_dir: Mapped[str | None] = mapped_column(String(1024))
-    last_checkpoint_iteration: Mapped[int | None] = mapped_column(Integer)
-    study_name: Mapped[str | None] = mapped_column(String(255))
-    trial_number: Mapped[int | None] = mapped_column(Integer)
-    train_physics_hz: Mapped[float | None] = mapped_column(Float)
+    # after the ClaimColumns (sort_order=1)
+    parent_run_id: Mapped[int | None] = mapped_column(
+        ForeignKey("runs.id", ondelete="SET NULL"), sort_order=1
+    )
+    artifact_dir: Mapped[str | None] = mapped_column(String(1024), sort_order=1)
+    last_checkpoint_iteration: Mapped[int | None] = mapped_column(Integer, sort_order=1)
+    study_name: Mapped[str | None] = mapped_column(String(255), sort_order=1)
+    trial_number: Mapped[int | None] = mapped_column(Integer, sort_order=1)
+    train_physics_hz: Mapped[float | None] = mapped_column(Float, sort_order=1)
     """The physics rate the run trained at, Hz (``physics.train_rate_fraction`` x
     ``contact.physics_hz``; its evaluations run at ``contact.physics_hz``)."""
 
 
-class Evaluation(Base):
+class Evaluation(ClaimColumns, Base):
     """One evaluation of a stored policy: the policy of run ``policy_run_id`` walking the
     evaluation scenarios under ``eval_config``, and the rollouts it wrote.
 
@@ -156,8 +171,8 @@ class Evaluation(Base):
     a completed one is served from the database instead of being recomputed. The
     evaluation a run does right after training is its ``home`` evaluation (no overrides:
     the ground it was trained on; at most one per run); the report's per-run tables read
-    home rollouts only. Status, owner (host, pid, pid_start_ticks), heartbeat and code
-    version mean what they mean for :class:`Run`. The rollouts of an evaluation that is not
+    home rollouts only. Status, owner and times (:class:`ClaimColumns`) and code version
+    mean what they mean for :class:`Run`. The rollouts of an evaluation that is not
     ``completed`` are incomplete: they are deleted when it is claimed again.
     """
 
@@ -188,14 +203,6 @@ class Evaluation(Base):
     code_version: Mapped[str | None] = mapped_column(String(64))
     code_commit: Mapped[str | None] = mapped_column(String(40))
     code_dirty: Mapped[bool | None] = mapped_column(Boolean)
-    host: Mapped[str | None] = mapped_column(String(255))
-    pid: Mapped[int | None] = mapped_column(Integer)
-    pid_start_ticks: Mapped[int | None] = mapped_column(BigInteger)
-    created_at: Mapped[datetime] = mapped_column(default=utc_now)
-    started_at: Mapped[datetime | None]
-    finished_at: Mapped[datetime | None]
-    heartbeat_at: Mapped[datetime | None]
-    error: Mapped[str | None] = mapped_column(Text)
 
 
 class TrainIteration(Base):

@@ -21,15 +21,12 @@ spacing of the angular-velocity history and how long an action is held), the act
 
 from __future__ import annotations
 
-import traceback
-
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
 from lunarexp.config import compose, config_hash, to_container, validate
 from lunarexp.config.schema import RUN_IRRELEVANT_KEYS
 from lunarexp.db.evaluations import EvaluationRecord, EvaluationRegistry
-from lunarexp.db.registry import Heartbeat
 from lunarexp.envs import make_env
 from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.preflight import InputError
@@ -203,7 +200,7 @@ def evaluate_stored_policy(
         policy, mass_kg = _load_policy(run)
     while True:
         res = registry.resolve(run.id, h, to_container(ecfg), contact, recorded, force=force)
-        ev = res.evaluation
+        ev = res.record
         if res.action == "cached":
             _say(
                 f"cached: evaluation {ev.id}, {what}, hash {h[:10]}, completed "
@@ -220,8 +217,8 @@ def evaluate_stored_policy(
     verb = "redoing" if res.action == "resume" else "starting"
     try:
         with (
+            registry.claimed(ev.id),
             stop_signals_raise(),
-            Heartbeat(registry, ev.id),
             during(f"evaluation {ev.id} of run {run.id}'s policy"),
         ):
             _say(f"{verb} evaluation {ev.id}: {what}, hash {h[:10]}")
@@ -230,13 +227,10 @@ def evaluate_stored_policy(
             )
     except KeyboardInterrupt as exc:  # SIGINT, SIGTERM: at any stage, never a failure
         stop = as_interrupted(exc)
-        registry.interrupt(ev.id, str(stop))
         _say(f"evaluation {ev.id}: {stop}; its rollouts are deleted, run it again to redo")
         raise
     except BaseException as exc:
-        registry.fail(ev.id, f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=20)}")
         _say(f"evaluation {ev.id} failed: {type(exc).__name__}: {exc}")
         raise
-    registry.complete(ev.id)
     _say(f"evaluation {ev.id} completed")
     return registry.get(ev.id)

@@ -47,7 +47,7 @@ def claim(url: str, config_hash: str, artifact_root: str, start_at: str = "0") -
     resolution = RunRegistry(engine).resolve(
         config_hash, {"worker": True}, "rigid", 0, False, Path(artifact_root)
     )
-    say(action=resolution.action, run_id=resolution.run.id)
+    say(action=resolution.action, run_id=resolution.record.id)
     sys.stdin.read()
 
 

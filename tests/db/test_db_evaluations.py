@@ -10,8 +10,8 @@ from datetime import timedelta
 import pytest
 from sqlalchemy import func, select, update
 
-from lunarexp.db import Evaluation, Rollout, RunRegistry, store_rollout
-from lunarexp.db.evaluations import EvaluationRegistry, LostEvaluationError, home_rollout
+from lunarexp.db import Evaluation, LostClaimError, Rollout, RunRegistry, store_rollout
+from lunarexp.db.evaluations import EvaluationRegistry, home_rollout
 from lunarexp.db.models import JointSample, utc_now
 
 from db_workers import joint_arrays
@@ -26,7 +26,7 @@ def run_id(engine, tmp_path):
     registry = RunRegistry(engine)
     run = registry.resolve(
         RUN_HASH, {"contact": {"name": "rigid"}}, "rigid", 0, False, tmp_path / "artifacts"
-    ).run
+    ).record
     registry.complete(run.id)
     return run.id
 
@@ -52,29 +52,29 @@ def count(engine, table, *where):
 def test_completed_evaluation_is_served_from_the_database(engine, run_id):
     registry = EvaluationRegistry(engine)
     first = resolve(registry, run_id)
-    assert first.action == "new" and first.evaluation.status == "running"
-    assert first.evaluation.overrides == ["contact=soft"] and not first.evaluation.home
-    write_rollouts(engine, run_id, first.evaluation.id)
-    registry.complete(first.evaluation.id)
+    assert first.action == "new" and first.record.status == "running"
+    assert first.record.overrides == ["contact=soft"] and not first.record.home
+    write_rollouts(engine, run_id, first.record.id)
+    registry.complete(first.record.id)
     again = resolve(registry, run_id)
-    assert again.action == "cached" and again.evaluation.id == first.evaluation.id
+    assert again.action == "cached" and again.record.id == first.record.id
     assert count(engine, Rollout) == 2
 
 
 def test_forced_evaluation_starts_over_without_the_old_rollouts(engine, run_id):
     registry = EvaluationRegistry(engine)
-    evaluation_id = resolve(registry, run_id).evaluation.id
+    evaluation_id = resolve(registry, run_id).record.id
     write_rollouts(engine, run_id, evaluation_id)
     registry.complete(evaluation_id)
     forced = resolve(registry, run_id, force=True)
-    assert (forced.action, forced.evaluation.id) == ("new", evaluation_id)
+    assert (forced.action, forced.record.id) == ("new", evaluation_id)
     assert count(engine, Rollout) == 0 and count(engine, JointSample) == 0
 
 
 @pytest.mark.parametrize("end", ["fail", "interrupt"])
 def test_an_evaluation_that_ends_early_keeps_no_rollouts(engine, run_id, end):
     registry = EvaluationRegistry(engine)
-    evaluation_id = resolve(registry, run_id).evaluation.id
+    evaluation_id = resolve(registry, run_id).record.id
     write_rollouts(engine, run_id, evaluation_id)
     getattr(registry, end)(evaluation_id, "stopped half-way")
     got = registry.get(evaluation_id)
@@ -86,7 +86,7 @@ def test_an_evaluation_that_ends_early_keeps_no_rollouts(engine, run_id, end):
 def test_a_killed_evaluators_partial_rollouts_are_deleted_when_it_is_redone(engine, run_id):
     # Killed (SIGKILL): nothing marked it failed; its owner's heartbeat goes stale.
     dead = EvaluationRegistry(engine, host="node-3.cluster", pid=4242)
-    evaluation_id = resolve(dead, run_id).evaluation.id
+    evaluation_id = resolve(dead, run_id).record.id
     write_rollouts(engine, run_id, evaluation_id)
     with engine.begin() as conn:
         conn.execute(
@@ -96,10 +96,10 @@ def test_a_killed_evaluators_partial_rollouts_are_deleted_when_it_is_redone(engi
         )
     registry = EvaluationRegistry(engine, stale_after_s=120)
     redo = resolve(registry, run_id)
-    assert (redo.action, redo.evaluation.id) == ("resume", evaluation_id)
+    assert (redo.action, redo.record.id) == ("resume", evaluation_id)
     assert "heartbeat of process 4242 on host node-3.cluster" in redo.reason
     assert count(engine, Rollout) == 0, "the partial rollouts of the killed attempt"
-    with pytest.raises(LostEvaluationError):
+    with pytest.raises(LostClaimError):
         dead.complete(evaluation_id)
 
 
@@ -118,11 +118,11 @@ def test_racing_evaluators_evaluate_once_and_the_other_is_served(engine, run_id)
             # winner completes first and the other is (rightly) served "cached", and the
             # race this test is about never happens.
             assert loser_resolved.wait(timeout=60)
-            write_rollouts(engine, run_id, res.evaluation.id, n=3)
-            registry.complete(res.evaluation.id)
+            write_rollouts(engine, run_id, res.record.id, n=3)
+            registry.complete(res.record.id)
             return
         loser_resolved.set()
-        assert registry.wait_for(res.evaluation.id, poll_s=0.02, timeout_s=60) == "completed"
+        assert registry.wait_for(res.record.id, poll_s=0.02, timeout_s=60) == "completed"
         outcome[host + " then"] = resolve(registry, run_id).action
 
     threads = [threading.Thread(target=evaluator, args=(h,)) for h in ("node-a", "node-b")]
@@ -145,7 +145,7 @@ def test_home_evaluation_is_claimed_by_the_runs_owner_whatever_its_state(engine,
     assert again.id == home.id and count(engine, Rollout) == 0, "a resume evaluates afresh"
     write_rollouts(engine, run_id, home.id)
     registry.complete(home.id)
-    soft = resolve(registry, run_id).evaluation.id
+    soft = resolve(registry, run_id).record.id
     write_rollouts(engine, run_id, soft, n=1)
     with engine.connect() as conn:
         homes = conn.execute(select(Rollout.evaluation_id).where(home_rollout())).scalars().all()

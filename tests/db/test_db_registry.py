@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import signal
@@ -24,6 +25,7 @@ from lunarexp.db import (
     write_iteration,
 )
 from lunarexp.db.models import JointSample, utc_now
+from lunarexp.signals import RunInterrupted
 
 from db_procs import read_message, start
 from db_workers import joint_arrays
@@ -44,7 +46,7 @@ def count(engine, table):
 def test_new_run_is_claimed_with_provenance_and_artifact_dir(engine, tmp_path):
     registry = RunRegistry(engine)
     resolution = resolve(registry, tmp_path, study_name="s", trial_number=3)
-    run = resolution.run
+    run = resolution.record
     assert resolution.action == "new"
     assert run.status == "running" and run.pid > 0 and run.host == socket.gethostname()
     assert run.config == CONFIG and run.seed == 1 and run.trial_number == 3
@@ -61,19 +63,19 @@ def test_new_run_is_claimed_with_provenance_and_artifact_dir(engine, tmp_path):
 
 def test_completed_run_is_cached_without_change(engine, tmp_path):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     registry.set_checkpoint(run_id, 10)
     registry.complete(run_id)
     before = registry.get(run_id)
     resolution = resolve(registry, tmp_path)
     assert resolution.action == "cached"
-    assert resolution.run == before == registry.get(run_id)
+    assert resolution.record == before == registry.get(run_id)
     assert before.status == "completed" and before.finished_at is not None
 
 
 def test_force_rerun_deletes_results_and_reclaims(engine, tmp_path):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     write_iteration(
         engine,
         run_id,
@@ -92,7 +94,7 @@ def test_force_rerun_deletes_results_and_reclaims(engine, tmp_path):
     registry.complete(run_id)
 
     resolution = resolve(registry, tmp_path, force=True)
-    assert resolution.action == "new" and resolution.run.id == run_id
+    assert resolution.action == "new" and resolution.record.id == run_id
     run = registry.get(run_id)
     assert run.status == "running" and run.finished_at is None
     assert run.last_checkpoint_iteration is None
@@ -103,7 +105,7 @@ def test_force_rerun_deletes_results_and_reclaims(engine, tmp_path):
 @pytest.mark.parametrize("end", ["fail", "interrupt"])
 def test_failed_or_interrupted_run_resumes(engine, tmp_path, end):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     registry.set_checkpoint(run_id, 7)
     if end == "fail":
         registry.fail(run_id, "CUDA out of memory")
@@ -113,8 +115,8 @@ def test_failed_or_interrupted_run_resumes(engine, tmp_path, end):
     assert registry.get(run_id).status == {"fail": "failed", "interrupt": "interrupted"}[end]
     resolution = resolve(registry, tmp_path)
     assert resolution.action == "resume"
-    assert resolution.run.status == "running"
-    assert resolution.run.last_checkpoint_iteration == 7, "resume needs the checkpoint"
+    assert resolution.record.status == "running"
+    assert resolution.record.last_checkpoint_iteration == 7, "resume needs the checkpoint"
 
 
 def test_run_owned_by_a_live_process_is_waited_for(engine, tmp_path, db_url):
@@ -123,7 +125,7 @@ def test_run_owned_by_a_live_process_is_waited_for(engine, tmp_path, db_url):
         assert read_message(worker)["action"] == "new"
         resolution = resolve(RunRegistry(engine), tmp_path)
         assert resolution.action == "wait"
-        assert resolution.run.pid == worker.pid
+        assert resolution.record.pid == worker.pid
     finally:
         worker.kill()
         worker.wait()
@@ -149,13 +151,13 @@ def test_resolve_takes_over_a_dead_owner_directly(engine, tmp_path, db_url):
     worker.wait()
     resolution = resolve(RunRegistry(engine, stale_after_s=3600), tmp_path)
     assert resolution.action == "resume"
-    assert resolution.run.pid != worker.pid
+    assert resolution.record.pid != worker.pid
     assert resolution.reason == f"process {worker.pid} on host {socket.gethostname()} is gone"
 
 
 def test_pid_reused_by_another_process_is_not_the_owner(engine, tmp_path):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     with engine.begin() as conn:  # our own (live) pid, but a different start time
         conn.execute(update(Run).where(Run.id == run_id).values(pid_start_ticks=1))
     assert registry.wait_for(run_id, poll_s=0.01, timeout_s=5) == "failed"
@@ -163,7 +165,7 @@ def test_pid_reused_by_another_process_is_not_the_owner(engine, tmp_path):
 
 def test_stale_heartbeat_from_another_host_is_marked_failed(engine, tmp_path):
     other = RunRegistry(engine, host="node-17.cluster", pid=4242)
-    run_id = resolve(other, tmp_path).run.id
+    run_id = resolve(other, tmp_path).record.id
     registry = RunRegistry(engine, stale_after_s=120)
     assert resolve(registry, tmp_path).action == "wait", "fresh heartbeat: alive"
 
@@ -172,14 +174,14 @@ def test_stale_heartbeat_from_another_host_is_marked_failed(engine, tmp_path):
         conn.execute(update(Run).where(Run.id == run_id).values(heartbeat_at=old))
     resolution = resolve(registry, tmp_path)
     assert resolution.action == "resume"
-    assert resolution.run.host == socket.gethostname()
+    assert resolution.record.host == socket.gethostname()
     with pytest.raises(LostClaimError):
         other.complete(run_id)
 
 
 def test_wait_for_marks_stale_remote_owner_failed(engine, tmp_path):
     other = RunRegistry(engine, host="node-17.cluster", pid=4242)
-    run_id = resolve(other, tmp_path).run.id
+    run_id = resolve(other, tmp_path).record.id
     with engine.begin() as conn:
         old = utc_now() - timedelta(seconds=30)
         conn.execute(update(Run).where(Run.id == run_id).values(heartbeat_at=old))
@@ -190,20 +192,41 @@ def test_wait_for_marks_stale_remote_owner_failed(engine, tmp_path):
 
 def test_wait_for_returns_when_the_owner_completes(engine, tmp_path):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     registry.complete(run_id)
     assert registry.wait_for(run_id, poll_s=0.01) == "completed"
 
 
 def test_heartbeat_thread_refreshes_heartbeat_at(engine, tmp_path):
     registry = RunRegistry(engine)
-    run_id = resolve(registry, tmp_path).run.id
+    run_id = resolve(registry, tmp_path).record.id
     first = registry.get(run_id).heartbeat_at
     with Heartbeat(registry, run_id, period_s=0.05) as beat:
         time.sleep(0.3)
     assert not beat.lost
     assert registry.get(run_id).heartbeat_at > first
     assert not beat._thread.is_alive()
+
+
+@pytest.mark.parametrize(
+    ("raised", "status", "error"),
+    [
+        (None, "completed", None),
+        (RunInterrupted("SIGTERM"), "interrupted", "interrupted by SIGTERM"),
+        (KeyboardInterrupt(), "interrupted", "interrupted by SIGINT"),
+        (ValueError("bad"), "failed", "ValueError: bad\nTraceback"),
+    ],
+    ids=["returns", "stop-signal", "ctrl-c", "raises"],
+)
+def test_claimed_marks_the_run_by_how_the_work_ends(engine, tmp_path, raised, status, error):
+    registry = RunRegistry(engine)
+    run_id = resolve(registry, tmp_path).record.id
+    with contextlib.suppress(BaseException), registry.claimed(run_id):
+        if raised is not None:
+            raise raised
+    run = registry.get(run_id)
+    assert run.status == status and (run.error or "").startswith(error or "")
+    assert (run.error is None) == (error is None)
 
 
 def test_racing_processes_claim_exactly_once(engine, tmp_path, db_url):

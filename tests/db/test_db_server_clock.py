@@ -44,7 +44,7 @@ def test_a_live_owner_with_a_skewed_clock_is_waited_for(engine, tmp_path, monkey
     other = RunRegistry(engine, host="node-17.cluster", pid=4242, stale_after_s=120)
     with monkeypatch.context() as m:
         skew_host_clock(m, skew)
-        run_id = resolve(other, tmp_path).run.id
+        run_id = resolve(other, tmp_path).record.id
         assert other.heartbeat(run_id)
     run = other.get(run_id)
     with engine.connect() as conn:
@@ -57,7 +57,7 @@ def test_a_host_whose_clock_runs_ahead_does_not_declare_live_runs_dead(
     engine, tmp_path, monkeypatch
 ):
     other = RunRegistry(engine, host="node-17.cluster", pid=4242)
-    run_id = resolve(other, tmp_path).run.id
+    run_id = resolve(other, tmp_path).record.id
     skew_host_clock(monkeypatch, SKEW)
     judge = RunRegistry(engine, stale_after_s=120)
     assert resolve(judge, tmp_path).action == "wait"

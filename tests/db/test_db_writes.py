@@ -33,7 +33,7 @@ def new_run(engine, tmp_path, name="a"):
     return (
         RunRegistry(engine)
         .resolve(name.ljust(64, "0"), {"name": name}, "rigid", 0, False, tmp_path / "art")
-        .run.id
+        .record.id
     )
 
 

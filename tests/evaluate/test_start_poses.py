@@ -131,7 +131,7 @@ def test_rollouts_hold_each_traversals_start_pose_and_friction(tmp_path):
     run_id = (
         RunRegistry(engine)
         .resolve("a" * 64, {"name": "a"}, "rigid", 0, False, tmp_path / "art")
-        .run.id
+        .record.id
     )
     policy = lambda obs: torch.zeros(obs["policy"].shape[0], 12)  # noqa: E731
     evaluate_run(cfg, policy, engine, run_id, mass_kg=13.5, progress=False)

@@ -79,7 +79,7 @@ def test_the_first_runs_of_two_databases_under_one_results_dir_get_two_folders(t
         run = (
             RunRegistry(engine)
             .resolve(config_hash(cfg), to_container(cfg), "rigid", 0, False, artifact_root(cfg))
-            .run
+            .record
         )
         engine.dispose()
         assert run.id == 1
