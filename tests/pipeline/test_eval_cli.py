@@ -190,5 +190,5 @@ def test_eval_help_describes_the_evaluation_not_training():
         timeout=60,
     )
     assert proc.returncode == 0
-    assert proc.stdout.startswith("usage: lunarexp-eval --db URL --run ID")
+    assert proc.stdout.startswith("usage: lunarexp-eval [--db URL] --run ID")
     assert "train (rsl-rl PPO)" not in proc.stdout  # the training app's own help
