@@ -238,6 +238,7 @@ def _train_and_evaluate(
             sinks=[DatabaseSink(engine, run.id)],
             on_checkpoint=lambda it: registry.set_checkpoint(run.id, it),
             on_iteration=on_iteration,
+            say=lambda line: _say(f"run {run.id}: {line}"),
         )
         result = trainer.train(init_ckpt, init_it)
     if result.wall_s > 0:

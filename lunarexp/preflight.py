@@ -3,11 +3,12 @@ as a soft run's rigid twin) needs from outside its config is there and usable.
 
 Config values are checked by :func:`lunarexp.config.validate`; this module checks what the
 values point to: the foot mesh file is read and validated, a SQLite database's folder
-exists (:func:`check_database_folder`), the database is reached and its schema accepted,
-the results folder is writable, and a completed twin still has the
-checkpoint the transfer starts from. A problem raises :class:`InputError` naming the key,
-file or URL, so a soft run with a broken mesh fails in seconds instead of after training
-its twin for hours.
+exists (:func:`check_database_folder`), the database is reached, whole (a corrupt or
+truncated SQLite file is refused) and its schema accepted (a newer version is refused),
+the results folder is writable, and a completed twin still has the checkpoint the
+transfer starts from, readable and of the run's robot. A problem raises
+:class:`InputError` naming the key, file or URL, so a soft run with a broken mesh fails
+in seconds instead of after training its twin for hours.
 """
 
 from __future__ import annotations
@@ -18,18 +19,13 @@ from pathlib import Path
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import SQLAlchemyError
 
-from lunarexp.config import ConfigError, config_hash, validate
+from lunarexp.config import ConfigError, InputError, config_hash, validate
 from lunarexp.config.schema import DEFAULT_RESULTS_DIR
 from lunarexp.contact.model import is_granular
 from lunarexp.db import RunRegistry, open_db
 from lunarexp.db.location import display_url, sqlite_file
 from lunarexp.db.migrations import SchemaError
 from lunarexp.train.curriculum import schedule_from_config
-
-
-class InputError(ConfigError):
-    """A file, folder or database a run needs is missing or unusable (an expected error:
-    the CLI prints its one-line message and exits with status 2)."""
 
 
 def open_database(url: str) -> Engine:
@@ -104,8 +100,15 @@ def check_schedule(cfg) -> None:
 
 def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
     """A completed twin (served from the database) still has the checkpoint that the soft
-    run transfers from; a twin still to be trained is not checked here."""
-    from lunarexp.train.checkpoints import checkpoint_path
+    run transfers from, readable and of the soft run's robot and rates; a twin still to be
+    trained is not checked here."""
+    from lunarexp.train.checkpoints import (
+        CheckpointError,
+        check_interface,
+        checkpoint_path,
+        policy_interface,
+        read_checkpoint,
+    )
 
     schedule = schedule_from_config(cfg)
     twin = RunRegistry(engine).find(config_hash(twin_cfg))
@@ -118,6 +121,13 @@ def check_twin_checkpoint(cfg, twin_cfg, engine: Engine) -> None:
             f"{schedule.transfer_iteration} is missing ({path}); restore {twin.artifact_dir} "
             "or retrain the twin (the same overrides with contact=rigid force=true)"
         )
+    try:
+        check_interface(read_checkpoint(path), path, policy_interface(cfg))
+    except CheckpointError as exc:
+        raise InputError(
+            f"rigid twin run {twin.id}: {exc}; restore it or retrain the twin (the same "
+            "overrides with contact=rigid force=true)"
+        ) from exc
 
 
 def preflight(cfg, twin_cfg=None, engine: Engine | None = None) -> Engine:

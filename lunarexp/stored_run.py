@@ -16,7 +16,7 @@ from sqlalchemy import select
 from lunarexp.config import Config
 from lunarexp.db import Run
 from lunarexp.envs import make_env
-from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint
+from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, policy_interface
 from lunarexp.train.trainer import make_runner
 
 
@@ -80,7 +80,10 @@ def load_actor(run: StoredRun):
 
     The actor is rsl-rl's MLPModel in eval mode, observation normaliser included; its
     runner is built around a one-environment env of the run's config (rsl-rl reads the
-    observation shapes from it).
+    observation shapes from it). The latest checkpoint is the run's policy: a torn one, or
+    one of another robot or observation layout, is a
+    :class:`lunarexp.train.checkpoints.CheckpointError` naming the file, never a silent
+    fall-back to an earlier policy.
     """
     found = latest_checkpoint(run.artifact_dir)
     if found is None:
@@ -88,6 +91,9 @@ def load_actor(run: StoredRun):
             f"run {run.id} has no checkpoint under {run.artifact_dir / 'checkpoints'}"
         )
     _, path = found
-    runner = make_runner(make_env(run.cfg, num_envs=1), run.cfg)
-    load_checkpoint(runner, path)
+    env = make_env(run.cfg, num_envs=1)
+    runner = make_runner(env, run.cfg)
+    load_checkpoint(
+        runner, path, policy_interface(run.cfg, env.get_observations(), env.num_actions)
+    )
     return runner.get_inference_policy(), path

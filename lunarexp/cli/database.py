@@ -67,12 +67,17 @@ def open_record(prog: str, db: str) -> Engine | None:
         try:
             engine = open_db(db)
         except (ValueError, SchemaError, SQLAlchemyError) as exc:
-            problem = f"cannot open {display_url(db)}: {exc}"
+            problem = f"cannot open {display_url(db)}: {_first_line(exc)}"
     if problem is not None:
         print(f"{prog}: {problem}", file=sys.stderr)
         return None
     announce(prog, db)
     return engine
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def run_database_url(overrides: list[str]) -> str:

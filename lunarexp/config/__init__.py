@@ -22,12 +22,13 @@ from lunarexp.config.schema import (
     Config,
     register_configs,
 )
-from lunarexp.config.validate import ConfigError, validate
+from lunarexp.config.validate import ConfigError, InputError, validate
 
 __all__ = [
     "CONF_DIR",
     "Config",
     "ConfigError",
+    "InputError",
     "compose",
     "config_hash",
     "hashable_config",

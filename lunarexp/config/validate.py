@@ -20,6 +20,13 @@ class ConfigError(ValueError):
     """A config value is not allowed. The message names every offending key."""
 
 
+class InputError(ConfigError):
+    """A file, folder or database a run needs is missing or unusable (an expected error:
+    the CLI prints its one-line message and exits with status 2). Checked before any work
+    by :mod:`lunarexp.preflight`; raised from here so that modules below it (checkpoints)
+    can raise it too."""
+
+
 def _finite(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 

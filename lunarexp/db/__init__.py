@@ -5,7 +5,14 @@ runs; ``write_iteration`` / ``store_rollout(s)`` record training and evaluation 
 """
 
 from lunarexp.db.engine import begin_write, make_engine, retrying, with_retry
-from lunarexp.db.migrations import MIGRATIONS, SCHEMA_VERSION, SchemaError, init_db, open_db
+from lunarexp.db.migrations import (
+    MIGRATIONS,
+    SCHEMA_VERSION,
+    CorruptDatabaseError,
+    SchemaError,
+    init_db,
+    open_db,
+)
 from lunarexp.db.models import (
     Base,
     Evaluation,
@@ -38,6 +45,7 @@ __all__ = [
     "MIGRATIONS",
     "SCHEMA_VERSION",
     "Base",
+    "CorruptDatabaseError",
     "DatabaseSink",
     "Evaluation",
     "FootSample",

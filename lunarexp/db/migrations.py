@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 
 from sqlalchemy import Connection, Engine, inspect, select, text
+from sqlalchemy.exc import DBAPIError
 
 from lunarexp.db.engine import _WRITE_OPTION, make_engine, with_retry
 from lunarexp.db.models import LUNAREXP_TABLES, Base, SchemaInfo
@@ -289,6 +290,15 @@ class SchemaError(RuntimeError):
     """The database's schema cannot be used by this version of lunarexp."""
 
 
+class CorruptDatabaseError(ValueError):
+    """A SQLite file that is not a whole database: corrupt, truncated, or another kind of
+    file. The message (one line) names the file."""
+
+
+#: SQLite's result codes for a file that is damaged or is no database at all.
+_SQLITE_DAMAGED = ("SQLITE_CORRUPT", "SQLITE_NOTADB")
+
+
 def init_db(
     engine: Engine,
     *,
@@ -369,11 +379,37 @@ def _init_in_transaction(
 
 
 def open_db(url: str) -> Engine:
-    """:func:`make_engine` then :func:`init_db`: an engine on a ready, current schema."""
+    """:func:`make_engine` then :func:`init_db`: an engine on a ready, current schema.
+
+    A SQLite file that SQLite finds damaged while opening it (a bad header, a file
+    shorter than its header says, a broken schema page, not a database at all) is
+    :class:`CorruptDatabaseError`; nothing is written to it."""
     engine = make_engine(url)
     try:
         init_db(engine)
+    except DBAPIError as exc:
+        engine.dispose()
+        damage = _sqlite_damage(exc)
+        if damage is None:
+            raise
+        path = engine.url.database
+        raise CorruptDatabaseError(
+            f"SQLite file {path} is corrupt or truncated ({damage}); lunarexp will not use "
+            f"it: restore it from a backup, or recover its rows with `sqlite3 {path} .recover`"
+        ) from exc
     except Exception:
         engine.dispose()
         raise
     return engine
+
+
+def _sqlite_damage(exc: DBAPIError) -> str | None:
+    """SQLite's own words for a damaged file, when ``exc`` reports one; else None."""
+    orig = exc.orig
+    name = getattr(orig, "sqlite_errorname", None)
+    if name in _SQLITE_DAMAGED:
+        return str(orig)
+    message = str(orig).lower()
+    if name is None and ("malformed" in message or "not a database" in message):
+        return str(orig)
+    return None

@@ -35,19 +35,7 @@ from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.preflight import InputError
 from lunarexp.signals import as_interrupted, during, stop_signals_raise
 from lunarexp.stored_run import load_actor, load_run
-from lunarexp.train.checkpoints import latest_checkpoint
-
-POLICY_INTERFACE: dict[str, str] = {
-    "robot": "the robot the policy was trained on (its joints, links, default pose, limits "
-    "and PD gains: the observed q, qdot and the joint targets are in its terms)",
-    "env.control_hz": "the control rate (the observed angular-velocity history is spaced "
-    "by it, and each action is held for one control step)",
-    "env.action_scale": "the action scale (joint target = action_scale x action + default pose)",
-    "env.policy_sees_base_linvel": "whether the policy observes the base linear velocity "
-    "(3 more inputs)",
-}
-"""Config keys (a section, or one key) that an evaluation may not change: what the policy
-sees and does is defined by them."""
+from lunarexp.train.checkpoints import POLICY_INTERFACE, CheckpointError, latest_checkpoint
 
 TRAINING_ONLY: dict[str, str] = {
     "ppo": "PPO settings: the actor is restored from the run's checkpoint as it was trained",
@@ -154,6 +142,8 @@ def _load_policy(run):
     :class:`InputError`."""
     try:
         actor, _ = load_actor(run)
+    except CheckpointError:
+        raise  # torn, or of another interface: its one line names the file
     except Exception as exc:  # torch.load and rsl-rl raise many kinds for a bad file
         raise InputError(
             f"run {run.id}: its checkpoint cannot be loaded "

@@ -29,7 +29,13 @@ from rsl_rl.runners import OnPolicyRunner
 
 from lunarexp.envs import make_training_env
 from lunarexp.signals import StopTraining, as_interrupted
-from lunarexp.train.checkpoints import latest_checkpoint, load_checkpoint, save_checkpoint
+from lunarexp.train.checkpoints import (
+    TornCheckpointError,
+    load_checkpoint,
+    policy_interface,
+    readable_checkpoints,
+    save_checkpoint,
+)
 from lunarexp.train.curriculum import (
     Schedule,
     reward_factor,
@@ -86,16 +92,19 @@ class Trainer:
         on_checkpoint=None,
         on_iteration=None,
         progress: bool | None = None,
+        say=None,
     ):
         """``on_checkpoint(iteration)`` runs after each checkpoint is saved;
         ``on_iteration(iteration, row)`` after each iteration is recorded and checkpointed
         (``row``: :meth:`IterationRecord.row`); it may raise :class:`StopTraining` to end
-        training."""
+        training. ``say(line)`` gets the warning about each unreadable checkpoint a resume
+        skips (default: printed)."""
         self.cfg = cfg
         self.dir = Path(artifact_dir)
         self.schedule: Schedule = schedule_from_config(cfg)
         self.on_checkpoint = on_checkpoint
         self.on_iteration = on_iteration
+        self.say = say or (lambda line: print(f"[lunarexp] {line}", flush=True))
         show = cfg.runtime.progress if progress is None else progress
         own: list[Sink] = [TensorBoardSink(self.dir / "tensorboard")]
         if show:
@@ -106,34 +115,38 @@ class Trainer:
     def train(self, init_checkpoint: Path | None = None, init_iteration: int = 0) -> TrainResult:
         """Train to ``scale.iterations``.
 
-        Starts from, in order: this run's own latest checkpoint (resume after a kill), else
+        Starts from, in order: this run's own newest readable checkpoint (resume after a
+        kill; an unreadable, torn one is skipped with a warning through ``say``), else
         ``init_checkpoint`` (transfer from the rigid twin) counted as ``init_iteration``
-        iterations done, else from scratch.
+        iterations done, else from scratch. A checkpoint of another robot or observation
+        layout than ``cfg``'s is :class:`lunarexp.train.checkpoints.InterfaceMismatchError`.
         """
         cfg, s = self.cfg, self.schedule
         set_threads(cfg)
         torch.manual_seed(int(cfg.seed))
         np.random.seed(int(cfg.seed))
 
-        start, source = 0, None
-        own = latest_checkpoint(self.dir)
-        if own is not None:
-            start, source = own
-        elif init_checkpoint is not None:
+        start, own, state = self._own_checkpoint()
+        source = own
+        if own is None and init_checkpoint is not None:
             start, source = int(init_iteration), Path(init_checkpoint)
 
         difficulty = terrain_difficulty(s, start, cfg.terrain.difficulty)
         env = make_training_env(cfg, terrain_difficulty=difficulty)
         runner = make_runner(env, cfg)
+        interface = policy_interface(cfg, env.get_observations(), env.num_actions)
         if source is not None:
-            load_checkpoint(runner, source)
-        infos = {"config_seed": int(cfg.seed), "obs_normalization": bool(cfg.ppo.obs_normalization)}
+            load_checkpoint(runner, source, interface, state)
+        infos = {
+            "config_seed": int(cfg.seed),
+            "obs_normalization": bool(cfg.ppo.obs_normalization),
+            "interface": interface,
+        }
         if start >= s.total_iterations:
             for sink in self.sinks:
                 sink.start(start, s.total_iterations)
                 sink.close()
-            last = latest_checkpoint(self.dir)
-            path = last[1] if last else self._save(runner, start, infos)
+            path = own if own is not None else self._save(runner, start, infos)
             return TrainResult(
                 start, path, 0.0, 0.0, runner.get_inference_policy(), env.total_mass_kg, start
             )
@@ -178,6 +191,26 @@ class Trainer:
             env.total_mass_kg,
             start,
         )
+
+    def _own_checkpoint(self) -> tuple[int, Path | None, dict | None]:
+        """(iterations, path, state) of this run's newest readable checkpoint, or
+        (0, None, None); each unreadable one skipped on the way is said."""
+        skipped: list[tuple[Path, TornCheckpointError]] = []
+        found = (0, None, None)
+        for k, path, state in readable_checkpoints(self.dir):
+            if isinstance(state, TornCheckpointError):
+                skipped.append((path, state))
+                continue
+            found = (k, path, state)
+            break
+        for path, error in skipped:
+            instead = (
+                f"resuming from {found[1].name}"
+                if found[1] is not None
+                else "no readable checkpoint of its own is left"
+            )
+            self.say(f"warning: {error}; skipping {path.name}, {instead}")
+        return found
 
     def iteration(self, env, alg, obs, stats: EpisodeStats, it: int):
         """Collect one rollout and update the policy as iteration ``it`` of the schedule
