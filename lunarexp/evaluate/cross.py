@@ -33,11 +33,7 @@ from lunarexp.evaluate.traversals import evaluate_run
 from lunarexp.preflight import InputError
 from lunarexp.signals import as_interrupted, during, stop_signals_raise
 from lunarexp.stored_run import load_actor, load_run
-from lunarexp.train.checkpoints import latest_checkpoint
-
-POLICY_INTERFACE: dict[str, str] = keys_with(Config, roles.POLICY_INTERFACE)
-"""Config keys (a section, or one key) that an evaluation may not change: what the policy
-sees and does is defined by them (declared in the schema: lunarexp.config.roles)."""
+from lunarexp.train.checkpoints import POLICY_INTERFACE, CheckpointError, latest_checkpoint
 
 TRAINING_ONLY: dict[str, str] = keys_with(Config, roles.TRAINING_ONLY)
 """Config sections (or single keys) that only training reads: an override there would
@@ -137,6 +133,8 @@ def _load_policy(run):
     :class:`InputError`."""
     try:
         actor, _ = load_actor(run)
+    except CheckpointError:
+        raise  # torn, or of another interface: its one line names the file
     except Exception as exc:  # torch.load and rsl-rl raise many kinds for a bad file
         raise InputError(
             f"run {run.id}: its checkpoint cannot be loaded "
