@@ -289,15 +289,18 @@ def kill_chain(
 
 def downgrade_to_schema_6(folder: Path) -> None:
     """Make the database under ``folder`` one of schema version 6, as a lunarexp of that
-    version left it: ``runs`` without ``train_physics_hz`` (the 6 -> 7 migration adds and
-    fills it)."""
+    version left it: no views (the 7 -> 8 migration adds them) and ``runs`` without
+    ``train_physics_hz`` (the 6 -> 7 migration adds and fills it)."""
     import sqlite3
 
     from lunarexp.db import SCHEMA_VERSION
+    from lunarexp.db.views import VIEWS
 
-    assert SCHEMA_VERSION == 7, "downgrade_to_schema_6 undoes the 6 -> 7 step only: extend it"
+    assert SCHEMA_VERSION == 8, "downgrade_to_schema_6 undoes the 6 -> 8 steps only: extend it"
     conn = sqlite3.connect(folder / "runs.db")
     try:
+        for view in VIEWS:
+            conn.execute(f"DROP VIEW {view}")
         conn.execute("ALTER TABLE runs DROP COLUMN train_physics_hz")
         conn.execute("UPDATE schema_info SET version = 6")
         conn.commit()

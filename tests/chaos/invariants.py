@@ -144,7 +144,7 @@ def _duplicates(conn, result: Audit) -> None:
 
 
 def _owners(conn, result: Audit, after_kill: bool) -> None:
-    from lunarexp.db.registry import DEFAULT_STALE_AFTER_S, pid_alive
+    from lunarexp.db.claims import DEFAULT_STALE_AFTER_S, pid_alive
 
     host = socket.gethostname()
     now = datetime.now(UTC)
