@@ -18,9 +18,8 @@ from hydra.errors import MissingConfigException
 from omegaconf import DictConfig, OmegaConf
 from sqlalchemy import update
 
-from lunarexp.config import compose, config_hash, roles, to_container
-from lunarexp.config.roles import keys_with
-from lunarexp.config.schema import Config
+from lunarexp.config import compose, config_hash, to_container
+from lunarexp.config.schema import GRANULAR_ONLY_KEYS, SOIL_SPEED_KEYS
 from lunarexp.config.schema_world import training_physics_hz
 from lunarexp.contact.model import trains_soil_phase
 from lunarexp.db import DatabaseSink, RunRegistry, begin_write, location
@@ -38,16 +37,11 @@ from lunarexp.train.checkpoints import checkpoint_path, latest_checkpoint
 from lunarexp.train.curriculum import schedule_from_config
 from lunarexp.train.trainer import Trainer
 
-#: Keys only a granular run reads (a rigid run's training ignores them; the twin reads the
-#: transfer iteration only to know which checkpoint to keep), and the speed draw, which is
-#: granular-only with ``env.cmd_speed_soil_only``: roles declared in the schema.
-_GRANULAR_ONLY_KEYS = tuple(keys_with(Config, roles.GRANULAR_ONLY))
-_SOIL_SPEED_KEYS = tuple(keys_with(Config, roles.SOIL_SPEED))
-
 
 def twin_config(cfg: DictConfig) -> DictConfig:
     """The rigid twin of a soft config: the same config with the rigid contact preset, and
-    the granular-only keys (``_GRANULAR_ONLY_KEYS``) at the values its scale preset gives
+    the granular-only keys (``GRANULAR_ONLY_KEYS``; the twin reads the transfer
+    iteration only to know which checkpoint to keep) at the values its scale preset gives
     them (``lunarexp contact=rigid scale=<its scale>``; the default config's for a scale
     that is no preset). Soft runs that differ only in those (a longer soil phase, a later
     transfer) so share one twin, the run ``lunarexp contact=rigid`` with their other
@@ -63,8 +57,8 @@ def twin_config(cfg: DictConfig) -> DictConfig:
         default = compose(["contact=rigid"], validate_config=False)
     twin.contact = default.contact
     needed = schedule_from_config(cfg).transfer_iteration
-    soil_speed = _SOIL_SPEED_KEYS if cfg.env.get("cmd_speed_soil_only") else ()
-    for key in (*_GRANULAR_ONLY_KEYS, *soil_speed):
+    soil_speed = SOIL_SPEED_KEYS if cfg.env.get("cmd_speed_soil_only") else ()
+    for key in (*GRANULAR_ONLY_KEYS, *soil_speed):
         OmegaConf.update(twin, key, OmegaConf.select(default, key), merge=False)
     twin.curriculum.soil_phase_on_rigid = False
     canonical = schedule_from_config(twin)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
 
+from lunarexp.config import roles
 from lunarexp.config.roles import (
     HASHED_UNLESS_DEFAULT,
     POLICY_INTERFACE,
@@ -155,6 +156,21 @@ RUN_IRRELEVANT_KEYS: tuple[str, ...] = (*keys_with(Config, UNHASHED), "defaults"
 HASH_OMITTED_AT_DEFAULT: dict[str, object] = {
     key: field_default(Config, key) for key in keys_with(Config, HASHED_UNLESS_DEFAULT)
 }
+
+#: Key (a section, or one key) -> why: what the policy sees and does; an evaluation may
+#: not change it, and a checkpoint records it (lunarexp.evaluate.cross, train.checkpoints).
+POLICY_INTERFACE_KEYS: dict[str, str] = keys_with(Config, POLICY_INTERFACE)
+
+#: Key (a section, or one key) -> why: only training reads it; refused as an evaluation
+#: override (lunarexp.evaluate.cross).
+TRAINING_ONLY_KEYS: dict[str, str] = keys_with(Config, TRAINING_ONLY)
+
+#: Keys only a granular run's training reads; the rigid twin takes its scale preset's
+#: values (lunarexp.pipeline.twin_config, lunarexp.report.experiments).
+GRANULAR_ONLY_KEYS: tuple[str, ...] = tuple(keys_with(Config, roles.GRANULAR_ONLY))
+
+#: The speed draw of the training commands: granular-only with ``env.cmd_speed_soil_only``.
+SOIL_SPEED_KEYS: tuple[str, ...] = tuple(keys_with(Config, roles.SOIL_SPEED))
 
 
 def register_configs() -> None:

@@ -24,9 +24,8 @@ from __future__ import annotations
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 
-from lunarexp.config import compose, config_hash, roles, to_container, validate
-from lunarexp.config.roles import keys_with
-from lunarexp.config.schema import RUN_IRRELEVANT_KEYS, Config
+from lunarexp.config import compose, config_hash, to_container, validate
+from lunarexp.config.schema import RUN_IRRELEVANT_KEYS, TRAINING_ONLY_KEYS
 from lunarexp.db.evaluations import EvaluationRecord, EvaluationRegistry
 from lunarexp.envs import make_env
 from lunarexp.evaluate.traversals import evaluate_run
@@ -35,7 +34,7 @@ from lunarexp.signals import as_interrupted, during, stop_signals_raise
 from lunarexp.stored_run import load_actor, load_run
 from lunarexp.train.checkpoints import POLICY_INTERFACE, CheckpointError, latest_checkpoint
 
-TRAINING_ONLY: dict[str, str] = keys_with(Config, roles.TRAINING_ONLY)
+TRAINING_ONLY: dict[str, str] = TRAINING_ONLY_KEYS
 """Config sections (or single keys) that only training reads: an override there would
 change the evaluation's hash and nothing else (declared in the schema)."""
 

@@ -34,9 +34,8 @@ from typing import Any
 import pandas as pd
 from sqlalchemy import Connection
 
-from lunarexp.config import hashable_config, roles
-from lunarexp.config.roles import keys_with
-from lunarexp.config.schema import Config
+from lunarexp.config import hashable_config
+from lunarexp.config.schema import GRANULAR_ONLY_KEYS, SOIL_SPEED_KEYS
 from lunarexp.contact.model import is_granular, trains_soil_phase
 from lunarexp.report.filters import ConfigMatch, Filter, config_literal
 from lunarexp.report.published import published_refusal
@@ -98,11 +97,9 @@ def contact_only_keys(config: Mapping[str, Any]) -> tuple[str, ...]:
     (their role in the schema, lunarexp.config.roles), and the speed draw's keys where a
     rigid run ignores them (``env.cmd_speed_soil_only``, or no speed draw at all:
     ``env.cmd_speed_max_m_s`` null)."""
-    granular_only = keys_with(Config, roles.GRANULAR_ONLY)
-    soil_speed = keys_with(Config, roles.SOIL_SPEED)
     env = config.get("env") or {}
     ignored = bool(env.get("cmd_speed_soil_only")) or env.get("cmd_speed_max_m_s") is None
-    return (*granular_only, *(soil_speed if ignored else ()))
+    return (*GRANULAR_ONLY_KEYS, *(SOIL_SPEED_KEYS if ignored else ()))
 
 
 def _drop(config: dict[str, Any], key: str) -> None:

@@ -26,14 +26,13 @@ from typing import Any
 import torch
 from omegaconf import OmegaConf
 
-from lunarexp.config import InputError, roles
-from lunarexp.config.roles import keys_with
-from lunarexp.config.schema import Config
+from lunarexp.config import InputError
+from lunarexp.config.schema import POLICY_INTERFACE_KEYS
 
 _PATTERN = re.compile(r"^model_(\d+)\.pt$")
 _REQUIRED_KEYS = ("actor_state_dict", "critic_state_dict", "optimizer_state_dict")
 
-POLICY_INTERFACE: dict[str, str] = keys_with(Config, roles.POLICY_INTERFACE)
+POLICY_INTERFACE: dict[str, str] = POLICY_INTERFACE_KEYS
 """Config keys (a section, or one key) that define what a policy sees and does: an
 evaluation may not change them (:mod:`lunarexp.evaluate.cross`), and a checkpoint records
 them (:func:`policy_interface`). Declared in the schema (lunarexp.config.roles)."""

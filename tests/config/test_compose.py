@@ -136,7 +136,7 @@ def test_medium_is_quick_with_a_longer_soil_phase_and_the_reports_evaluation_sam
     # phase's length is a granular-only key.
     from omegaconf import OmegaConf
 
-    from lunarexp.pipeline import _GRANULAR_ONLY_KEYS
+    from lunarexp.config.schema import GRANULAR_ONLY_KEYS as _GRANULAR_ONLY_KEYS
 
     medium = OmegaConf.to_container(compose(["scale=medium", "contact=soft"]))
     quick = OmegaConf.to_container(compose(["scale=quick", "contact=soft"]))

@@ -8,9 +8,10 @@ import pytest
 
 from lunarexp.config import compose, hashable_config, roles
 from lunarexp.config.roles import field_default, keys_with, role
+from lunarexp.config.schema import GRANULAR_ONLY_KEYS as _GRANULAR_ONLY_KEYS
 from lunarexp.config.schema import HASH_OMITTED_AT_DEFAULT, RUN_IRRELEVANT_KEYS, Config
+from lunarexp.config.schema import SOIL_SPEED_KEYS as _SOIL_SPEED_KEYS
 from lunarexp.evaluate.cross import POLICY_INTERFACE, TRAINING_ONLY
-from lunarexp.pipeline import _GRANULAR_ONLY_KEYS, _SOIL_SPEED_KEYS
 
 
 @dataclass
